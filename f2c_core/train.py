@@ -1,0 +1,295 @@
+"""Pretrain an MV-SSM (F2C, SLAC, MVTCAE) or CMC on trajectory data (paper D.1, step 2).
+
+    python -m f2c_core.train --data DATA.npz --out runs/f2c_s0 --preset f2c --seed 0
+
+Seeded and deterministic (same seed, same data, same thread count -> identical losses); a tqdm
+progress bar; TensorBoard scalars ``losses/<term>`` (train) and ``val/<term>``; ``best.pt`` is the
+checkpoint with the lowest validation loss, ``last.pt`` the final one, ``metrics.json`` the history.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from torch import nn
+from tqdm import tqdm
+
+from .checkpoint import build_model, save_checkpoint
+from .dataset import SequenceDataset, Trajectories, normalization_stats, split_episodes
+from .mvssm import MVSSM, ModelConfig
+from .objectives import Coefficients, MVSSMObjective
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "train.yaml"
+
+
+@dataclass
+class TrainConfig:
+    """Pretraining settings; every field is documented in config/train.yaml."""
+
+    method: str = "f2c"
+    """f2c (Eq. 10), slac (Eq. 7), mvtcae (Eq. 3) or cmc."""
+    seed: int = 0
+    """Seeds torch and numpy: same seed, same result."""
+    epochs: int = 50
+    """Passes over all training windows."""
+    max_steps: int = 0
+    """Cap on optimiser steps (0 = none)."""
+    batch_size: int = 512
+    """Windows per optimiser step."""
+    seq_len: int = 8
+    """H, steps per window."""
+    lr: float = 3e-4
+    """Adam learning rate."""
+    grad_clip: float = 100.0
+    """Max global gradient norm (0 = no clipping)."""
+    val_fraction: float = 0.2
+    """Fraction of episodes held out for validation."""
+    view_dropout: float = 0.0
+    """Probability that a view is hidden from the fusion at a training step (+Dropout variants)."""
+    eval_every: int = 0
+    """Optimiser steps between validations (0 = once per epoch)."""
+    log_every: int = 10
+    """Optimiser steps between TensorBoard scalars."""
+    threads: int = 1
+    """torch intra-op threads."""
+    cmc_temperature: float = 0.1
+    """Softmax temperature of CMC's InfoNCE."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """Architecture (f2c_core.mvssm.ModelConfig)."""
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown training config field(s): {sorted(unknown)}; known: {sorted(names)}")
+        d = dict(d)
+        d["model"] = ModelConfig.from_dict(d.get("model", {}))
+        return cls(**d)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_config(path: str | Path = DEFAULT_CONFIG, presets: Sequence[str] = (),
+                overrides: Sequence[str] = ()) -> TrainConfig:
+    """``defaults`` + named presets (in order) + ``key=value`` overrides (YAML values, dotted keys)."""
+    with open(path) as f:
+        blocks = yaml.safe_load(f)
+    cfg = copy.deepcopy(blocks.get("defaults", {}))
+    for name in presets:
+        if name not in blocks:
+            raise ValueError(f"no preset {name!r} in {path}; available: {sorted(k for k in blocks if k != 'defaults')}")
+        cfg = _merge(cfg, blocks[name])
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"override {item!r} must look like key=value")
+        node = cfg
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = yaml.safe_load(value)
+    return TrainConfig.from_dict(cfg)
+
+
+def make_objective(cfg: TrainConfig, model: nn.Module) -> nn.Module | None:
+    if cfg.method == "cmc":
+        return None
+    return MVSSMObjective(Coefficients.for_method(cfg.method, model.n_views))
+
+
+def compute_terms(model: nn.Module, objective: nn.Module | None, batch: dict, sample: bool = True
+                  ) -> dict[str, torch.Tensor]:
+    return model(batch) if objective is None else objective(model, batch, sample=sample)
+
+
+def apply_view_dropout(batch: dict, p: float, gen: torch.Generator) -> dict:
+    """Hide each present view from the fusion with probability p (targets keep the data mask)."""
+    if p <= 0:
+        return batch
+    keep = (torch.rand(batch["mask"].shape, generator=gen) >= p).float()
+    return {**batch, "mask": batch["mask"] * keep}
+
+
+@torch.no_grad()
+def evaluate_loss(model: nn.Module, objective: nn.Module | None, ds: SequenceDataset, batch_size: int
+                  ) -> dict[str, float]:
+    """Mean of every term over all validation windows, deterministic (belief means, no sampling)."""
+    model.eval()
+    sums: dict[str, float] = {}
+    n = 0
+    for batch in ds.iterate(batch_size):
+        b = batch["prev_action"].shape[1]
+        terms = compute_terms(model, objective, batch, sample=False)
+        for k, v in terms.items():
+            sums[k] = sums.get(k, 0.0) + float(v) * b
+        n += b
+    model.train()
+    return {k: v / max(n, 1) for k, v in sums.items()}
+
+
+def prepare(cfg: TrainConfig, traj: Trajectories) -> tuple[nn.Module, SequenceDataset, SequenceDataset]:
+    if cfg.method == "mvtcae" and cfg.model.transition != "none":
+        raise ValueError("mvtcae (Eq. 3) has no transition: set model.transition=none (the mvtcae preset does)")
+    train_eps, val_eps = split_episodes(traj, cfg.val_fraction, cfg.seed)
+    train_traj = traj.select_episodes(train_eps)
+    val_traj = traj.select_episodes(val_eps) if val_eps else train_traj
+    train_ds = SequenceDataset(train_traj, cfg.seq_len)
+    val_ds = SequenceDataset(val_traj, cfg.seq_len)
+    if len(train_ds) == 0:
+        raise ValueError(f"no training window of {cfg.seq_len} steps: episodes are too short")
+    torch.manual_seed(cfg.seed)
+    model = build_model(cfg.method, traj.views, traj.action_dim, cfg.model, cfg.cmc_temperature)
+    mean, std = normalization_stats(train_traj, traj.views, train_ds.d_max)
+    if train_ds.d_max:
+        model.set_normalization(mean, std)
+    return model, train_ds, val_ds
+
+
+def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: bool = True,
+          tensorboard: bool = True) -> dict[str, Any]:
+    """Train, validate, checkpoint. Returns the history and the best validation loss."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    model, train_ds, val_ds = prepare(cfg, traj)
+    objective = make_objective(cfg, model)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, fused=True)
+    rng = np.random.default_rng(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    writer = None
+    if tensorboard:
+        from torch.utils.tensorboard import SummaryWriter
+        writer = SummaryWriter(str(out / "tb"))
+    B = min(cfg.batch_size, len(train_ds))
+    steps_per_epoch = len(train_ds) // B
+    total = cfg.epochs * steps_per_epoch
+    if cfg.max_steps:
+        total = min(total, cfg.max_steps)
+    eval_every = cfg.eval_every or steps_per_epoch
+    history: dict[str, list] = {"step": [], "train_loss": [], "val": []}
+    best = math.inf
+    step = 0
+    t0 = time.perf_counter()
+    cfg_dict = cfg.to_dict()
+
+    def validate() -> float:
+        nonlocal best
+        val = evaluate_loss(model, objective, val_ds, max(B, 256))
+        history["val"].append({"step": step, **val})
+        if writer:
+            for k, v in val.items():
+                writer.add_scalar(f"val/{k}", v, step)
+        if val["loss"] < best:
+            best = val["loss"]
+            save_checkpoint(out / "best.pt", model, cfg.method, cfg_dict, {"step": step, "val": val})
+        return val["loss"]
+
+    bar = tqdm(total=total, desc=f"{cfg.method} seed {cfg.seed}", disable=not progress, unit="it",
+               dynamic_ncols=True, file=sys.stderr)
+    model.train()
+    while step < total:
+        for batch in train_ds.iterate(B, rng, drop_last=True):
+            batch = apply_view_dropout(batch, cfg.view_dropout, gen)
+            terms = compute_terms(model, objective, batch)
+            opt.zero_grad(set_to_none=True)
+            terms["loss"].backward()
+            if cfg.grad_clip:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            step += 1
+            loss = terms["loss"].item()
+            if not math.isfinite(loss):
+                raise FloatingPointError(f"non-finite loss at step {step}: { {k: v.item() for k, v in terms.items()} }")
+            history["step"].append(step)
+            history["train_loss"].append(loss)
+            if writer and step % cfg.log_every == 0:
+                for k, v in terms.items():
+                    writer.add_scalar(f"losses/{k}", v.item(), step)
+            bar.update(1)
+            if step % eval_every == 0 or step == total:
+                vl = validate()
+                bar.set_postfix(loss=f"{loss:.3f}", val=f"{vl:.3f}", best=f"{best:.3f}")
+            if step >= total:
+                break
+    bar.close()
+    if not history["val"] or history["val"][-1]["step"] != step:
+        validate()
+    save_checkpoint(out / "last.pt", model, cfg.method, cfg_dict, {"step": step, "val": history["val"][-1]})
+    if writer:
+        writer.close()
+    result = {"best_val_loss": best, "steps": step, "seconds": time.perf_counter() - t0,
+              "train_windows": len(train_ds), "val_windows": len(val_ds), "history": history,
+              "config": cfg_dict, "best_checkpoint": str(out / "best.pt")}
+    with open(out / "metrics.json", "w") as f:
+        json.dump(result, f, indent=1)
+    return result
+
+
+def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
+    """Trajectories from ``.npz`` files (and, once available, rosbag2 directories), concatenated."""
+    parts = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir() or p.suffix == ".mcap":
+            from .bag_dataset import trajectories_from_bag  # noqa: PLC0415 (optional; ROS bags)
+            parts.append(trajectories_from_bag(p, views_yaml))
+        elif p.suffix == ".npz":
+            parts.append(Trajectories.load(p))
+        else:
+            raise ValueError(f"{p}: expected a .npz trajectory file or a rosbag2 directory")
+    return Trajectories.concatenate(parts)
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    p = parser or argparse.ArgumentParser(prog="f2c train", description=__doc__,
+                                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", nargs="+", required=True, help="trajectory .npz file(s) (or rosbag2 directories)")
+    p.add_argument("--views", help="view-spec YAML (needed for bags)")
+    p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.json, tb/)")
+    p.add_argument("--config", default=str(DEFAULT_CONFIG), help="YAML of named config blocks")
+    p.add_argument("--preset", action="append", default=[], help="config block(s) to apply, in order")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field, e.g. --set lr=1e-3 --set model.latent_dim=32")
+    p.add_argument("--seed", type=int, help="shortcut for --set seed=N")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    return p
+
+
+def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None) -> int:
+    args = args or build_parser().parse_args(argv)
+    overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    cfg = load_config(args.config, args.preset, overrides)
+    traj = load_data(args.data, args.views)
+    print(f"[f2c train] {cfg.method}: {len(traj.episodes())} episodes, {len(traj)} steps, views "
+          f"{[v.name for v in traj.views]}, action dim {traj.action_dim}", file=sys.stderr)
+    res = train(cfg, traj, args.out, progress=not args.no_progress)
+    last = res["history"]["val"][-1]
+    print(f"[f2c train] {res['steps']} steps in {res['seconds']:.1f} s; best val loss {res['best_val_loss']:.4f}; "
+          f"last val terms: " + ", ".join(f"{k}={v:.3f}" for k, v in last.items() if "/" not in k and k != "step"))
+    print(f"[f2c train] best checkpoint: {res['best_checkpoint']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
