@@ -26,10 +26,26 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .infonce import info_nce
 from .gaussian import clamp_logvar, fuse, fuse_with_evidence, view_evidence
+from .infonce import info_nce
 from .nets import ImageDecoder, ImageEncoder, ViewMLP, mlp
 from .views import ViewSpec
+
+_CASTS = {"int": int, "float": float, "str": str}
+
+
+def coerce_fields(cls: type, d: Mapping[str, Any]) -> dict[str, Any]:
+    """Cast YAML values to the dataclass field types (YAML 1.1 reads '3e-4' as a string)."""
+    types = {f.name: f.type for f in fields(cls)}
+    out = dict(d)
+    for k, v in d.items():
+        cast = _CASTS.get(str(types.get(k)))
+        if cast is not None and v is not None and not isinstance(v, cast):
+            try:
+                out[k] = cast(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"config field {k!r} must be {types[k]}, got {v!r}") from None
+    return out
 
 
 @dataclass
@@ -64,7 +80,7 @@ class ModelConfig:
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown model config field(s): {sorted(unknown)}; known: {sorted(names)}")
-        return cls(**dict(d))
+        return cls(**coerce_fields(cls, d))
 
 
 @dataclass

@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from .checkpoint import build_model, save_checkpoint
 from .dataset import SequenceDataset, Trajectories, normalization_stats, split_episodes
-from .mvssm import MVSSM, ModelConfig
+from .mvssm import ModelConfig, coerce_fields
 from .objectives import Coefficients, MVSSMObjective
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "train.yaml"
@@ -74,7 +74,7 @@ class TrainConfig:
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown training config field(s): {sorted(unknown)}; known: {sorted(names)}")
-        d = dict(d)
+        d = coerce_fields(cls, d)
         d["model"] = ModelConfig.from_dict(d.get("model", {}))
         return cls(**d)
 

@@ -1,0 +1,168 @@
+"""MV-SSM behaviour: alignment, determinism, gradients, view counts, step/filter agreement."""
+import numpy as np
+import pytest
+import torch
+
+from f2c_core.dataset import SequenceDataset, Trajectories
+from f2c_core.mvssm import MVSSM, ModelConfig
+from f2c_core.objectives import Coefficients, MVSSMObjective
+from f2c_core.train import load_config, train
+from f2c_core.views import ViewSpec
+
+from .conftest import random_batch
+
+
+def echo_trajectories(n_episodes: int, T: int, seed: int) -> Trajectories:
+    """o_t = a_{t-1} exactly (o_0 = 0), actions i.i.d. uniform: only a_{t-1} predicts o_t."""
+    rng = np.random.default_rng(seed)
+    acts = rng.uniform(-1, 1, (n_episodes, T, 2)).astype(np.float32)
+    echo = np.zeros_like(acts)
+    echo[:, 1:] = acts[:, :-1]
+    starts = np.zeros((n_episodes, T), bool)
+    starts[:, 0] = True
+    dones = np.zeros((n_episodes, T), bool)
+    dones[:, -1] = True
+    n = n_episodes * T
+    return Trajectories([ViewSpec("echo", "real", size=2)], {"echo": echo.reshape(n, 2)}, acts.reshape(n, 2),
+                        np.zeros(n, np.float32), starts.reshape(n), dones.reshape(n))
+
+
+def prior_prediction_error(model: MVSSM, traj: Trajectories, action_lag: int) -> float:
+    """Observe o_{t-1}, hide o_t: the belief at t is the prior r^0(s_{t-1}, a_{t-1}); decode it vs o_t."""
+    ds = SequenceDataset(traj, 2, action_lag=action_lag)
+    batch = ds.batch(ds.starts_arr)
+    mask = batch["mask"].clone()
+    mask[1] = 0
+    with torch.no_grad():
+        out = model.filter(batch["vec"], [], batch["prev_action"], mask, sample=False)
+        dec, _ = model.decode(out.post_mu[1])
+        target = model.normalize(batch["vec"][1]).transpose(0, 1)
+    return float(((dec - target) ** 2)[0, :, :2].mean())
+
+
+def test_alignment_prior_predicts_from_a_t_minus_1_and_a_t_minus_2_fails():
+    train_traj, test_traj = echo_trajectories(60, 20, 0), echo_trajectories(20, 20, 1)
+    errors = {}
+    for lag in (1, 2):
+        torch.manual_seed(0)
+        model = MVSSM(train_traj.views, 2, ModelConfig(latent_dim=4, hidden_dim=32, critic_dim=16))
+        ds = SequenceDataset(train_traj, 4, action_lag=lag)
+        mean = train_traj.obs["echo"].mean(0)
+        std = train_traj.obs["echo"].std(0)
+        model.set_normalization(mean[None], std[None])
+        obj = MVSSMObjective(Coefficients.f2c(1))
+        opt = torch.optim.Adam(model.parameters(), 3e-3)
+        rng = np.random.default_rng(0)
+        for _ in range(6):
+            for batch in ds.iterate(64, rng, drop_last=True):
+                loss = obj(model, batch)["loss"]
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+        errors[lag] = prior_prediction_error(model, test_traj, lag)
+    print(f"prior prediction MSE (standardised units): a_(t-1): {errors[1]:.3f}, a_(t-2): {errors[2]:.3f}")
+    assert errors[1] < 0.25, errors
+    assert errors[2] > 0.7, errors          # o_t is independent of a_(t-2): about the variance, 1
+    assert errors[1] < 0.3 * errors[2], errors
+
+
+def _train_losses(views, seed):
+    torch.manual_seed(seed)
+    model = MVSSM(views, 3, ModelConfig(latent_dim=5, hidden_dim=16, critic_dim=8))
+    obj = MVSSMObjective(Coefficients.f2c(len(views)))
+    opt = torch.optim.Adam(model.parameters(), 1e-3, fused=True)
+    losses = []
+    for i in range(5):
+        torch.manual_seed(seed * 100 + i)
+        batch = random_batch(model, seed=i)
+        loss = obj(model, batch)["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return losses
+
+
+def test_same_seed_same_losses(bipedal_views):
+    assert _train_losses(bipedal_views, 3) == _train_losses(bipedal_views, 3)
+    assert _train_losses(bipedal_views, 3) != _train_losses(bipedal_views, 4)
+
+
+@pytest.mark.parametrize("transition", ["mlp", "gru"])
+def test_gradients_reach_every_module(bipedal_views, transition):
+    views = bipedal_views + [ViewSpec("cam", "image", shape=(3, 16, 16))]
+    torch.manual_seed(0)
+    model = MVSSM(views, 4, ModelConfig(latent_dim=6, hidden_dim=16, critic_dim=8, transition=transition,
+                                        image_channels=4))
+    batch = random_batch(model)
+    MVSSMObjective(Coefficients.f2c(model.n_views))(model, batch)["loss"].backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None, f"{name} got no gradient"
+        assert p.grad.abs().sum() > 0, f"{name} got a zero gradient"
+
+
+def test_padded_weight_rows_get_no_gradient_and_do_not_matter(bipedal_views):
+    torch.manual_seed(0)
+    model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16))
+    batch = random_batch(model)
+    MVSSMObjective(Coefficients.f2c(5))(model, batch)["loss"].backward()
+    w0 = model.view_encoder.weights[0]
+    for i, v in enumerate(model.vector_views):
+        assert torch.all(w0.grad[i, v.size:] == 0)
+        assert torch.all(w0[i, v.size:] == 0)
+
+
+@pytest.mark.parametrize("V", [1, 2, 5, 13, 64])
+def test_any_number_of_views_of_different_sizes(V):
+    sizes = [1 + (3 * i) % 7 for i in range(V)]
+    views = [ViewSpec(f"v{i}", "binary" if i % 4 == 3 else "real", size=s) for i, s in enumerate(sizes)]
+    torch.manual_seed(V)
+    model = MVSSM(views, 2, ModelConfig(latent_dim=4, hidden_dim=8, critic_dim=4))
+    batch = random_batch(model, H=3, B=5, p_missing=0.3)
+    terms = MVSSMObjective(Coefficients.f2c(V))(model, batch)
+    assert torch.isfinite(terms["loss"])
+    terms["loss"].backward()
+    b = model.step(None, torch.zeros(5, 2), batch["vec"][0], mask=batch["mask"][0])
+    assert b.mean.shape == (5, 4) and torch.isfinite(b.logvar).all()
+
+
+@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+def test_step_by_step_equals_unrolled_filter(bipedal_views, transition):
+    """The tick used at acting time and the training filter are the same computation."""
+    views = [bipedal_views[3], bipedal_views[0], ViewSpec("cam", "image", shape=(1, 8, 8)), bipedal_views[4]]
+    torch.manual_seed(0)
+    model = MVSSM(views, 4, ModelConfig(latent_dim=6, hidden_dim=16, transition=transition, image_channels=4))
+    model.set_normalization(torch.rand(3, 10) - 0.5, torch.rand(3, 10) + 0.5)
+    batch = random_batch(model, H=6, B=3, p_missing=0.4)
+    with torch.no_grad():
+        out = model.filter(batch["vec"], batch["images"], batch["prev_action"], batch["mask"], sample=False)
+        belief = None
+        for t in range(6):
+            belief = model.step(belief, batch["prev_action"][t], batch["vec"][t], [batch["images"][0][t]],
+                                batch["mask"][t])
+            torch.testing.assert_close(belief.mean, out.post_mu[t])
+            torch.testing.assert_close(belief.logvar, out.post_logvar[t])
+
+
+def test_all_views_missing_gives_the_prior_prediction(bipedal_views):
+    torch.manual_seed(0)
+    model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16))
+    batch = random_batch(model, H=2, B=3)
+    with torch.no_grad():
+        b0 = model.step(None, batch["prev_action"][0], batch["vec"][0])
+        b1 = model.step(b0, batch["prev_action"][1], batch["vec"][1], mask=torch.zeros(3, 5))
+        mu0, lv0, _ = model.transition(b0.mean, batch["prev_action"][1])
+    torch.testing.assert_close(b1.mean, mu0, atol=1e-4, rtol=1e-4)
+    torch.testing.assert_close(b1.logvar, lv0, atol=1e-4, rtol=1e-4)
+
+
+def test_tiny_training_run_lowers_validation_loss(tmp_path):
+    from f2c_core.synthetic import make_synthetic
+
+    traj = make_synthetic(30, (40, 60), seed=0)
+    cfg = load_config(presets=["f2c"], overrides=["epochs=6", "batch_size=64", "eval_every=10", "lr=2e-3"])
+    res = train(cfg, traj, tmp_path, progress=False, tensorboard=True)
+    vals = [v["loss"] for v in res["history"]["val"]]
+    assert res["best_val_loss"] < vals[0] - 0.5, vals
+    assert (tmp_path / "best.pt").exists() and (tmp_path / "metrics.json").exists()
+    assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "tb").iterdir())
