@@ -1,0 +1,401 @@
+"""Acting-time fast path for ONE belief step at batch 1: :class:`NumpyBeliefFilter`.
+
+At acting time the belief node runs :meth:`f2c_core.mvssm.MVSSM.step` once per control tick for a single
+stream. Every layer is tiny (batch 1, width 64), so torch's eager per-op dispatch dominates. This module
+copies a trained model's weights into float32 numpy arrays once and runs the same math, Eq. 11 of the
+paper, with preallocated buffers and in-place ops:
+
+    p(s_t | o_t, s_{t-1}, a_{t-1}) = N(mu_t, sigma_t^2),
+    1 / sigma_t^2 = 1 / (sigma_t^0)^2 + sum_{v available} 1 / (sigma_t^v)^2 (+ EPS),
+    mu_t = sigma_t^2 (mu_t^0 / (sigma_t^0)^2 + sum_{v available} mu_t^v / (sigma_t^v)^2),
+
+where (mu^v, sigma^v) come from the per-view encoders r^v and (mu^0, sigma^0) from the transition prior
+r^0(s_t | s_{t-1}, a_{t-1}) (N(0, I) at the first step of an episode and always for transition='none').
+
+Exactness: the results equal ``MVSSM.step`` up to float32 rounding (summation order); the tests check
+atol 1e-5 over episodes. The rewrites used, all exact in real arithmetic, are:
+
+* every bias is folded into its weight matrix as an extra input row fed a constant 1, so a layer is one
+  matmul (+ one in-place ReLU);
+* the log-variance columns of the last encoder / prior layer are negated in the weights, so the layer
+  yields ``-logvar`` directly; clamping it to ``[-LOGVAR_MAX, -LOGVAR_MIN]`` and ``exp`` give the precision
+  (negation is exact in floating point, so the clamp matches :func:`f2c_core.gaussian.clamp_logvar`);
+* the prior joins the views as one more expert row whose mask is always 1, and both Eq. 11 sums
+  (precisions and precision-weighted means) are ONE ``mask @ [prec * mu | prec]`` product;
+* the GRU prior (``torch.nn.GRUCell``, gate order r, z, n) computes all gate pre-activations in one
+  matmul over ``[s_{t-1}, a_{t-1}, h, 1]``; the sigmoid is ``0.5 + 0.5 tanh(x / 2)`` with the 1/2 folded
+  into the r, z weights (exact: a power of two), so no overflow warning can arise.
+
+Image views are not supported here (the torch path handles them).
+
+Measured alternatives for the stacked per-view layers ``[V, 1, d] x [V, d, h]``
+(``python bench/bench_belief_step.py --layer-variants``, 1 thread): the stacked ``np.matmul`` beat
+``np.einsum`` (2-3x slower at V = 5 and V = 50) and one block-diagonal ``[1, V d] x [V d, V h]`` product
+(2-3x slower already at V = 5, with memory quadratic in V), so the stacked matmul is kept.
+
+Precision: always float32, whatever ``MVSSM.set_precision`` chose for the torch encoders (bf16 there
+gives torch results that differ from this path at the bf16 rounding level).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .gaussian import EPS, LOGVAR_MAX, LOGVAR_MIN
+
+if TYPE_CHECKING:
+    from .mvssm import MVSSM
+
+__all__ = ["NumpyBeliefFilter"]
+
+_F32 = np.float32
+# the clip ufunc itself skips np.clip's Python-level argument handling (about 2 us per call at this size)
+_clip = getattr(getattr(np, "_core", None), "umath", None)
+_clip = getattr(_clip, "clip", np.clip)
+
+
+def _np(t: Any) -> np.ndarray:
+    """A torch tensor (or array) -> a float32 numpy copy."""
+    if hasattr(t, "detach"):
+        t = t.detach().cpu().numpy()
+    return np.array(t, dtype=_F32, copy=True)
+
+
+def _linear_layers(seq: Any, what: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(W [in, out], b [out]) of an ``nn.Sequential`` of Linear layers with ReLU between them (nets.mlp)."""
+    from torch import nn
+
+    mods = list(seq)
+    layers: list[tuple[np.ndarray, np.ndarray]] = []
+    for i, m in enumerate(mods):
+        if isinstance(m, nn.Linear):
+            if i % 2 != 0:
+                raise NotImplementedError(f"{what}: expected Linear/ReLU alternation, got {seq}")
+            b = _np(m.bias) if m.bias is not None else np.zeros(m.out_features, _F32)
+            layers.append((_np(m.weight).T, b))
+        elif not (isinstance(m, nn.ReLU) and i % 2 == 1 and i < len(mods) - 1):
+            raise NotImplementedError(f"{what}: only Linear layers with ReLU between them are supported, "
+                                      f"got {m!r} at position {i}")
+    return layers
+
+
+def _augment(w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Stack the bias under the weights: x_aug @ W_aug = x @ W + b with x_aug = [x, 1]. Works on [..., in, out]."""
+    return np.ascontiguousarray(np.concatenate([w, b.reshape(*w.shape[:-2], 1, w.shape[-1])], axis=-2),
+                                dtype=_F32)
+
+
+class NumpyBeliefFilter:
+    """One-stream (batch 1) belief filter running :meth:`MVSSM.step`'s math (Eq. 11) in numpy float32.
+
+    State: the belief mean [D] and log-variance [D] over s_{t-1}, the GRU hidden state (transition='gru')
+    and whether the episode has started (the first step after :meth:`reset` uses the N(0, I) prior, as
+    ``MVSSM.step(belief=None, ...)``).
+
+    The weights are a snapshot taken by :meth:`from_model`; build a new filter after the model changes.
+    Not thread-safe: one instance per stream.
+    """
+
+    def __init__(self, *, view_names: list[str], view_sizes: list[int], latent_dim: int, action_dim: int,
+                 transition: str, obs_mean: np.ndarray, obs_std: np.ndarray,
+                 encoder: list[tuple[np.ndarray, np.ndarray]],
+                 prior: list[tuple[np.ndarray, np.ndarray]] | None = None,
+                 gru: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None):
+        """Build from plain arrays; normally called by :meth:`from_model`.
+
+        encoder: per layer (W [V, in, out], b [V, 1, out]) as in ``ViewMLP``; prior: per layer (W [in, out],
+        b [out]) of the prior MLP (transition 'mlp' or the head after the GRU); gru: (weight_ih [3H, D+A],
+        weight_hh [3H, H], bias_ih [3H], bias_hh [3H]) as in ``torch.nn.GRUCell``.
+        """
+        if transition not in ("mlp", "gru", "none"):
+            raise ValueError(f"transition must be 'mlp', 'gru' or 'none', got {transition!r}")
+        V = len(view_names)
+        D, A = int(latent_dim), int(action_dim)
+        d_max = max(view_sizes)
+        self.view_names = list(view_names)
+        self.view_sizes = [int(s) for s in view_sizes]
+        self.n_views, self.d_max, self.latent_dim, self.action_dim = V, d_max, D, A
+        self.transition = transition
+
+        # ---- normalisation (MVSSM.normalize: (vec - obs_mean) / obs_std)
+        self._obs_mean = np.ascontiguousarray(obs_mean, dtype=_F32).reshape(V, d_max)
+        self._obs_std = np.ascontiguousarray(obs_std, dtype=_F32).reshape(V, d_max)
+
+        # ---- experts: rows 0..V-1 are the views r^v, row V the prior r^0; columns [mu | -logvar], which
+        # the fusion turns in place into [prec * mu | prec].
+        self._experts = np.zeros((V + 1, 2 * D), _F32)
+        self._mask = np.ones(V + 1, _F32)            # row V (the prior) always 1
+        self._sums = np.zeros(2 * D, _F32)           # [sum prec * mu | sum prec]
+
+        # ---- per-view encoders: stacked layers over [V, 1, in + 1] buffers whose last entry is 1
+        self._enc_w: list[np.ndarray] = []
+        self._enc_in: list[np.ndarray] = []          # input buffer of each layer
+        self._enc_out: list[np.ndarray] = []         # where each layer's matmul writes
+        n_enc = len(encoder)
+        for i, (w, b) in enumerate(encoder):
+            w, b = np.asarray(w, _F32), np.asarray(b, _F32)
+            if w.shape[0] != V or (i == 0 and w.shape[1] != d_max):
+                raise ValueError(f"encoder layer {i}: weight shape {w.shape} does not fit V={V}, d_max={d_max}")
+            wa = _augment(w, b)
+            if i == n_enc - 1:
+                if wa.shape[-1] != 2 * D:
+                    raise ValueError(f"last encoder layer has {wa.shape[-1]} outputs, expected 2 * D = {2 * D}")
+                wa[..., D:] *= -1.0
+            self._enc_w.append(wa)
+            buf = np.ones((V, 1, wa.shape[1]), _F32)
+            self._enc_in.append(buf)
+            if i > 0:
+                self._enc_out.append(buf[..., :-1])
+        self._enc_out.append(self._experts[:V].reshape(V, 1, 2 * D))
+        self._x_norm = self._enc_in[0][:, 0, :d_max]        # [V, d_max] view, normalised observation
+
+        # ---- transition prior
+        self._prior_w: list[np.ndarray] = []
+        self._prior_in: list[np.ndarray] = []
+        self._prior_out: list[np.ndarray] = []
+        self._gru_w: np.ndarray | None = None
+        self._gru_g: np.ndarray | None = None
+        self._gru_tmp: np.ndarray | None = None
+        self._h: np.ndarray | None = None
+        self._action: np.ndarray | None = None
+        if transition == "none":
+            self._mean_buf = np.zeros(D, _F32)
+        else:
+            if not prior:
+                raise ValueError(f"transition={transition!r} needs the prior MLP layers")
+            if transition == "mlp":
+                # input buffer [s_{t-1} (D), a_{t-1} (A), 1]; the belief mean lives in its first D entries
+                head_in = np.ones(D + A + 1, _F32)
+                self._mean_buf = head_in[:D]
+                self._action = head_in[D:D + A]
+            else:
+                if gru is None:
+                    raise ValueError("transition='gru' needs the GRU cell weights")
+                w_ih, w_hh, b_ih, b_hh = (np.asarray(a, _F32) for a in gru)
+                H = w_hh.shape[1]
+                if w_ih.shape != (3 * H, D + A) or w_hh.shape != (3 * H, H):
+                    raise ValueError(f"GRU weights {w_ih.shape}, {w_hh.shape} do not fit D+A={D + A}, H={H}")
+                n_in = D + A
+                # u = [s_{t-1}, a_{t-1}, h, 1]; g = u @ M = [rz pre-activations / 2 | i_n | h_n]
+                M = np.zeros((n_in + H + 1, 4 * H), _F32)
+                M[:n_in, :2 * H] = 0.5 * w_ih[:2 * H].T
+                M[n_in:n_in + H, :2 * H] = 0.5 * w_hh[:2 * H].T
+                M[-1, :2 * H] = 0.5 * (b_ih[:2 * H] + b_hh[:2 * H])
+                M[:n_in, 2 * H:3 * H] = w_ih[2 * H:].T
+                M[-1, 2 * H:3 * H] = b_ih[2 * H:]
+                M[n_in:n_in + H, 3 * H:] = w_hh[2 * H:].T
+                M[-1, 3 * H:] = b_hh[2 * H:]
+                u = np.ones(n_in + H + 1, _F32)
+                u[n_in:n_in + H] = 0.0
+                self._gru_w = M
+                self._gru_u = u
+                self._gru_g = np.zeros(4 * H, _F32)
+                self._gru_tmp = np.zeros(H, _F32)
+                self._mean_buf = u[:D]
+                self._action = u[D:n_in]
+                self._h = u[n_in:n_in + H]
+                head_in = u[n_in:]                      # [h, 1]
+            n_pr = len(prior)
+            for i, (w, b) in enumerate(prior):
+                wa = _augment(np.asarray(w, _F32), np.asarray(b, _F32))
+                if i == n_pr - 1:
+                    if wa.shape[-1] != 2 * D:
+                        raise ValueError(f"last prior layer has {wa.shape[-1]} outputs, expected {2 * D}")
+                    wa[:, D:] *= -1.0
+                if wa.shape[0] != head_in.shape[0] and i == 0:
+                    raise ValueError(f"prior input size {wa.shape[0] - 1} does not fit {head_in.shape[0] - 1}")
+                self._prior_w.append(wa)
+                buf = head_in if i == 0 else np.ones(wa.shape[0], _F32)
+                self._prior_in.append(buf)
+                if i > 0:
+                    self._prior_out.append(buf[:-1])
+            self._prior_out.append(self._experts[V])
+
+        self._logvar_buf = np.zeros(D, _F32)
+        # precomputed views and per-layer programs (x, W, out, relu buffer or None) for the hot path
+        E = self._experts
+        self._e_mu, self._e_nlv, self._prior_row = E[:, :D], E[:, D:], E[V]
+        self._sum_mu, self._sum_prec = self._sums[:D], self._sums[D:]
+        self._view_mask = self._mask[:V]
+        self._enc_prog = [(self._enc_in[i], w, self._enc_out[i],
+                           self._enc_in[i + 1] if i + 1 < len(self._enc_w) else None)
+                          for i, w in enumerate(self._enc_w)]
+        self._prior_prog = [(self._prior_in[i], w, self._prior_out[i],
+                             self._prior_in[i + 1] if i + 1 < len(self._prior_w) else None)
+                            for i, w in enumerate(self._prior_w)]
+        if self._gru_g is not None:
+            g, H = self._gru_g, self._gru_g.shape[0] // 4
+            self._gru_views = (g[:2 * H], g[:H], g[H:2 * H], g[2 * H:3 * H], g[3 * H:])
+        # read-only views handed out by step() / the properties
+        self._mean_ro = self._mean_buf.view()
+        self._mean_ro.flags.writeable = False
+        self._logvar_ro = self._logvar_buf.view()
+        self._logvar_ro.flags.writeable = False
+        # pack() buffers
+        self._pack_vec = np.zeros((V, d_max), _F32)
+        self._pack_mask = np.zeros(V, bool)
+        self._pack_present = [False] * V
+        self._pack_slots = [(i, n, self._pack_vec[i, :d]) for i, (n, d) in enumerate(zip(self.view_names,
+                                                                                          self.view_sizes))]
+        self._started = False
+        self._lo, self._hi = _F32(-LOGVAR_MAX), _F32(-LOGVAR_MIN)  # bounds on -logvar
+        self._eps = _F32(EPS)
+        self._zero = np.zeros((), _F32)
+        self._half = np.full((), 0.5, _F32)
+        self.reset()
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_model(cls, model: MVSSM) -> NumpyBeliefFilter:
+        """Snapshot ``model``'s encoders r^v, prior r^0 and normalisation into a numpy filter (Eq. 11).
+
+        Raises NotImplementedError when the model has image views (use the torch ``MVSSM.step`` then).
+        """
+        if model.image_views:
+            names = ", ".join(repr(v.name) for v in model.image_views)
+            raise NotImplementedError(f"NumpyBeliefFilter supports vector views only; the model has image "
+                                      f"view(s) {names}: use the torch path MVSSM.step for them")
+        if not model.vector_views:
+            raise ValueError("the model has no vector views")
+        enc = model.view_encoder
+        encoder = [(_np(w), _np(b)) for w, b in zip(enc.weights, enc.biases)]
+        cfg = model.cfg
+        prior = None
+        gru = None
+        if cfg.transition in ("mlp", "gru"):
+            prior = _linear_layers(model.transition_prior, "transition_prior")
+        if cfg.transition == "gru":
+            cell = model.transition_rnn
+            H = cell.hidden_size
+            b_ih = _np(cell.bias_ih) if cell.bias_ih is not None else np.zeros(3 * H, _F32)
+            b_hh = _np(cell.bias_hh) if cell.bias_hh is not None else np.zeros(3 * H, _F32)
+            gru = (_np(cell.weight_ih), _np(cell.weight_hh), b_ih, b_hh)
+        return cls(view_names=[v.name for v in model.vector_views], view_sizes=list(model.vec_sizes),
+                   latent_dim=cfg.latent_dim, action_dim=model.action_dim, transition=cfg.transition,
+                   obs_mean=_np(model.obs_mean), obs_std=_np(model.obs_std), encoder=encoder, prior=prior,
+                   gru=gru)
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Start a new episode: the next :meth:`step` uses the N(0, I) prior; mean/logvar read 0 until then."""
+        self._started = False
+        self._mean_buf[:] = 0.0
+        self._logvar_buf[:] = 0.0
+        if self._h is not None:
+            self._h[:] = 0.0
+
+    @property
+    def started(self) -> bool:
+        """Whether a step has run since the last :meth:`reset`."""
+        return self._started
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Belief mean [D]: a READ-ONLY VIEW of the internal buffer, overwritten by the next step/reset."""
+        return self._mean_ro
+
+    @property
+    def logvar(self) -> np.ndarray:
+        """Belief log-variance [D]: a READ-ONLY VIEW of the internal buffer, overwritten by the next step."""
+        return self._logvar_ro
+
+    @property
+    def hidden(self) -> np.ndarray | None:
+        """The GRU hidden state [H] (a copy) for transition='gru', else None."""
+        return None if self._h is None else self._h.copy()
+
+    # ------------------------------------------------------------------ inputs
+    def pack(self, views: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """Raw per-view arrays -> (vec [V, d_max], mask [V] bool), like ``MVSSM.pack_views`` for one stream.
+
+        A view absent from ``views`` (or None) is zero-filled and masked out; keys that are not views of
+        the model are ignored (as in ``MVSSM.pack_views``). Both returned arrays are the filter's own
+        buffers, refilled in place by the next call: pass them straight to :meth:`step`.
+        """
+        present = self._pack_present
+        for i, name, row in self._pack_slots:
+            x = views.get(name)
+            if x is None:
+                row.fill(0.0)
+                present[i] = False
+            else:
+                x = np.asarray(x, dtype=_F32)
+                if x.size != row.shape[0]:
+                    raise ValueError(f"view {name!r}: expected {row.shape[0]} values, got shape {x.shape}")
+                row[:] = x.reshape(-1)
+                present[i] = True
+        vec, mask = self._pack_vec, self._pack_mask
+        mask[:] = present
+        return vec, mask
+
+    # ------------------------------------------------------------------ one tick
+    def step(self, prev_action: np.ndarray, vec: np.ndarray, mask: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """One filter tick (Eq. 11): fuse r^0(. | s_{t-1}, a_{t-1}) with the available views r^v.
+
+        prev_action: a_{t-1} [A] (ignored at the first step after :meth:`reset` and for transition='none').
+        vec: raw padded views [V, d_max] (e.g. from :meth:`pack`). mask: [V] bool/float in spec order,
+        1 = view present; None = all present.
+        Returns (mean [D], logvar [D]) as READ-ONLY VIEWS of internal buffers, overwritten by the next
+        step: ``.copy()`` them to keep a history.
+        """
+        mm, relu, zero = np.matmul, np.maximum, self._zero
+        # mask (the last entry, the prior's, stays 1)
+        if mask is None:
+            self._view_mask.fill(1.0)
+        else:
+            self._view_mask[:] = mask
+
+        # r^v: normalise (MVSSM.normalize), then the stacked per-view MLPs -> [mu_v | -logvar_v]
+        xn = self._x_norm
+        np.subtract(vec, self._obs_mean, out=xn)
+        np.divide(xn, self._obs_std, out=xn)
+        for x, w, out, act in self._enc_prog:
+            mm(x, w, out)
+            if act is not None:
+                relu(act, zero, out=act)
+
+        # r^0 -> [mu_0 | -logvar_0]; N(0, I) at an episode start and for transition='none'
+        if self._started and self._prior_prog:
+            self._action[:] = prev_action
+            if self._gru_w is not None:
+                self._gru_cell()
+            dot = np.dot
+            for x, w, out, act in self._prior_prog:
+                dot(x, w, out)
+                if act is not None:
+                    relu(act, zero, out=act)
+        else:
+            self._prior_row.fill(0.0)
+
+        # Eq. 11 over the prior and the available views
+        nlv, mu = self._e_nlv, self._e_mu
+        _clip(nlv, self._lo, self._hi, out=nlv)            # -clamp_logvar(logvar)
+        np.exp(nlv, out=nlv)                               # precisions 1 / sigma^2
+        np.multiply(mu, nlv, out=mu)                       # mu / sigma^2
+        np.dot(self._mask, self._experts, self._sums)      # masked sums [sum mu / sigma^2 | sum 1 / sigma^2]
+        prec = self._sum_prec
+        np.add(prec, self._eps, out=prec)
+        np.divide(self._sum_mu, prec, out=self._mean_buf)
+        lv = self._logvar_buf
+        np.log(prec, out=lv)
+        np.negative(lv, out=lv)
+        self._started = True
+        return self._mean_ro, self._logvar_ro
+
+    def _gru_cell(self) -> None:
+        """h <- GRUCell([s_{t-1}, a_{t-1}], h) in place (PyTorch gate order r, z, n)."""
+        g_rz, r, z, g_in, g_hn = self._gru_views
+        np.dot(self._gru_u, self._gru_w, self._gru_g)      # [(rz pre-activations) / 2 | i_n | h_n]
+        np.tanh(g_rz, out=g_rz)                            # sigmoid(x) = 0.5 + 0.5 tanh(x / 2)
+        np.multiply(g_rz, self._half, out=g_rz)
+        np.add(g_rz, self._half, out=g_rz)
+        np.multiply(g_hn, r, out=g_hn)                     # n = tanh(i_n + r * (W_hn h + b_hn))
+        np.add(g_hn, g_in, out=g_hn)
+        np.tanh(g_hn, out=g_hn)
+        h, tmp = self._h, self._gru_tmp
+        np.subtract(h, g_hn, out=tmp)                      # h' = (1 - z) n + z h = n + z (h - n)
+        np.multiply(tmp, z, out=tmp)
+        np.add(tmp, g_hn, out=h)

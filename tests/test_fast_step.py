@@ -1,0 +1,179 @@
+"""NumpyBeliefFilter (f2c_core/fast_step.py) against the torch reference MVSSM.step (Eq. 11)."""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+import torch
+
+from f2c_core.fast_step import NumpyBeliefFilter
+from f2c_core.mvssm import MVSSM, Belief, ModelConfig
+from f2c_core.views import ViewSpec
+
+ATOL = 1e-5
+STEPS = 30
+RESET_AT = 15
+ALL_MISSING = (4, RESET_AT + 2, 25)
+ACTION_DIM = 4
+
+
+def _view_sets() -> dict[str, list[ViewSpec]]:
+    bipedal = [ViewSpec("angles", "real", size=5), ViewSpec("angular_speeds", "real", size=5),
+               ViewSpec("hull_velocity", "real", size=2), ViewSpec("contacts", "binary", size=2),
+               ViewSpec("lidar", "real", size=10)]
+    g = np.random.default_rng(7)
+    many = [ViewSpec(f"v{i}", "binary" if i % 7 == 3 else "real", size=int(g.integers(1, 11)))
+            for i in range(50)]
+    return {"bipedal": bipedal, "single": [ViewSpec("only", "real", size=3)], "fifty": many}
+
+
+VIEW_SETS = _view_sets()
+
+
+def _model(views: list[ViewSpec], transition: str, seed: int) -> MVSSM:
+    """A model with random (default-init) weights, plus nonzero weights on the padded input rows of the
+    first encoder layer and log-variance biases pushed beyond [LOGVAR_MIN, LOGVAR_MAX], so that the padded
+    normalisation and the clamps are exercised too."""
+    torch.manual_seed(seed)
+    model = MVSSM(views, ACTION_DIM, ModelConfig(transition=transition)).eval()
+    D = model.cfg.latent_dim
+    with torch.no_grad():
+        w0 = model.view_encoder.weights[0]
+        for i, d in enumerate(model.vec_sizes):
+            w0[i, d:] = 0.1 * torch.randn_like(w0[i, d:])
+        lv_bias = model.view_encoder.biases[-1][..., D:]
+        lv_bias.add_(6.0 * torch.randn_like(lv_bias))
+        if transition != "none":
+            model.transition_prior[-1].bias[D:].add_(6.0 * torch.randn(D))
+        V, d_max = len(model.vector_views), model.d_max
+        mean = torch.randn(V, d_max)
+        std = 0.5 + torch.rand(V, d_max)
+        for i, v in enumerate(model.vector_views):
+            if v.kind == "binary":
+                mean[i], std[i] = 0.0, 1.0
+        model.set_normalization(mean, std)
+    return model
+
+
+def _episode(model: MVSSM, seed: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Raw padded views [T, 1, V, d_max], actions [T, 1, A], masks [T, 1, V] (some steps all-missing)."""
+    g = torch.Generator().manual_seed(seed)
+    V, d_max = len(model.vector_views), model.d_max
+    vec = torch.zeros(STEPS, 1, V, d_max)
+    for i, v in enumerate(model.vector_views):
+        x = 2.0 * torch.randn(STEPS, 1, v.size, generator=g)
+        vec[..., i, : v.size] = (x > 0).float() if v.kind == "binary" else x
+    actions = torch.randn(STEPS, 1, ACTION_DIM, generator=g)
+    masks = (torch.rand(STEPS, 1, V, generator=g) > 0.4).float()
+    masks[0] = 1.0
+    for t in ALL_MISSING:
+        masks[t] = 0.0
+    return vec, actions, masks
+
+
+@pytest.mark.parametrize("views", list(VIEW_SETS), ids=list(VIEW_SETS))
+@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+def test_matches_torch_step(views: str, transition: str) -> None:
+    model = _model(VIEW_SETS[views], transition, seed=zlib.crc32(f"{views}/{transition}".encode()) % 1000)
+    filt = NumpyBeliefFilter.from_model(model)
+    vec, actions, masks = _episode(model, seed=3)
+    belief: Belief | None = None
+    filt.reset()
+    with torch.inference_mode():
+        for t in range(STEPS):
+            if t == RESET_AT:
+                belief = None
+                filt.reset()
+            mask_np = masks[t, 0].numpy().astype(bool) if t % 2 else masks[t, 0].numpy()
+            mean, logvar = filt.step(actions[t, 0].numpy(), vec[t, 0].numpy(), mask_np)
+            belief = model.step(belief, actions[t], vec[t], mask=masks[t])
+            np.testing.assert_allclose(mean, belief.mean[0].numpy(), rtol=0, atol=ATOL, err_msg=f"mean, t={t}")
+            np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=0, atol=ATOL,
+                                       err_msg=f"logvar, t={t}")
+            np.testing.assert_array_equal(filt.mean, mean)
+            if transition == "gru" and belief.hidden is not None:
+                np.testing.assert_allclose(filt.hidden, belief.hidden[0].numpy(), rtol=0, atol=ATOL)
+
+
+def test_all_missing_first_step_is_prior() -> None:
+    """No view at an episode start: the belief is N(0, I) up to EPS (Eq. 11 with the prior alone)."""
+    model = _model(VIEW_SETS["bipedal"], "mlp", seed=1)
+    filt = NumpyBeliefFilter.from_model(model)
+    mean, logvar = filt.step(np.zeros(ACTION_DIM, np.float32), np.zeros((5, model.d_max), np.float32),
+                             np.zeros(5, bool))
+    np.testing.assert_allclose(mean, 0.0, atol=ATOL)
+    np.testing.assert_allclose(logvar, 0.0, atol=ATOL)
+
+
+def test_mask_none_means_all_present_and_outputs_are_read_only_views() -> None:
+    model = _model(VIEW_SETS["bipedal"], "gru", seed=2)
+    a, b = NumpyBeliefFilter.from_model(model), NumpyBeliefFilter.from_model(model)
+    vec, actions, _ = _episode(model, seed=5)
+    for t in range(3):
+        ma, la = a.step(actions[t, 0].numpy(), vec[t, 0].numpy())
+        mb, lb = b.step(actions[t, 0].numpy(), vec[t, 0].numpy(), np.ones(5, bool))
+        np.testing.assert_array_equal(ma, mb)
+        np.testing.assert_array_equal(la, lb)
+    assert not ma.flags.writeable and not la.flags.writeable
+    kept = ma.copy()
+    a.step(actions[3, 0].numpy(), vec[3, 0].numpy())
+    assert np.shares_memory(ma, a.mean) and not np.array_equal(ma, kept)
+
+
+def test_pack_masks_absent_views_and_matches_pack_views() -> None:
+    model = _model(VIEW_SETS["bipedal"], "mlp", seed=4)
+    filt = NumpyBeliefFilter.from_model(model)
+    obs = {"angles": np.arange(5.0), "hull_velocity": [1.5, -2.0], "contacts": np.array([1, 0]),
+           "lidar": None, "unknown": [1.0]}
+    vec, mask = filt.pack(obs)
+    np.testing.assert_array_equal(mask, [True, False, True, True, False])
+    assert mask.dtype == bool
+    ref, _ = model.pack_views(obs)
+    np.testing.assert_array_equal(vec, ref.numpy())
+    # a second call refills the same buffers: a view present before and absent now is zeroed
+    vec2, mask2 = filt.pack({"lidar": np.ones(10)})
+    assert vec2 is vec and mask2 is mask
+    np.testing.assert_array_equal(mask, [False, False, False, False, True])
+    np.testing.assert_array_equal(vec[:4], 0.0)
+    np.testing.assert_array_equal(vec[4], 1.0)
+    with pytest.raises(ValueError, match="angles"):
+        filt.pack({"angles": np.zeros(4)})
+
+
+def test_pack_then_step_matches_torch() -> None:
+    model = _model(VIEW_SETS["bipedal"], "mlp", seed=6)
+    filt = NumpyBeliefFilter.from_model(model)
+    obs = {"angles": np.linspace(-1, 1, 5), "lidar": np.linspace(0, 1, 10), "contacts": [0, 1]}
+    vec, mask = filt.pack(obs)
+    mean, logvar = filt.step(np.zeros(ACTION_DIM, np.float32), vec, mask)
+    tvec, _ = model.pack_views(obs, (1,))
+    with torch.inference_mode():
+        ref = model.step(None, torch.zeros(1, ACTION_DIM), tvec, mask=torch.as_tensor(mask[None]).float())
+    np.testing.assert_allclose(mean, ref.mean[0].numpy(), rtol=0, atol=ATOL)
+    np.testing.assert_allclose(logvar, ref.logvar[0].numpy(), rtol=0, atol=ATOL)
+
+
+def test_image_views_not_supported() -> None:
+    views = [ViewSpec("angles", "real", size=5), ViewSpec("cam0", "image", shape=(3, 16, 16))]
+    model = MVSSM(views, ACTION_DIM, ModelConfig(image_channels=4))
+    with pytest.raises(NotImplementedError, match="cam0"):
+        NumpyBeliefFilter.from_model(model)
+
+
+@pytest.mark.parametrize("transition", ["mlp", "gru"])
+def test_non_default_depths(transition: str) -> None:
+    """One encoder hidden layer, one prior hidden layer, other widths: the layer programs follow the model."""
+    torch.manual_seed(11)
+    cfg = ModelConfig(latent_dim=6, hidden_dim=16, encoder_layers=1, transition=transition, transition_layers=1,
+                      gru_dim=8)
+    model = MVSSM(VIEW_SETS["bipedal"], ACTION_DIM, cfg).eval()
+    filt = NumpyBeliefFilter.from_model(model)
+    vec, actions, masks = _episode(model, seed=9)
+    belief = None
+    with torch.inference_mode():
+        for t in range(10):
+            mean, logvar = filt.step(actions[t, 0].numpy(), vec[t, 0].numpy(), masks[t, 0].numpy())
+            belief = model.step(belief, actions[t], vec[t], mask=masks[t])
+            np.testing.assert_allclose(mean, belief.mean[0].numpy(), rtol=0, atol=ATOL)
+            np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=0, atol=ATOL)
