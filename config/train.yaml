@@ -16,6 +16,8 @@ defaults:
   log_every: 10          # optimiser steps between TensorBoard scalars
   threads: 1             # torch intra-op threads
   cmc_temperature: 0.1
+  precision: fp32        # fp32 | bf16 (bfloat16 view MLPs/decoders/critic, fp32 belief math) | auto (bf16 on AMX)
+  compile: false         # torch.compile the loss: ~30 s once, then faster steps (use for long runs)
   model:
     latent_dim: 24
     hidden_dim: 64
@@ -35,6 +37,7 @@ mvtcae: {method: mvtcae, model: {transition: none}}
 cmc: {method: cmc}
 cmc_dropout: {method: cmc, view_dropout: 0.4}
 gru: {model: {transition: gru}}
+fast: {precision: auto, compile: true}   # long pretraining runs on this machine
 
 # tiny budgets for tests and smoke runs
 smoke: {epochs: 2, max_steps: 30, batch_size: 32, eval_every: 15, log_every: 5}

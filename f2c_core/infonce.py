@@ -20,7 +20,7 @@ class _InfoNCE(torch.autograd.Function):
     @staticmethod
     def forward(ctx, h: Tensor, f: Tensor) -> Tensor:  # type: ignore[override]
         K = h.shape[-2]
-        logits = torch.bmm(h, f.transpose(-1, -2))
+        logits = torch.bmm(h, f.transpose(-1, -2)).float()         # bf16 inputs: fp32 softmax
         diag = logits.diagonal(dim1=-2, dim2=-1).clone()                 # [T, K]
         m = logits.amax(-1, keepdim=True)
         p = logits.sub_(m).exp_()                                        # unnormalised softmax, in place
@@ -37,6 +37,7 @@ class _InfoNCE(torch.autograd.Function):
         scale = (grad / K).view(-1, 1, 1)                                # [T, 1, 1]
         g = p.mul_(-scale / s)                                           # dI/dL = (delta - P) * grad / K
         g.diagonal(dim1=-2, dim2=-1).add_(scale.view(-1, 1))
+        g = g.to(h.dtype)
         return torch.bmm(g, f), torch.bmm(g.transpose(-1, -2), h)
 
 

@@ -31,6 +31,15 @@ from .infonce import info_nce
 from .nets import ImageDecoder, ImageEncoder, ViewMLP, mlp
 from .views import ViewSpec
 
+
+def bf16_is_fast() -> bool:
+    """True on CPUs whose bfloat16 matmuls beat float32 by far (AMX tiles)."""
+    try:
+        return bool(torch.cpu._is_amx_tile_supported())
+    except AttributeError:
+        return False
+
+
 _CASTS = {"int": int, "float": float, "str": str}
 
 
@@ -152,6 +161,17 @@ class MVSSM(nn.Module):
             raise ValueError(f"transition must be 'mlp', 'gru' or 'none', got {cfg.transition!r}")
         self.critic_f = mlp([D + A, h, cfg.critic_dim])
         self.critic_h = mlp([D, h, cfg.critic_dim])
+        self.compute_dtype: torch.dtype | None = None
+
+    def set_precision(self, precision: str) -> None:
+        """'fp32', or 'bf16': the view encoders, decoders and critic run their matmuls and activations in
+        bfloat16 (fast on CPUs with AMX/AVX512-BF16); the belief math (Eq. 11, KLs, likelihoods, the
+        InfoNCE softmax) and the master weights stay float32. 'auto' picks bf16 where the CPU has AMX."""
+        if precision == "auto":
+            precision = "bf16" if bf16_is_fast() else "fp32"
+        if precision not in ("fp32", "bf16"):
+            raise ValueError(f"precision must be fp32, bf16 or auto, got {precision!r}")
+        self.compute_dtype = torch.bfloat16 if precision == "bf16" else None
 
     # ------------------------------------------------------------------ observations
     @property
@@ -204,7 +224,7 @@ class MVSSM(nn.Module):
         outs = []
         if self.vector_views:
             x = self.normalize(vec).reshape(-1, len(self.vector_views), self.d_max).transpose(0, 1)
-            outs.append(self.view_encoder(x))
+            outs.append(self.view_encoder(x, self.compute_dtype).float())
         for enc, img in zip(self.image_encoders, images):
             x = self.image_to_float(img).reshape(-1, *img.shape[len(lead):])
             outs.append(enc(x).unsqueeze(0))
@@ -288,7 +308,7 @@ class MVSSM(nn.Module):
     def decode(self, s: Tensor) -> tuple[Tensor | None, list[Tensor]]:
         """Decoders q^v(o^v | s): s [N, D] -> (vector outputs [V_vec, N, d_max] in normalised space
         (Gaussian means; Bernoulli logits for binary views), image means [N, C, H, W] each)."""
-        vec = self.view_decoder.forward_shared_input(s) if self.vector_views else None
+        vec = self.view_decoder.forward_shared_input(s, self.compute_dtype).float() if self.vector_views else None
         return vec, [dec(s) for dec in self.image_decoders]
 
     def log_likelihood(self, s: Tensor, vec: Tensor, images: Sequence[Tensor] = ()) -> Tensor:
@@ -331,6 +351,7 @@ class MVSSM(nn.Module):
 
         Logits L[t, i, j] = h(s_t^i)^T f(s_{t-1}^j, a_{t-1}^j); the positive pair is j = i.
         """
-        f = self.critic_f(torch.cat([s_prev, a_prev], -1))      # [T, K, E]
-        h = self.critic_h(s)                                      # [T, K, E]
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.compute_dtype == torch.bfloat16):
+            f = self.critic_f(torch.cat([s_prev, a_prev], -1))  # [T, K, E]
+            h = self.critic_h(s)                                  # [T, K, E]
         return info_nce(h, f)

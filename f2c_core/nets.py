@@ -38,29 +38,26 @@ class ViewMLP(nn.Module):
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(b))
 
-    def forward(self, x: Tensor) -> Tensor:
+    def forward(self, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:
+        """x [V, N, d_in] -> [V, N, d_out]; ``dtype`` (e.g. bfloat16) runs the layers in that precision
+        with the float32 master weights cast on the fly; the output stays in ``dtype``."""
         last = len(self.weights) - 1
+        if dtype is not None:
+            x = x.to(dtype)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if dtype is not None:
+                w, b = w.to(dtype), b.to(dtype)
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = torch.relu_(x)
         return x
 
-    def forward_shared_input(self, z: Tensor) -> Tensor:
-        """Same as ``forward(z.expand(V, N, d))`` for an input shared by all views (the decoders).
+    def forward_shared_input(self, z: Tensor, dtype: torch.dtype | None = None) -> Tensor:
+        """Same as ``forward`` for an input shared by all views (the decoders): z [N, d] -> [V, N, d_out].
 
-        The first layer is one [N, d] x [d, V*h] matmul instead of V copies of the input.
+        The shared input enters every view's first layer as a stride-0 expand, never copied V times.
         """
-        w0, b0 = self.weights[0], self.biases[0]
-        V, d, h = w0.shape
-        x = (z @ w0.permute(1, 0, 2).reshape(d, V * h)).view(-1, V, h).transpose(0, 1) + b0
-        x = torch.relu_(x) if len(self.weights) > 1 else x
-        last = len(self.weights) - 1
-        for i in range(1, len(self.weights)):
-            x = torch.baddbmm(self.biases[i], x, self.weights[i])
-            if i < last:
-                x = torch.relu_(x)
-        return x
+        return self.forward(z.expand(self.n_views, *z.shape), dtype)
 
 
 def mlp(sizes: Sequence[int]) -> nn.Sequential:

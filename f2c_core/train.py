@@ -65,6 +65,10 @@ class TrainConfig:
     """torch intra-op threads."""
     cmc_temperature: float = 0.1
     """Softmax temperature of CMC's InfoNCE."""
+    precision: str = "fp32"
+    """fp32, or bf16 (view MLPs, decoders and critic in bfloat16; belief math fp32), or auto (bf16 on AMX CPUs)."""
+    compile: bool = False
+    """torch.compile the training loss (about 30 s once per run; faster iterations on long runs)."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """Architecture (f2c_core.mvssm.ModelConfig)."""
 
@@ -173,6 +177,11 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     torch.set_num_threads(cfg.threads)
     model, train_ds, val_ds = prepare(cfg, traj)
     objective = make_objective(cfg, model)
+    if hasattr(model, "set_precision"):
+        model.set_precision(cfg.precision)
+    loss_fn = lambda batch: compute_terms(model, objective, batch)  # noqa: E731
+    if cfg.compile:
+        loss_fn = torch.compile(loss_fn)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, fused=True)
     rng = np.random.default_rng(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -211,7 +220,7 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     while step < total:
         for batch in train_ds.iterate(B, rng, drop_last=True):
             batch = apply_view_dropout(batch, cfg.view_dropout, gen)
-            terms = compute_terms(model, objective, batch)
+            terms = loss_fn(batch)
             opt.zero_grad(set_to_none=True)
             terms["loss"].backward()
             if cfg.grad_clip:
