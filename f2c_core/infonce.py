@@ -20,7 +20,9 @@ class _InfoNCE(torch.autograd.Function):
     @staticmethod
     def forward(ctx, h: Tensor, f: Tensor) -> Tensor:  # type: ignore[override]
         K = h.shape[-2]
-        logits = torch.bmm(h, f.transpose(-1, -2)).float()         # bf16 inputs: fp32 softmax
+        logits = torch.bmm(h, f.transpose(-1, -2))
+        if logits.element_size() < 4:
+            logits = logits.float()                                      # bf16 inputs: fp32 softmax
         diag = logits.diagonal(dim1=-2, dim2=-1).clone()                 # [T, K]
         m = logits.amax(-1, keepdim=True)
         p = logits.sub_(m).exp_()                                        # unnormalised softmax, in place
