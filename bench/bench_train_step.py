@@ -65,8 +65,9 @@ def time_method(method: str, views: list[ViewSpec], repeats: int, mode: str = "e
         obj = MVSSMObjective(Coefficients.for_method(method, len(views)))
         loss_fn = lambda b: obj(model, b)["loss"]  # noqa: E731
         if mode == "compiled-bf16":
+            torch._dynamo.reset()  # a fresh compile per configuration (no recompile-limit fallback to eager)
             model.set_precision("bf16")
-            loss_fn = torch.compile(loss_fn)
+            loss_fn = torch.compile(loss_fn, dynamic=False)
     opt = torch.optim.Adam(model.parameters(), 3e-4, fused=True)
     batch = make_batch(model, H, B, A)
     times = []
@@ -89,7 +90,8 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=15)
     p.add_argument("--methods", nargs="*", default=["f2c", "mvtcae", "cmc"])
     p.add_argument("--modes", nargs="*", default=["eager-fp32", "compiled-bf16"],
-                   help="eager-fp32 and/or compiled-bf16 (CMC, the baseline, is timed in eager-fp32 only)")
+                   help="eager-fp32 and/or compiled-bf16")
+    p.add_argument("--compiled-methods", nargs="*", default=["f2c"], help="methods also timed compiled-bf16")
     p.add_argument("--cmc-limit", type=float, default=1500.0, help="stop timing CMC past this many ms")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "out"))
@@ -99,7 +101,8 @@ def main() -> None:
     reference = {1: 45.7, 2: 55.9, 3: 70.9, 4: 81.6, 5: 95.0, 8: 129.1, 12: 196.0, 24: 327.2}
     results: dict[str, dict[str, dict[int, float]]] = {}
     for setting, Vs in settings.items():
-        keys = [f"{m}@{mode}" for m in args.methods for mode in args.modes if m != "cmc" or mode == "eager-fp32"]
+        keys = [f"{m}@{mode}" for m in args.methods for mode in args.modes
+                if mode == "eager-fp32" or m in args.compiled_methods]
         results[setting] = {k: {} for k in keys}
         for V in Vs:
             views = split_views(V) if setting == "split" else dup_views(V)

@@ -166,3 +166,33 @@ def test_tiny_training_run_lowers_validation_loss(tmp_path):
     assert res["best_val_loss"] < vals[0] - 0.5, vals
     assert (tmp_path / "best.pt").exists() and (tmp_path / "metrics.json").exists()
     assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "tb").iterdir())
+
+
+def test_bf16_precision_stays_close_to_fp32_and_compiled_loss_matches(bipedal_views):
+    torch.manual_seed(0)
+    model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16, critic_dim=8))
+    batch = random_batch(model, H=4, B=16)
+    obj = MVSSMObjective(Coefficients.f2c(5))
+    ref = obj(model, batch, sample=False)
+    model.set_precision("bf16")
+    low = obj(model, batch, sample=False)
+    for k in ("loss", "recon", "kl_prior", "cvib", "nce"):
+        assert abs(low[k].item() - ref[k].item()) < 0.02 * abs(ref[k].item()) + 0.02, k
+    model.set_precision("fp32")
+    compiled = torch.compile(lambda b: obj(model, b, sample=False)["loss"])
+    torch.testing.assert_close(compiled(batch), ref["loss"], atol=1e-4, rtol=1e-4)
+    with pytest.raises(ValueError, match="precision"):
+        model.set_precision("fp8")
+
+
+def test_training_run_is_deterministic_per_seed(tmp_path):
+    from f2c_core.synthetic import make_synthetic
+
+    traj = make_synthetic(10, (20, 30), seed=0)
+    runs = []
+    for i, seed in enumerate((5, 5, 6)):
+        cfg = load_config(presets=["smoke"], overrides=[f"seed={seed}", "view_dropout=0.3"])
+        runs.append(train(cfg, traj, tmp_path / str(i), progress=False, tensorboard=False)["history"])
+    assert runs[0]["train_loss"] == runs[1]["train_loss"]
+    assert runs[0]["val"] == runs[1]["val"]
+    assert runs[0]["train_loss"] != runs[2]["train_loss"]
