@@ -1,0 +1,429 @@
+"""``f2c-play``: replay a rosbag2 bag with its original timing (raw CDR, no deserialisation).
+
+:class:`PlaybackSchedule` is the plain logic: which message (or ``/clock`` tick) is due at which
+wall-clock offset, given ``--rate``, ``--start-offset``, ``--exclude`` and ``--loop``. It needs no
+rclpy and is what the tests drive. :class:`Player` is the rclpy node: it reads the bag with
+``rosbags``' ``AnyReader``, creates one publisher per topic for its recorded message type and
+publishes the recorded bytes as they are (rclpy's ``Publisher.publish`` accepts ``bytes`` and sends
+them as an already serialised message).
+
+Timing follows log_time (receive time at recording), like ``ros2 bag play``: a message recorded
+``dt`` after the playback start time is published ``dt / rate`` after playback began. With
+``--loop`` pass ``k`` is shifted by ``k`` bag durations. ``--clock HZ`` publishes
+``rosgraph_msgs/Clock`` with the bag time that corresponds to the wall clock, at ``HZ`` ticks per
+wall second, so nodes started with ``use_sim_time`` follow the bag.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rosbags.highlevel import AnyReader
+
+from f2c_ros.ros_env import ensure_ros_env, get_message_class
+
+__all__ = ["BagMessage", "PlaybackEvent", "PlaybackSchedule", "Player", "main"]
+
+DEFAULT_CLOCK_HZ = 40.0
+"""``--clock`` without a value: ticks per wall second (rosbag2's default)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Plain logic (no rclpy)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BagMessage:
+    """One recorded message."""
+
+    topic: str
+    log_time_ns: int
+    data: bytes
+
+
+@dataclass(frozen=True)
+class PlaybackEvent:
+    """Something to do at ``wall_offset_ns`` after playback started.
+
+    Attributes:
+        wall_offset_ns: When, in wall-clock ns since playback start.
+        bag_time_ns: The bag time it stands for (the message's log_time, or the clock value).
+        topic: Topic to publish on; ``None`` for a ``/clock`` tick.
+        data: Raw CDR bytes; ``None`` for a clock tick.
+        loop_index: Pass over the bag (0 unless looping).
+    """
+
+    wall_offset_ns: int
+    bag_time_ns: int
+    topic: str | None
+    data: bytes | None
+    loop_index: int = 0
+
+    @property
+    def is_clock(self) -> bool:
+        """True for a ``/clock`` tick."""
+        return self.topic is None
+
+
+class PlaybackSchedule:
+    """Map bag time to wall time and produce the ordered playback events.
+
+    Args:
+        start_ns: First log_time in the bag.
+        end_ns: Last log_time in the bag (inclusive).
+        rate: Playback speed factor (2.0 = twice as fast).
+        start_offset_ns: Skip this much bag time from the start.
+        exclude: Topics never published.
+        loop: Start over after the last message (forever, or ``max_loops`` passes).
+        clock_hz: ``/clock`` ticks per wall second; 0 disables them.
+        max_loops: With ``loop``, stop after this many passes (``None`` = forever).
+
+    Raises:
+        ValueError: Non-positive rate, negative offset or clock rate, or an offset past the end.
+    """
+
+    def __init__(
+        self,
+        start_ns: int,
+        end_ns: int,
+        *,
+        rate: float = 1.0,
+        start_offset_ns: int = 0,
+        exclude: Iterable[str] = (),
+        loop: bool = False,
+        clock_hz: float = 0.0,
+        max_loops: int | None = None,
+    ) -> None:
+        if not rate > 0:
+            raise ValueError(f"rate must be > 0, got {rate}")
+        if start_offset_ns < 0:
+            raise ValueError(f"start offset must be >= 0, got {start_offset_ns} ns")
+        if clock_hz < 0:
+            raise ValueError(f"clock rate must be >= 0, got {clock_hz}")
+        if end_ns < start_ns:
+            raise ValueError(f"bag end {end_ns} is before its start {start_ns}")
+        self.start_ns = start_ns
+        self.end_ns = end_ns
+        self.rate = float(rate)
+        self.play_start_ns = start_ns + start_offset_ns
+        if self.play_start_ns > end_ns:
+            raise ValueError(
+                f"start offset {start_offset_ns / 1e9:.3f} s is past the end of the bag "
+                f"(duration {(end_ns - start_ns) / 1e9:.3f} s)"
+            )
+        self.exclude = frozenset(exclude)
+        self.loop = loop
+        self.clock_hz = float(clock_hz)
+        self.max_loops = max_loops
+        # One pass lasts from the play start to one nanosecond past the last message, so the
+        # first message of pass k+1 comes right after the last one of pass k, never together.
+        self.pass_ns = self.end_ns - self.play_start_ns + 1
+
+    def wall_offset_ns(self, bag_time_ns: int, loop_index: int = 0) -> int:
+        """Wall-clock offset (ns since playback start) at which ``bag_time_ns`` of pass ``loop_index`` is due."""
+        return round((bag_time_ns - self.play_start_ns + loop_index * self.pass_ns) / self.rate)
+
+    def bag_time_at(self, wall_offset_ns: int) -> int:
+        """Bag time that corresponds to ``wall_offset_ns`` after playback start (for /clock)."""
+        elapsed = round(wall_offset_ns * self.rate)
+        if self.loop:
+            return self.play_start_ns + elapsed % self.pass_ns
+        return min(self.play_start_ns + elapsed, self.end_ns)
+
+    def messages(self, read: Callable[[], Iterable[BagMessage]]) -> Iterator[PlaybackEvent]:
+        """Message events only, in due order (``read()`` is called once per pass)."""
+        loop_index = 0
+        while True:
+            published = 0
+            for msg in read():
+                if msg.topic in self.exclude or msg.log_time_ns < self.play_start_ns:
+                    continue
+                published += 1
+                yield PlaybackEvent(
+                    self.wall_offset_ns(msg.log_time_ns, loop_index), msg.log_time_ns, msg.topic, msg.data,
+                    loop_index,
+                )
+            loop_index += 1
+            if not self.loop or published == 0:
+                return
+            if self.max_loops is not None and loop_index >= self.max_loops:
+                return
+
+    def events(self, read: Callable[[], Iterable[BagMessage]]) -> Iterator[PlaybackEvent]:
+        """Messages and ``/clock`` ticks merged in due order (a tick due with a message comes first).
+
+        Without ``loop``, clock ticks stop with the last message.
+        """
+        if self.clock_hz <= 0:
+            yield from self.messages(read)
+            return
+        tick_ns = 1e9 / self.clock_hz
+        tick = 0
+        for event in self.messages(read):
+            while round(tick * tick_ns) <= event.wall_offset_ns:
+                wall = round(tick * tick_ns)
+                yield PlaybackEvent(wall, self.bag_time_at(wall), None, None,
+                                    int(wall * self.rate // self.pass_ns) if self.loop else 0)
+                tick += 1
+            yield event
+
+
+def read_bag(reader: AnyReader, exclude: Iterable[str] = ()) -> Callable[[], Iterator[BagMessage]]:
+    """A ``read`` callable for :class:`PlaybackSchedule` over an open ``AnyReader``.
+
+    Excluded topics are filtered out before their messages are even read from the file.
+    """
+    skip = set(exclude)
+    connections = [c for c in reader.connections if c.topic not in skip]
+
+    def read() -> Iterator[BagMessage]:
+        if not connections:
+            return
+        for conn, timestamp, data in reader.messages(connections=connections):
+            yield BagMessage(conn.topic, timestamp, bytes(data))
+
+    return read
+
+
+# --------------------------------------------------------------------------------------------
+# rclpy wiring
+# --------------------------------------------------------------------------------------------
+class Player:
+    """Replays a bag onto the ROS graph; the rclpy node is created by :meth:`open`.
+
+    Args:
+        bag: rosbag2 directory (metadata.yaml + .mcap / .db3).
+        rate, start_offset_s, exclude, loop, clock_hz: see :class:`PlaybackSchedule`.
+        qos_depth: Keep-last depth of the publishers (reliable; transient-local when every recorded
+            publisher of the topic was).
+        context: rclpy context (the default one when ``None``).
+    """
+
+    def __init__(
+        self,
+        bag: str | Path,
+        *,
+        rate: float = 1.0,
+        start_offset_s: float = 0.0,
+        exclude: Iterable[str] = (),
+        loop: bool = False,
+        clock_hz: float = 0.0,
+        qos_depth: int = 1000,
+        max_loops: int | None = None,
+        context: Any = None,
+        node_name: str = "f2c_player",
+    ) -> None:
+        self.bag = Path(bag)
+        if not (self.bag / "metadata.yaml").is_file():
+            raise FileNotFoundError(f"not a rosbag2 directory (no metadata.yaml): {self.bag}")
+        self.exclude = set(exclude)
+        self.qos_depth = qos_depth
+        self.context = context
+        self.node_name = node_name
+        self.reader = AnyReader([self.bag])
+        self.reader.open()
+        known = {c.topic for c in self.reader.connections}
+        self.unknown_excludes = sorted(self.exclude - known)
+        self.schedule = PlaybackSchedule(
+            self.reader.start_time,
+            max(self.reader.start_time, self.reader.end_time - 1),
+            rate=rate,
+            start_offset_ns=round(start_offset_s * 1e9),
+            exclude=self.exclude,
+            loop=loop,
+            clock_hz=clock_hz,
+            max_loops=max_loops,
+        )
+        self.node: Any = None
+        self.publishers: dict[str, Any] = {}
+        self.clock_publisher: Any = None
+        self.counts: dict[str, int] = {}
+        self.clock_ticks = 0
+
+    def open(self) -> Any:
+        """Create the node and its publishers; returns the node."""
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rosbags.interfaces import QosDurability
+
+        self.node = Node(self.node_name, context=self.context, start_parameter_services=False)
+        for conn in self.reader.connections:
+            if conn.topic in self.exclude or conn.topic in self.publishers:
+                continue
+            offered = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
+            latched = bool(offered) and all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self.qos_depth,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
+            self.publishers[conn.topic] = self.node.create_publisher(
+                get_message_class(conn.msgtype), conn.topic, qos
+            )
+            self.counts[conn.topic] = 0
+        if self.schedule.clock_hz > 0:
+            from rosgraph_msgs.msg import Clock
+
+            self.clock_publisher = self.node.create_publisher(Clock, "/clock", 10)
+        return self.node
+
+    def wait_for_subscribers(self, timeout_s: float, stop: Callable[[], bool] = lambda: False) -> bool:
+        """Wait until every publisher has at least one subscriber (or ``timeout_s`` passed)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not stop():
+            if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+                return True
+            time.sleep(0.02)
+        return all(p.get_subscription_count() > 0 for p in self.publishers.values())
+
+    def play(self, stop: Callable[[], bool] = lambda: False) -> dict[str, int]:
+        """Publish the schedule in real time (scaled by ``rate``); returns messages per topic."""
+        from builtin_interfaces.msg import Time
+        from rosgraph_msgs.msg import Clock
+
+        if self.node is None:
+            self.open()
+        t0 = time.monotonic_ns()
+        for event in self.schedule.events(read_bag(self.reader, self.exclude)):
+            if not _sleep_until(t0 + event.wall_offset_ns, stop):
+                break
+            if event.topic is None:
+                sec, nsec = divmod(event.bag_time_ns, 1_000_000_000)
+                self.clock_publisher.publish(Clock(clock=Time(sec=sec, nanosec=nsec)))
+                self.clock_ticks += 1
+            else:
+                assert event.data is not None
+                self.publishers[event.topic].publish(event.data)
+                self.counts[event.topic] += 1
+        return dict(self.counts)
+
+    def finish(self, timeout_s: float = 2.0) -> None:
+        """Wait (at most ``timeout_s`` in all) until subscribers acknowledged everything, clean up."""
+        from rclpy.duration import Duration
+
+        if self.node is not None:
+            deadline = time.monotonic() + timeout_s
+            for pub in self.publishers.values():
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+            self.node.destroy_node()
+            self.node = None
+        self.reader.close()
+
+    def summary(self) -> str:
+        """Human-readable per-topic counts."""
+        lines = [f"played {sum(self.counts.values())} messages from {self.bag}"]
+        lines += [f"  {topic}: {n}" for topic, n in sorted(self.counts.items())]
+        lines += [f"  excluded: {topic}" for topic in sorted(self.exclude)]
+        if self.clock_publisher is not None:
+            lines.append(f"  /clock ticks: {self.clock_ticks}")
+        return "\n".join(lines)
+
+
+def _sleep_until(deadline_ns: int, stop: Callable[[], bool]) -> bool:
+    """Sleep until ``time.monotonic_ns() >= deadline_ns``; False if ``stop()`` became true."""
+    while True:
+        if stop():
+            return False
+        remaining = deadline_ns - time.monotonic_ns()
+        if remaining <= 0:
+            return True
+        time.sleep(min(remaining / 1e9, 0.05))
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The ``f2c-play`` argument parser."""
+    parser = argparse.ArgumentParser(
+        prog="f2c-play",
+        description=(
+            "Replay a rosbag2 bag (MCAP or sqlite3) with its recorded timing (log_time). Messages "
+            "are published as the raw bytes that were recorded, on publishers of the recorded types."
+        ),
+        epilog=(
+            "examples:\n"
+            "  f2c-play bags/run1\n"
+            "  f2c-play bags/run1 --rate 2 --clock 100       # twice as fast, /clock at 100 Hz\n"
+            "  f2c-play bags/run1 --exclude /lidar --loop   # drop a view, forever"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("bag", type=Path, help="rosbag2 directory (with metadata.yaml)")
+    parser.add_argument("-r", "--rate", type=float, default=1.0,
+                        help="speed factor: 2 plays twice as fast, 0.5 half as fast (default 1)")
+    parser.add_argument("--clock", type=float, nargs="?", const=DEFAULT_CLOCK_HZ, default=0.0, metavar="HZ",
+                        help="publish /clock (rosgraph_msgs/Clock) from bag time at HZ ticks per wall "
+                             f"second (default {DEFAULT_CLOCK_HZ:g} when given without a value)")
+    parser.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC",
+                        help="topics not to replay (e.g. drop one view)")
+    parser.add_argument("-l", "--loop", action="store_true", help="start over at the end, until stopped")
+    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                        help="skip the first S seconds of the bag")
+    parser.add_argument("--qos-depth", type=int, default=1000, metavar="N",
+                        help="keep-last depth of the (reliable) publishers (default 1000)")
+    parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                        help="before playing, wait up to S seconds until every topic has a subscriber")
+    return parser
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """Parse and check ``f2c-play`` arguments."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.rate > 0:
+        parser.error("--rate must be > 0")
+    if args.clock < 0 or args.start_offset < 0 or args.wait_for_subscribers < 0:
+        parser.error("--clock, --start-offset and --wait-for-subscribers must be >= 0")
+    if args.qos_depth < 1:
+        parser.error("--qos-depth must be >= 1")
+    if not (args.bag / "metadata.yaml").is_file():
+        parser.error(f"{str(args.bag)!r} is not a rosbag2 directory (no metadata.yaml in it)")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``f2c-play``; returns the exit status."""
+    args = parse_args(argv)
+    ensure_ros_env()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stopped: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda s, _f: stopped.append(s))
+    try:
+        player = Player(args.bag, rate=args.rate, start_offset_s=args.start_offset, exclude=args.exclude,
+                        loop=args.loop, clock_hz=args.clock, qos_depth=args.qos_depth)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"f2c-play: error: {err}", file=sys.stderr)
+        return 2
+    for topic in player.unknown_excludes:
+        print(f"f2c-play: warning: --exclude {topic}: no such topic in the bag", file=sys.stderr)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        player.open()
+        if args.wait_for_subscribers > 0:
+            player.wait_for_subscribers(args.wait_for_subscribers, lambda: bool(stopped))
+        print(f"f2c-play: playing {args.bag} at rate {args.rate:g}", flush=True)
+        player.play(lambda: bool(stopped))
+        player.finish()
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
+    print(player.summary(), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
