@@ -25,6 +25,8 @@ setup(
     entry_points={
         "console_scripts": [
             "f2c = f2c_core.cli:main",
+            "f2c-record = f2c_ros.recorder:main",
+            "f2c-play = f2c_ros.player:main",
         ],
     },
 )
