@@ -1,0 +1,1 @@
+"""Experiment pipelines that reproduce the paper's evaluations (one sub-package per environment)."""

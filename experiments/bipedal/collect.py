@@ -1,0 +1,569 @@
+"""Stage 1 of the BipedalWalker pipeline (paper appendix D.1, step 1): train a PPO expert on the full
+24-float state, then record complete-view trajectories from several of its checkpoints.
+
+    python -m experiments.bipedal.collect --run-dir runs/bipedal --timesteps 3000000 --n-envs 4
+
+Run directory layout (every stage resumes: rerunning the same command finishes what is missing):
+
+    RUN/ppo/ppo_<steps>_steps.zip                    SB3 PPO checkpoints (saved after a PPO update)
+    RUN/ppo/ppo_<steps>_steps_vecnormalize.pkl       their VecNormalize statistics
+    RUN/ppo/run.json                                 hyperparameters the run was started with
+    RUN/tb/ppo_0/                                    TensorBoard logs (rollout/ep_rew_mean, train/...)
+    RUN/data/parts/ppo_<steps>_steps.npz (+ .json)   episodes recorded from one checkpoint
+    RUN/data/trajectories.npz                        all of them, an f2c_core.dataset.Trajectories
+    RUN/data/manifest.json                           which checkpoints/episodes/seeds the npz holds
+    RUN/collect_summary.json                         timesteps, wall time, speed, returns per checkpoint
+
+PPO hyperparameters: the RL Baselines3 Zoo entry for BipedalWalker-v3 (``ZOO_PPO`` below, from
+DLR-RM/rl-baselines3-zoo ``hyperparams/ppo.yml``), with VecNormalize (obs and reward, gamma = PPO's
+gamma, as the zoo does) and SB3's default MlpPolicy (64-64 tanh). The zoo runs 32 envs for 5M steps; the
+paper (D.1) trains 3M steps, our default. Training resumes from the latest checkpoint with
+``reset_num_timesteps=False`` for the remaining timesteps only (the partial rollout since that checkpoint
+and the env states are not restored; the resumed run reseeds its envs with ``seed + steps``).
+
+Trajectories: each recorded step holds the RAW (unnormalised) observation split into the scenario's views
+(``config/bipedal.yaml``), the action taken (sampled from the policy, clipped to [-1, 1] as the simulator
+applies it; ``--deterministic`` for the mean action), the reward, episode starts and dones. Early, weak
+checkpoints are included on purpose so the data covers falls.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from f2c_core.dataset import Trajectories
+from sim_bridges.bipedal_env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
+
+ZOO_PPO: dict[str, Any] = {
+    "n_steps": 2048,
+    "batch_size": 64,
+    "gae_lambda": 0.95,
+    "gamma": 0.999,
+    "n_epochs": 10,
+    "ent_coef": 0.0,
+    "learning_rate": 3e-4,
+    "clip_range": 0.18,
+}
+"""PPO hyperparameters for BipedalWalker-v3 from the RL Baselines3 Zoo (``hyperparams/ppo.yml``)."""
+
+ZOO_SOURCE = ("DLR-RM/rl-baselines3-zoo hyperparams/ppo.yml, entry BipedalWalker-v3: normalize: true, n_envs: 32, "
+              "n_timesteps: 5e6, policy: MlpPolicy, n_steps: 2048, batch_size: 64, gae_lambda: 0.95, gamma: 0.999, "
+              "n_epochs: 10, ent_coef: 0.0, learning_rate: 3e-4, clip_range: 0.18 (same at commits 00128b5 and "
+              "208b6fd); VecNormalize gamma = PPO gamma as in rl_zoo3's ExperimentManager; other PPO settings are "
+              "SB3 defaults")
+
+CKPT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
+
+
+# ---------------------------------------------------------------------------------------------- config
+@dataclass
+class CollectConfig:
+    """Everything one ``collect`` invocation needs (the CLI flags)."""
+
+    run_dir: Path
+    """Run directory (created); all outputs live here."""
+    timesteps: int = 3_000_000
+    """Total PPO timesteps (paper D.1: 3M). Raising it on a rerun continues training."""
+    n_envs: int = 4
+    """Parallel envs in one DummyVecEnv (SubprocVecEnv was slower on this machine, FACTS.md)."""
+    seed: int = 0
+    """Seeds PPO, the training envs and the recording episodes."""
+    checkpoint_every: int = 100_000
+    """Save a checkpoint at the first PPO update after every multiple of this many timesteps (and at 0)."""
+    record_checkpoints: int = 6
+    """How many saved checkpoints to record from, evenly spread from the earliest trained one to the last."""
+    episodes_per_checkpoint: int = 10
+    """Episodes recorded per chosen checkpoint."""
+    max_episode_steps: int | None = None
+    """Step limit for training and recording envs (default: the registered 1600); small values for smoke runs."""
+    deterministic: bool = False
+    """Record the policy's mean action instead of sampling (sampling covers more states)."""
+    stage: str = "all"
+    """all | train | record."""
+    ppo_overrides: dict[str, Any] = field(default_factory=dict)
+    """Changes to ZOO_PPO (e.g. n_steps for smoke runs); recorded in run.json."""
+    threads: int = 1
+    """torch intra-op threads."""
+    progress: bool = True
+    """Show a tqdm progress bar while training."""
+    views: Path = DEFAULT_SCENARIO
+    """Scenario YAML with the views to record."""
+    export: Path | None = None
+    """Also export the final policy to this path prefix (PREFIX.zip, PREFIX_vecnormalize.pkl, PREFIX.json)."""
+
+    @property
+    def ppo_hyperparameters(self) -> dict[str, Any]:
+        return {**ZOO_PPO, **self.ppo_overrides}
+
+
+@dataclass(frozen=True, order=True)
+class Checkpoint:
+    """One saved PPO checkpoint: model zip and VecNormalize statistics."""
+
+    steps: int
+    zip_path: Path
+    vecnormalize_path: Path
+
+    @property
+    def name(self) -> str:
+        return f"ppo_{self.steps}_steps"
+
+
+def checkpoint_paths(ppo_dir: Path, steps: int) -> Checkpoint:
+    return Checkpoint(steps, ppo_dir / f"ppo_{steps}_steps.zip", ppo_dir / f"ppo_{steps}_steps_vecnormalize.pkl")
+
+
+def list_checkpoints(ppo_dir: str | Path) -> list[Checkpoint]:
+    """Complete checkpoints (zip AND VecNormalize statistics present) sorted by timesteps."""
+    ppo_dir = Path(ppo_dir)
+    out = []
+    if ppo_dir.is_dir():
+        for p in ppo_dir.iterdir():
+            m = CKPT_RE.match(p.name)
+            if m:
+                c = checkpoint_paths(ppo_dir, int(m.group(1)))
+                if c.vecnormalize_path.exists():
+                    out.append(c)
+    return sorted(out)
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+# ---------------------------------------------------------------------------------------------- training
+def make_train_env(env_id: str, n_envs: int, seed: int, max_episode_steps: int | None) -> Any:
+    """DummyVecEnv of ``n_envs`` Monitor-wrapped copies of the plain (full-state) env."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    env_kwargs = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else None
+    return make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=env_kwargs)
+
+
+def save_checkpoint(model: Any, ppo_dir: Path) -> Checkpoint:
+    """Save model + VecNormalize statistics atomically (statistics first: the zip marks completeness)."""
+    ckpt = checkpoint_paths(ppo_dir, int(model.num_timesteps))
+    vn = model.get_vec_normalize_env()
+    if vn is None:
+        raise RuntimeError("the PPO env has no VecNormalize wrapper")
+    tmp_pkl = ppo_dir / f".tmp_{ckpt.name}_vecnormalize.pkl"
+    vn.save(str(tmp_pkl))
+    os.replace(tmp_pkl, ckpt.vecnormalize_path)
+    tmp_zip = ppo_dir / f".tmp_{ckpt.name}.zip"
+    model.save(str(tmp_zip))
+    os.replace(tmp_zip, ckpt.zip_path)
+    return ckpt
+
+
+def _callbacks(total: int, ppo_dir: Path, every: int, progress: bool) -> list[Any]:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class PeriodicCheckpoint(BaseCallback):
+        """Checkpoint at the first rollout start (i.e. after a PPO update) at or past each multiple of ``every``."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_due: int | None = None
+            self.saved: list[int] = []
+
+        def _on_training_start(self) -> None:
+            n = self.model.num_timesteps  # from scratch: save the untrained policy too; resumed: the next multiple
+            self.next_due = 0 if n == 0 else (n // every + 1) * every
+
+        def _on_rollout_start(self) -> None:
+            assert self.next_due is not None
+            if self.model.num_timesteps >= self.next_due:
+                self.saved.append(save_checkpoint(self.model, ppo_dir).steps)
+                self.next_due = (self.model.num_timesteps // every + 1) * every
+
+        def _on_step(self) -> bool:
+            return True
+
+    class TqdmProgress(BaseCallback):
+        """tqdm bar over all timesteps of the run (SB3's own bar needs rich); postfix = mean episode return."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.bar: Any = None
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
+                            dynamic_ncols=True, mininterval=1.0, desc="PPO", disable=not progress, file=sys.stderr)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            buf = self.model.ep_info_buffer
+            if buf:
+                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return [PeriodicCheckpoint(), TqdmProgress()]
+
+
+def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Train (or continue training) the full-state PPO expert up to ``cfg.timesteps``. Returns a summary."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    ppo_dir = cfg.run_dir / "ppo"
+    ppo_dir.mkdir(parents=True, exist_ok=True)
+    hp = cfg.ppo_hyperparameters
+    run_meta = {"env": scen.env_id, "n_envs": cfg.n_envs, "seed": cfg.seed, "max_episode_steps": cfg.max_episode_steps,
+                "ppo": hp, "vecnormalize": {"norm_obs": True, "norm_reward": True, "gamma": hp["gamma"]},
+                "policy": "MlpPolicy", "hyperparameter_source": ZOO_SOURCE}
+    old = _read_json(ppo_dir / "run.json")
+    if old is not None:
+        diff = {k: (old.get(k), v) for k, v in run_meta.items() if k != "hyperparameter_source" and old.get(k) != v}
+        if diff:
+            raise SystemExit(f"error: {ppo_dir} was started with different settings "
+                             f"{ {k: f'{a!r} -> {b!r}' for k, (a, b) in diff.items()} }; "
+                             "rerun with the original flags or use a new --run-dir")
+    else:
+        _write_json(ppo_dir / "run.json", run_meta)
+
+    ckpts = list_checkpoints(ppo_dir)
+    start = ckpts[-1].steps if ckpts else 0
+    info: dict[str, Any] = {"timesteps_target": cfg.timesteps, "resumed_from": start if ckpts else None}
+    if start >= cfg.timesteps:
+        log(f"[train] already done: latest checkpoint has {start} >= {cfg.timesteps} timesteps, skipping training")
+        info.update(timesteps_done=start, trained_this_run=0, train_wall_s=0.0, train_steps_per_s=None)
+        return info
+
+    venv = make_train_env(scen.env_id, cfg.n_envs, cfg.seed + start, cfg.max_episode_steps)
+    tb = str(cfg.run_dir / "tb")
+    if ckpts:
+        last = ckpts[-1]
+        log(f"[train] resuming from {last.zip_path.name} ({start} timesteps) for {cfg.timesteps - start} more")
+        venv = VecNormalize.load(str(last.vecnormalize_path), venv)
+        venv.training, venv.norm_reward = True, True
+        model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
+        model.set_random_seed(cfg.seed + start)
+    else:
+        log(f"[train] PPO from scratch for {cfg.timesteps} timesteps, {cfg.n_envs} envs, hyperparameters {hp}")
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp["gamma"])
+        model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", tensorboard_log=tb, verbose=0, **hp)
+    callbacks = _callbacks(cfg.timesteps, ppo_dir, cfg.checkpoint_every, cfg.progress)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
+                tb_log_name="ppo", progress_bar=False)
+    wall = time.perf_counter() - t0
+    final = save_checkpoint(model, ppo_dir)
+    venv.close()
+    done = final.steps - start
+    rate = done / wall if wall > 0 else None
+    log(f"[train] {done} timesteps in {wall:.1f} s ({rate:.0f} env steps/s); checkpoint {final.zip_path.name}")
+    info.update(timesteps_done=final.steps, trained_this_run=done, train_wall_s=round(wall, 3),
+                train_steps_per_s=round(rate, 1) if rate else None)
+    return info
+
+
+# ---------------------------------------------------------------------------------------------- policies
+def load_policy(zip_path: str | Path, vecnormalize_path: str | Path | None = None,
+                env_id: str = "BipedalWalker-v3") -> tuple[Any, Any]:
+    """(PPO model, frozen VecNormalize) of a checkpoint or an exported policy. The statistics file defaults to
+    ``<zip without .zip>_vecnormalize.pkl``. Act with ``model.predict(vn.normalize_obs(raw_obs))``."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    zip_path = Path(zip_path)
+    if vecnormalize_path is None:
+        vecnormalize_path = zip_path.with_name(zip_path.name.removesuffix(".zip") + "_vecnormalize.pkl")
+    for p in (zip_path, Path(vecnormalize_path)):
+        if not p.exists():
+            raise FileNotFoundError(f"policy file not found: {p}")
+    model = PPO.load(str(zip_path), device="cpu")
+    vn = VecNormalize.load(str(vecnormalize_path), DummyVecEnv([lambda: gym.make(env_id)]))
+    vn.training, vn.norm_reward = False, False
+    return model, vn
+
+
+def export_policy(run_dir: str | Path, dest: str | Path, steps: int | None = None) -> dict[str, Path]:
+    """Copy the final (or the ``steps``) checkpoint of a run to ``dest`` for shipping (e.g. models/):
+    DEST.zip, DEST_vecnormalize.pkl and DEST.json (provenance: steps, hyperparameters, recorded returns)."""
+    run_dir = Path(run_dir)
+    ckpts = list_checkpoints(run_dir / "ppo")
+    if not ckpts:
+        raise FileNotFoundError(f"no PPO checkpoints in {run_dir / 'ppo'}; run the train stage first")
+    by_steps = {c.steps: c for c in ckpts}
+    if steps is not None and steps not in by_steps:
+        raise ValueError(f"no checkpoint at {steps} timesteps; have {sorted(by_steps)}")
+    ckpt = by_steps[steps] if steps is not None else ckpts[-1]
+    dest = Path(str(dest).removesuffix(".zip"))
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    out = {"zip": Path(f"{dest}.zip"), "vecnormalize": Path(f"{dest}_vecnormalize.pkl"), "json": Path(f"{dest}.json")}
+    shutil.copyfile(ckpt.zip_path, out["zip"])
+    shutil.copyfile(ckpt.vecnormalize_path, out["vecnormalize"])
+    summary = _read_json(run_dir / "collect_summary.json") or {}
+    returns = [r for r in summary.get("record", {}).get("checkpoints", []) if r.get("steps") == ckpt.steps]
+    _write_json(out["json"], {
+        "what": "SB3 PPO data-collection policy for BipedalWalker-v3 on the full 24-float state (paper D.1 step 1)",
+        "load": "experiments.bipedal.collect.load_policy(zip) -> (model, vecnormalize); "
+                "model.predict(vecnormalize.normalize_obs(obs))",
+        "timesteps": ckpt.steps,
+        "source_checkpoint": str(ckpt.zip_path),
+        "run": _read_json(run_dir / "ppo" / "run.json"),
+        "recorded_returns": returns[0] if returns else None,
+        "command": summary.get("command"),
+    })
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- recording
+def select_checkpoints(ckpts: Sequence[Checkpoint], n: int) -> list[Checkpoint]:
+    """``n`` checkpoints evenly spread over the saved ones, the earliest (weakest) and the last included.
+
+    The untrained step-0 policy (mostly stands still or collapses on the spot) counts only when fewer than
+    ``n`` trained checkpoints exist (smoke runs)."""
+    trained = [c for c in ckpts if c.steps > 0]
+    ckpts = trained if len(trained) >= n else list(ckpts)
+    if not ckpts:
+        return []
+    idx = np.unique(np.round(np.linspace(0, len(ckpts) - 1, max(1, min(n, len(ckpts))))).astype(int))
+    return [ckpts[i] for i in idx]
+
+
+def episode_seed(seed: int, steps: int, episode: int, stream: int = 0) -> int:
+    """Reset seed of one recorded episode, distinct per (run seed, checkpoint, episode); stream 1 seeds the
+    policy's action sampling instead."""
+    return int(np.random.SeedSequence([seed, steps, episode, stream]).generate_state(1)[0] % (2**31))
+
+
+def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, seed: int,
+                      max_episode_steps: int | None = None, deterministic: bool = False
+                      ) -> tuple[Trajectories, list[float], list[int]]:
+    """Run ``episodes`` complete-view episodes of one checkpoint -> (Trajectories, returns, lengths)."""
+    import gymnasium as gym
+
+    model, vn = load_policy(ckpt.zip_path, ckpt.vecnormalize_path, scen.env_id)
+    model.set_random_seed(episode_seed(seed, ckpt.steps, 0, stream=1))
+    kwargs = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}
+    env = gym.make(scen.env_id, **kwargs)
+    low, high = env.action_space.low, env.action_space.high
+    obs_l: list[np.ndarray] = []
+    act_l: list[np.ndarray] = []
+    rew_l: list[float] = []
+    start_l: list[bool] = []
+    done_l: list[bool] = []
+    returns: list[float] = []
+    lengths: list[int] = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=episode_seed(seed, ckpt.steps, ep))
+        ret, n, done = 0.0, 0, False
+        while not done:
+            norm = np.asarray(vn.normalize_obs(obs[None].astype(np.float64)), dtype=np.float32)
+            action, _ = model.predict(norm, deterministic=deterministic)
+            action = np.clip(np.asarray(action, np.float32)[0], low, high)
+            obs_l.append(np.asarray(obs, np.float32))
+            act_l.append(action)
+            start_l.append(n == 0)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            done = bool(terminated or truncated)
+            rew_l.append(float(reward))
+            done_l.append(done)
+            ret += float(reward)
+            n += 1
+        returns.append(ret)
+        lengths.append(n)
+    env.close()
+    vn.venv.close()
+    flat = np.stack(obs_l) if obs_l else np.zeros((0, 24), np.float32)
+    traj = Trajectories(list(scen.views), split_views(flat, scen.views),
+                        np.stack(act_l).astype(np.float32) if act_l else np.zeros((0, scen.action_dim), np.float32),
+                        np.asarray(rew_l, np.float32), np.asarray(start_l, bool), np.asarray(done_l, bool))
+    return traj, returns, lengths
+
+
+def _save_traj(traj: Trajectories, path: Path) -> None:
+    tmp = path.with_name(".tmp_" + path.name)
+    traj.save(tmp)
+    os.replace(tmp, path)
+
+
+def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Record ``episodes_per_checkpoint`` episodes from each chosen checkpoint into RUN/data/trajectories.npz.
+
+    Skips everything when the manifest says the npz already holds exactly this request; otherwise reuses
+    the per-checkpoint parts that match and records only the missing ones."""
+    ckpts = select_checkpoints(list_checkpoints(cfg.run_dir / "ppo"), cfg.record_checkpoints)
+    if not ckpts:
+        raise SystemExit(f"error: no PPO checkpoints in {cfg.run_dir / 'ppo'}; run with --stage train (or all) first")
+    data_dir = cfg.run_dir / "data"
+    parts_dir = data_dir / "parts"
+    parts_dir.mkdir(parents=True, exist_ok=True)
+    request = {"checkpoints": [c.steps for c in ckpts], "episodes_per_checkpoint": cfg.episodes_per_checkpoint,
+               "seed": cfg.seed, "max_episode_steps": cfg.max_episode_steps, "deterministic": cfg.deterministic,
+               "views": [v.to_dict() for v in scen.views]}
+    out_path = data_dir / "trajectories.npz"
+    manifest = _read_json(data_dir / "manifest.json")
+    if out_path.exists() and manifest is not None and manifest.get("request") == request:
+        log(f"[record] already complete: {out_path} ({manifest['n_steps']} steps, {manifest['n_episodes']} episodes)")
+        for r in manifest["checkpoints"]:
+            log(f"[record]   checkpoint {r['steps']:>9d} steps: mean return {r['mean_return']:8.2f} "
+                f"over {r['episodes']} episodes")
+        return {**manifest, "skipped": True}
+
+    t0 = time.perf_counter()
+    parts: list[Trajectories] = []
+    rows: list[dict[str, Any]] = []
+    part_request = {k: v for k, v in request.items() if k != "checkpoints"}
+    for c in ckpts:
+        part_path = parts_dir / f"{c.name}.npz"
+        meta_path = parts_dir / f"{c.name}.json"
+        meta = _read_json(meta_path)
+        if part_path.exists() and meta is not None and meta.get("request") == part_request:
+            traj = Trajectories.load(part_path)
+            returns, lengths = meta["returns"], meta["lengths"]
+            how = "reused"
+        else:
+            traj, returns, lengths = record_checkpoint(c, scen, cfg.episodes_per_checkpoint, cfg.seed,
+                                                       cfg.max_episode_steps, cfg.deterministic)
+            _save_traj(traj, part_path)
+            _write_json(meta_path, {"request": part_request, "steps": c.steps, "returns": returns, "lengths": lengths})
+            how = "recorded"
+        row = {"steps": c.steps, "episodes": len(returns), "mean_return": float(np.mean(returns)),
+               "std_return": float(np.std(returns)), "min_return": float(np.min(returns)),
+               "max_return": float(np.max(returns)), "mean_length": float(np.mean(lengths)),
+               "falls": int(sum(1 for r in returns if r < -50))}
+        rows.append(row)
+        parts.append(traj)
+        log(f"[record] checkpoint {c.steps:>9d} steps ({how}): mean return {row['mean_return']:8.2f} "
+            f"+- {row['std_return']:.2f} over {row['episodes']} episodes, mean length {row['mean_length']:.0f}")
+    traj = Trajectories.concatenate(parts)
+    _save_traj(traj, out_path)
+    wall = time.perf_counter() - t0
+    manifest = {"request": request, "path": str(out_path), "n_steps": len(traj), "n_episodes": len(traj.episodes()),
+                "checkpoints": rows, "record_wall_s": round(wall, 3)}
+    _write_json(data_dir / "manifest.json", manifest)
+    log(f"[record] wrote {out_path}: {len(traj)} steps, {len(traj.episodes())} episodes in {wall:.1f} s")
+    return {**manifest, "skipped": False}
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+def _parse_override(text: str) -> tuple[str, Any]:
+    key, sep, value = text.partition("=")
+    if not sep or key not in ZOO_PPO:
+        raise argparse.ArgumentTypeError(f"--ppo expects KEY=VALUE with KEY one of {sorted(ZOO_PPO)}, got {text!r}")
+    kind = type(ZOO_PPO[key])
+    try:
+        return key, kind(float(value)) if kind is int else kind(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--ppo {key}: {value!r} is not a {kind.__name__}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.bipedal.collect",
+        description="Pipeline stage 1 (paper D.1 step 1): train an SB3 PPO expert on the full BipedalWalker-v3 "
+                    "state (RL Zoo hyperparameters, VecNormalize), checkpointing into RUN/ppo, then record "
+                    "complete-view trajectories from several checkpoints (weak ones included) into "
+                    "RUN/data/trajectories.npz. Rerunning the same command resumes training from the latest "
+                    "checkpoint and skips what is already recorded.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--run-dir", type=Path, required=True, help="run directory (created)")
+    p.add_argument("--timesteps", type=int, default=3_000_000, help="total PPO timesteps; more on a rerun continues")
+    p.add_argument("--n-envs", type=int, default=4, help="envs in the DummyVecEnv")
+    p.add_argument("--seed", type=int, default=0, help="seed of PPO, training envs and recorded episodes")
+    p.add_argument("--checkpoint-every", type=int, default=100_000,
+                   help="checkpoint after the first PPO update past every multiple of this many timesteps")
+    p.add_argument("--record-checkpoints", type=int, default=6,
+                   help="number of checkpoints to record from, evenly spread from the earliest trained one to the "
+                        "last (the untrained step-0 policy only when there are fewer trained ones)")
+    p.add_argument("--episodes-per-checkpoint", type=int, default=10, help="episodes recorded per checkpoint")
+    p.add_argument("--max-episode-steps", type=int, default=None,
+                   help="step limit of training and recording episodes, for smoke runs (None = the env's 1600)")
+    p.add_argument("--deterministic", action="store_true", help="record mean actions instead of sampled ones")
+    p.add_argument("--stage", choices=("all", "train", "record"), default="all", help="which stage(s) to run")
+    p.add_argument("--ppo", type=_parse_override, action="append", default=[], metavar="KEY=VALUE",
+                   help=f"override a zoo PPO hyperparameter ({', '.join(f'{k}={v}' for k, v in ZOO_PPO.items())})")
+    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    p.add_argument("--views", type=Path, default=DEFAULT_SCENARIO, help="scenario YAML with the views")
+    p.add_argument("--export", type=Path, default=None, metavar="PREFIX",
+                   help="also export the final policy as PREFIX.zip, PREFIX_vecnormalize.pkl, PREFIX.json")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> CollectConfig:
+    for name in ("timesteps", "n_envs", "checkpoint_every", "record_checkpoints", "episodes_per_checkpoint", "threads"):
+        if getattr(args, name) < 1:
+            raise SystemExit(f"error: --{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.max_episode_steps is not None and args.max_episode_steps < 1:
+        raise SystemExit("error: --max-episode-steps must be >= 1")
+    return CollectConfig(run_dir=args.run_dir, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                         checkpoint_every=args.checkpoint_every, record_checkpoints=args.record_checkpoints,
+                         episodes_per_checkpoint=args.episodes_per_checkpoint, max_episode_steps=args.max_episode_steps,
+                         deterministic=args.deterministic, stage=args.stage, ppo_overrides=dict(args.ppo),
+                         threads=args.threads, progress=not args.no_progress, views=args.views, export=args.export)
+
+
+def run(cfg: CollectConfig, log: Callable[[str], None] = print, argv: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run the requested stages and write RUN/collect_summary.json; returns the summary."""
+    import torch
+
+    torch.set_num_threads(cfg.threads)
+    scen = load_scenario(cfg.views)
+    cfg.run_dir.mkdir(parents=True, exist_ok=True)
+    summary_path = cfg.run_dir / "collect_summary.json"
+    summary: dict[str, Any] = _read_json(summary_path) or {}
+    t0 = time.perf_counter()
+    if cfg.stage in ("all", "train"):
+        train = train_expert(cfg, scen, log)
+        prev = summary.get("train", {})
+        train["train_wall_s_total"] = round(prev.get("train_wall_s_total", 0.0) + train["train_wall_s"], 3)
+        summary["train"] = train
+    if cfg.stage in ("all", "record"):
+        rec = record_dataset(cfg, scen, log)
+        rec["request"] = {k: v for k, v in rec["request"].items() if k != "views"}
+        summary["record"] = rec
+    ckpts = list_checkpoints(cfg.run_dir / "ppo")
+    summary.update({
+        "env": scen.env_id,
+        "timesteps": ckpts[-1].steps if ckpts else 0,
+        "checkpoints": [c.steps for c in ckpts],
+        "ppo_hyperparameters": cfg.ppo_hyperparameters,
+        "hyperparameter_source": ZOO_SOURCE,
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        "command": "python -m experiments.bipedal.collect " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "wall_s_last_invocation": round(time.perf_counter() - t0, 3),
+    })
+    _write_json(summary_path, summary)
+    if cfg.export is not None:
+        out = export_policy(cfg.run_dir, cfg.export)
+        log(f"[export] {out['zip']}, {out['vecnormalize']}, {out['json']}")
+    log(f"[done] summary: {summary_path}")
+    return summary
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    run(config_from_args(args), argv=argv)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
