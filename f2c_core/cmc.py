@@ -6,13 +6,15 @@ use, the representation is the average of the L2-normalised embeddings of the AV
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .mvssm import ModelConfig
+from .infonce import info_nce
+from .mvssm import ModelConfig, pack_views
 from .nets import ImageEncoder, ViewMLP
 from .views import ViewSpec
 
@@ -50,6 +52,9 @@ class CMC(nn.Module):
         self.obs_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
         self.obs_std.copy_(torch.as_tensor(std, dtype=torch.float32).clamp_min(1e-6))
 
+    def pack_views(self, obs, batch_shape=()) -> tuple[Tensor, list[Tensor]]:
+        return pack_views(self.views, self.d_max, obs, batch_shape)
+
     def embed(self, vec: Tensor, images: Sequence[Tensor] = ()) -> Tensor:
         """vec [..., V_vec, d_max] raw -> L2-normalised embeddings [V, ..., D]."""
         lead = vec.shape[:-2]
@@ -72,16 +77,17 @@ class CMC(nn.Module):
         return (z * m).sum(0) / m.sum(0).clamp_min(1.0)
 
     def forward(self, batch: dict, sample: bool = True) -> dict[str, Tensor]:
-        """Pairwise InfoNCE over all view pairs (i < j), both directions, negatives = batch at step t."""
+        """Pairwise InfoNCE over all view pairs (i < j), both directions, negatives = batch at step t.
+
+        logits(i -> j) = z_i z_j^T / tau; the reverse direction is its transpose."""
         vec, images, mask = batch["vec"], batch["images"], batch["mask"]
         z = self.embed(vec, images)                                   # [V, H, B, D]
         i, j = self.pairs
-        logits = torch.matmul(z[i], z[j].transpose(-1, -2)) / self.temperature   # [P, H, B, B]
-        P, H, B, _ = logits.shape
-        target = torch.arange(B).expand(P * H, B).reshape(-1)
-        ce_ij = F.cross_entropy(logits.reshape(-1, B), target, reduction="none").view(P, H, B)
-        ce_ji = F.cross_entropy(logits.transpose(-1, -2).reshape(-1, B), target, reduction="none").view(P, H, B)
+        zi, zj = z[i].flatten(0, 1), z[j].flatten(0, 1)             # [P*H, B, D]
+        P, H, B = len(i), z.shape[1], z.shape[2]
+        tau = self.temperature
+        nce = 0.5 * (info_nce(zi / tau, zj) + info_nce(zj / tau, zi))  # [P*H, B], both directions
         m = mask.movedim(-1, 0).float()
-        w = m[i] * m[j]                                               # both views present
-        loss = ((ce_ij + ce_ji) * 0.5 * w).sum() / w.sum().clamp_min(1.0)
-        return {"loss": loss, "nce": torch.log(torch.tensor(float(B))) - loss.detach()}
+        w = (m[i] * m[j]).reshape(P * H, B)                           # both views present
+        loss = (math.log(B) - nce).mul(w).sum() / w.sum().clamp_min(1.0)
+        return {"loss": loss, "nce": math.log(B) - loss.detach()}

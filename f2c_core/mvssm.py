@@ -92,6 +92,24 @@ class ModelConfig:
         return cls(**coerce_fields(cls, d))
 
 
+def pack_views(views: Sequence[ViewSpec], d_max: int, obs: Mapping[str, Any], batch_shape: Sequence[int] = ()
+               ) -> tuple[Tensor, list[Tensor]]:
+    """Raw per-view arrays -> (vector views zero-padded to d_max [..., V_vector, d_max], image tensors)."""
+    lead = tuple(batch_shape)
+    vector = [v for v in views if v.is_vector]
+    vec = torch.zeros(*lead, len(vector), d_max)
+    for i, v in enumerate(vector):
+        x = obs.get(v.name)
+        if x is not None:
+            vec[..., i, : v.size] = torch.as_tensor(np.asarray(x, dtype=np.float32)).reshape(*lead, v.size)
+    images = []
+    for v in views:
+        if not v.is_vector:
+            x = obs.get(v.name)
+            images.append(torch.zeros(*lead, *v.shape) if x is None else torch.as_tensor(np.asarray(x)))
+    return vec, images
+
+
 @dataclass
 class Belief:
     """The belief over s_t for a batch: N(mean, exp(logvar)), plus the GRU state for transition='gru'."""
@@ -188,17 +206,7 @@ class MVSSM(nn.Module):
 
         A view absent from ``obs`` (or None) is zero-filled; mask it out with the step mask.
         """
-        lead = tuple(batch_shape)
-        vec = torch.zeros(*lead, len(self.vector_views), self.d_max)
-        for i, v in enumerate(self.vector_views):
-            x = obs.get(v.name)
-            if x is not None:
-                vec[..., i, : v.size] = torch.as_tensor(np.asarray(x, dtype=np.float32)).reshape(*lead, v.size)
-        images = []
-        for v in self.image_views:
-            x = obs.get(v.name)
-            images.append(torch.zeros(*lead, *v.shape) if x is None else torch.as_tensor(np.asarray(x)))
-        return vec, images
+        return pack_views(self.views, self.d_max, obs, batch_shape)
 
     def normalize(self, vec: Tensor) -> Tensor:
         return (vec - self.obs_mean) / self.obs_std
@@ -354,4 +362,4 @@ class MVSSM(nn.Module):
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.compute_dtype == torch.bfloat16):
             f = self.critic_f(torch.cat([s_prev, a_prev], -1))  # [T, K, E]
             h = self.critic_h(s)                                  # [T, K, E]
-        return info_nce(h, f)
+        return info_nce(h, f).mean(-1)

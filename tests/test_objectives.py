@@ -105,11 +105,11 @@ def test_fused_infonce_matches_log_softmax_and_its_gradient():
     g = torch.Generator().manual_seed(3)
     h = torch.randn(3, 9, 5, generator=g, dtype=torch.float64, requires_grad=True)
     f = torch.randn(3, 9, 5, generator=g, dtype=torch.float64, requires_grad=True)
-    w = torch.randn(3, generator=g, dtype=torch.float64)
+    w = torch.randn(3, 9, generator=g, dtype=torch.float64)
     ours = info_nce(h, f)
     logits = h @ f.transpose(1, 2)
     ce = F.cross_entropy(logits.reshape(27, 9), torch.arange(9).repeat(3), reduction="none")
-    ref = math.log(9) - ce.view(3, 9).mean(1)
+    ref = math.log(9) - ce.view(3, 9)
     torch.testing.assert_close(ours, ref)
     gh, gf = torch.autograd.grad((ours * w).sum(), (h, f))
     rh, rf = torch.autograd.grad((ref * w).sum(), (h, f))
@@ -121,3 +121,28 @@ def test_fused_infonce_matches_log_softmax_and_its_gradient():
     with pytest.raises(RuntimeError):
         again.backward()
     assert (ours <= math.log(9) + 1e-12).all()
+
+
+def test_cmc_loss_is_symmetric_pairwise_infonce(bipedal_views):
+    from f2c_core.cmc import CMC
+
+    from .conftest import random_batch
+    torch.manual_seed(0)
+    cmc = CMC(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16), temperature=0.2).double()
+    batch = {k: (v.double() if isinstance(v, torch.Tensor) else v) for k, v in random_batch(cmc, H=3, B=8).items()}
+    batch["mask"][:, :4, 2] = 0  # view 2 missing in some samples: its pairs must not count there
+    z = cmc.embed(batch["vec"])
+    m = batch["mask"].movedim(-1, 0)
+    num, den = 0.0, 0.0
+    target = torch.arange(8)
+    for a in range(5):
+        for b in range(a + 1, 5):
+            for t in range(3):
+                logits = z[a, t] @ z[b, t].T / 0.2
+                ce = 0.5 * (F.cross_entropy(logits, target, reduction="none")
+                            + F.cross_entropy(logits.T, target, reduction="none"))
+                w = m[a, t] * m[b, t]
+                num, den = num + (ce * w).sum(), den + w.sum()
+    torch.testing.assert_close(cmc(batch)["loss"], num / den)
+    cmc(batch)["loss"].backward()
+    assert all(p.grad is not None for p in cmc.parameters())
