@@ -24,7 +24,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "f2c = f2c_core.cli:main",
+            "f2c = f2c_ros.cli:main",
             "f2c-record = f2c_ros.recorder:main",
             "f2c-play = f2c_ros.player:main",
         ],

@@ -94,8 +94,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="f2c", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser(description: str = __doc__) -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
+    """The parser and its subcommands (f2c_ros.cli adds the ROS ones)."""
+    p = argparse.ArgumentParser(prog="f2c", description=description,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("synth", help="write a synthetic multi-view dataset")
     s.add_argument("--out", required=True)
@@ -120,11 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--episodes", type=int, default=60)
     d.add_argument("--epochs", type=int, default=8)
     d.set_defaults(fn=_cmd_demo)
-    return p
+    return p, sub
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser()[0].parse_args(argv)
     return int(args.fn(args) or 0)
 
 

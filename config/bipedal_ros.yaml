@@ -1,0 +1,51 @@
+# The Bipedal ROS 2 scenario: which processes run, which topics they use, with which message types.
+# Paths are relative to this file. Every node reads its block (and the shared ones) from here; any
+# field can be overridden per node with ROS parameters (--ros-args -p name:=value).
+scenario: bipedal
+views: bipedal.yaml                  # view spec (names, kinds, indices into the simulator observation)
+model: ../models/bipedal_f2c.pt      # MV-SSM checkpoint for the belief node
+policy: ../models/bipedal_latent_ppo.zip  # latent policy for the policy node
+tick_hz: 50.0                        # simulator steps per second of SIM time (BipedalWalker: 50 FPS)
+
+sim:                                 # sim_bridges: runs BipedalWalker-v3 and is the clock
+  mode: lockstep                     # lockstep: step t+1 only once the action for tick t arrived (or timeout)
+                                     # free: step at tick_hz * real_time_factor in wall time, latest action
+  real_time_factor: 1.0              # free mode only
+  action_timeout_s: 0.5              # lockstep: wall seconds to wait for the action, then hold the last one
+  seed: 0                            # episode k is reset with seed + k
+  episodes: 0                        # stop after this many episodes (0 = run until stopped)
+  max_episode_steps: 1600
+
+belief:                              # f2c_ros belief node
+  window_s: 0.03                     # a view is present at tick t if a message with stamp in (t - window, t]
+                                     # arrived (sim time); otherwise it is masked for that tick
+  wait_s: 0.05                       # lockstep: wall seconds to wait for missing views of tick t before fusing
+  max_future_s: 0.005                # stamps further ahead of the sim clock are rejected as "from the future"
+  diagnostics_hz: 1.0                # /diagnostics publication rate (wall time)
+
+topics:
+  clock: /clock                                  # rosgraph_msgs/Clock, published by the simulator
+  observation: /f2c/sim/observation              # sensor_msgs/JointState, position = the full 24-float
+                                                 # observation, header.stamp = tick time; ground truth that
+                                                 # the sensor nodes read (never the belief node)
+  episode: /f2c/sim/episode                      # std_msgs/Header: frame_id "start <n>" or "end <n> <return>"
+  reward: /f2c/sim/reward                        # geometry_msgs/Vector3Stamped: x reward, y return so far, z 1 at episode end
+  belief: /f2c/belief                            # sensor_msgs/JointState: name s0..s{D-1}, position = mean,
+                                                 # effort = variance, header.stamp = tick time
+  action: /f2c/action                            # sensor_msgs/JointState: name hip1 knee1 hip2 knee2,
+                                                 # effort = motor commands in [-1, 1], header.stamp = the tick it answers
+  diagnostics: /diagnostics                      # diagnostic_msgs/DiagnosticArray, one status per view
+
+sensors:                             # one process per view: f2c_ros sensor --ros-args -p view:=<name>
+  # type: message type; field: where the view's floats live in it; names: JointState names (or labels)
+  angles:         {topic: /f2c/sensors/angles,         type: sensor_msgs/msg/JointState,   field: position,
+                   names: [hull, hip1, knee1, hip2, knee2]}
+  angular_speeds: {topic: /f2c/sensors/angular_speeds, type: sensor_msgs/msg/JointState,   field: velocity,
+                   names: [hull, hip1, knee1, hip2, knee2]}
+  hull_velocity:  {topic: /f2c/sensors/hull_velocity,  type: geometry_msgs/msg/TwistStamped, field: linear.xy}
+  contacts:       {topic: /f2c/sensors/contacts,       type: std_msgs/msg/Float32MultiArray, field: data,
+                   names: [leg1, leg2]}          # labelled, headerless: stamped on receipt by the belief node
+  lidar:          {topic: /f2c/sensors/lidar,          type: sensor_msgs/msg/LaserScan,    field: ranges}
+  # per-sensor options (defaults): rate_hz: tick_hz (publish every tick), noise_std: 0.0 (Gaussian, raw
+  # units), dropout: 0.0 (probability a tick's message is not sent), latency_s: 0.0 (sim-time delay),
+  # qos: sensor_data (best effort, keep last 5) | reliable (keep last 100)

@@ -1,0 +1,40 @@
+"""``f2c``: the project's command line. The model-side subcommands come from :mod:`f2c_core.cli`
+(synth, train, evaluate, demo); this adds the ROS ones:
+
+  f2c launch    start a scenario's ROS 2 graph (sim, sensors, belief, policy, recorder), --drop a sensor
+  f2c record    record topics into a rosbag2 (MCAP) bag        (same as f2c-record)
+  f2c play      replay a bag with timing, /clock, exclusions    (same as f2c-play)
+"""
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from f2c_core import cli as core_cli
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["record"]:
+        from f2c_ros.recorder import main as record_main
+        return int(record_main(argv[1:]) or 0)
+    if argv[:1] == ["play"]:
+        from f2c_ros.player import main as play_main
+        return int(play_main(argv[1:]) or 0)
+    model_cmds = core_cli.__doc__.split("\n\n", 1)[1]
+    ros_cmds = __doc__.split("this adds the ROS ones:")[1]
+    parser, sub = core_cli.build_parser("f2c: the F2C-ROS command line.\n\n" + model_cmds.rstrip() + ros_cmds)
+    from f2c_ros import launch
+
+    lp = sub.add_parser("launch", help="start a scenario's ROS 2 graph", description=launch.__doc__,
+                        formatter_class=core_cli.argparse.RawDescriptionHelpFormatter)
+    launch.build_parser(lp)
+    lp.set_defaults(fn=lambda a: launch.main(args=a))
+    sub.add_parser("record", help="record topics into a bag (f2c record --help)", add_help=False)
+    sub.add_parser("play", help="replay a bag (f2c play --help)", add_help=False)
+    args = parser.parse_args(argv)
+    return int(args.fn(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,249 @@
+"""``f2c launch``: start a scenario's ROS 2 graph as separate processes, supervise it, report live.
+
+    f2c launch config/bipedal_ros.yaml --episodes 2 --drop lidar@20 --record bags/run1
+
+Processes (one each): the simulator, one sensor per view, the belief node, the policy node and, with
+``--record``, the recorder (started first, so it discovers every topic). ``--drop VIEW@SECONDS`` stops
+that sensor process (SIGINT) that many wall seconds after the simulator started, ``--restore
+VIEW@SECONDS`` starts it again. The launcher's own small rclpy node prints a status line every second
+(sim time, episode, return so far, which views the belief node sees) and each finished episode's return.
+When the simulator has run its episodes everything is stopped cleanly (the recorder last), and with
+``--record`` a plot of the run is written next to the bag (:mod:`f2c_ros.run_plot`).
+
+Discovery defaults to localhost (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless already set.
+The plain logic (:class:`LaunchPlan`, :func:`parse_timed_views`) needs no ROS graph.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    name: str
+    argv: list[str]
+
+
+@dataclass(frozen=True)
+class TimedView:
+    view: str
+    seconds: float
+
+
+def parse_timed_views(items: Sequence[str], views: Sequence[str], flag: str) -> list[TimedView]:
+    """``["lidar@20", ...]`` -> TimedView list; unknown views or bad times fail naming the problem."""
+    out = []
+    for item in items:
+        name, sep, t = item.partition("@")
+        if not sep:
+            raise ValueError(f"{flag} {item!r}: expected VIEW@SECONDS, e.g. lidar@20")
+        if name not in views:
+            raise ValueError(f"{flag} {item!r}: unknown view {name!r}; views: {list(views)}")
+        try:
+            seconds = float(t)
+        except ValueError:
+            raise ValueError(f"{flag} {item!r}: {t!r} is not a number of seconds") from None
+        if seconds < 0:
+            raise ValueError(f"{flag} {item!r}: seconds must be >= 0")
+        out.append(TimedView(name, seconds))
+    return out
+
+
+@dataclass
+class LaunchPlan:
+    """Which processes to start, in which order, with which arguments (no ROS needed)."""
+
+    scenario: Path
+    views: list[str]
+    episodes: int = 1
+    mode: str | None = None
+    seed: int | None = None
+    model: str | None = None
+    policy: str | None = None
+    pattern: str | None = None
+    record: Path | None = None
+    extra_sim: list[str] = field(default_factory=list)
+
+    @classmethod
+    def from_scenario(cls, scenario: str | Path, **kw) -> LaunchPlan:
+        path = Path(scenario).resolve()
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+        if not isinstance(doc, dict) or "sensors" not in doc:
+            raise ValueError(f"{path}: not a scenario file (no 'sensors' block)")
+        return cls(scenario=path, views=list(doc["sensors"]), **kw)
+
+    def processes(self) -> list[ProcessSpec]:
+        py = [sys.executable, "-m"]
+        sc = ["-p", f"scenario:={self.scenario}"]
+        procs: list[ProcessSpec] = []
+        if self.record is not None:
+            procs.append(ProcessSpec("recorder", py + ["f2c_ros.recorder", "-o", str(self.record), "--all"]))
+        belief = py + ["f2c_ros.belief_node", "--ros-args"] + sc
+        if self.model:
+            belief += ["-p", f"model:={Path(self.model).resolve()}"]
+        procs.append(ProcessSpec("belief", belief))
+        policy = py + ["f2c_ros.policy_node", "--ros-args"] + sc
+        if self.policy:
+            policy += ["-p", f"policy:={Path(self.policy).resolve()}"]
+        procs.append(ProcessSpec("policy", policy))
+        for v in self.views:
+            procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
+        sim = py + ["sim_bridges.bipedal_node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
+        if self.mode:
+            sim += ["-p", f"mode:={self.mode}"]
+        if self.seed is not None:
+            sim += ["-p", f"seed:={self.seed}"]
+        procs.append(ProcessSpec("sim", sim + self.extra_sim))
+        return procs
+
+    def sensor_argv(self, view: str) -> list[str]:
+        argv = [sys.executable, "-m", "f2c_ros.sensor", "--ros-args", "-p", f"scenario:={self.scenario}",
+                "-p", f"view:={view}"]
+        if self.pattern:
+            argv += ["-p", f"pattern:={self.pattern}", "-p", f"pattern_seed:={self.seed or 0}"]
+        return argv
+
+
+class Supervisor:
+    """Starts processes, forwards their output with a [name] prefix, stops them in reverse order."""
+
+    def __init__(self, quiet: Sequence[str] = ()):
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.quiet = set(quiet)
+        self._lock = threading.Lock()
+
+    def start(self, spec: ProcessSpec) -> subprocess.Popen:
+        p = subprocess.Popen(spec.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
+                             env=os.environ.copy())
+        self.procs[spec.name] = p
+        threading.Thread(target=self._pump, args=(spec.name, p), daemon=True).start()
+        return p
+
+    def _pump(self, name: str, p: subprocess.Popen) -> None:
+        assert p.stdout is not None
+        for line in p.stdout:
+            if name not in self.quiet or "error" in line.lower() or "warn" in line.lower():
+                with self._lock:
+                    print(f"[{name}] {line.rstrip()}", flush=True)
+
+    def stop(self, name: str, timeout: float = 10.0) -> int | None:
+        p = self.procs.get(name)
+        if p is None or p.poll() is not None:
+            return None if p is None else p.returncode
+        p.send_signal(signal.SIGINT)
+        try:
+            return p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                return p.wait(3)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                return p.wait()
+
+    def stop_all(self, last: str | None = None) -> None:
+        for name in reversed(list(self.procs)):
+            if name != last:
+                self.stop(name)
+        if last:
+            self.stop(last, timeout=30.0)
+
+
+def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[TimedView] = (),
+        max_seconds: float = 0.0, monitor: bool = True, plot: bool = True) -> int:
+    """Start the graph, apply drops/restores, wait for the simulator to finish, stop everything."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    sup = Supervisor(quiet=[s.name for s in plan.processes() if s.name.startswith("sensor:")])
+    specs = {s.name: s for s in plan.processes()}
+    mon = None
+    if monitor:
+        from f2c_ros.launch_monitor import Monitor  # rclpy only here
+        mon = Monitor(plan.scenario)
+        mon.start()
+    try:
+        for name, spec in specs.items():
+            if name != "sim":
+                sup.start(spec)
+        time.sleep(3.0)  # let discovery settle before the first tick (Fast DDS needs ~1-2.5 s here)
+        sim = sup.start(specs["sim"])
+        t0 = time.monotonic()
+        events = sorted([(d.seconds, "drop", d.view) for d in drops] + [(r.seconds, "restore", r.view)
+                                                                       for r in restores])
+        while sim.poll() is None:
+            now = time.monotonic() - t0
+            while events and events[0][0] <= now:
+                _, what, view = events.pop(0)
+                if what == "drop":
+                    print(f"[launch] t={now:.1f}s: stopping sensor {view!r} (dropping its topic)", flush=True)
+                    sup.stop(f"sensor:{view}")
+                else:
+                    print(f"[launch] t={now:.1f}s: restarting sensor {view!r}", flush=True)
+                    sup.start(ProcessSpec(f"sensor:{view}", plan.sensor_argv(view)))
+            if max_seconds and now > max_seconds:
+                print(f"[launch] {max_seconds:.0f} s limit reached, stopping", flush=True)
+                sup.stop("sim")
+                break
+            time.sleep(0.1)
+        rc = sim.wait()
+    except KeyboardInterrupt:
+        print("[launch] interrupted, stopping the graph", flush=True)
+        rc = 130
+    finally:
+        sup.stop_all(last="recorder" if plan.record else None)
+        if mon is not None:
+            mon.stop()
+    if plan.record is not None and plot:
+        from f2c_ros.run_plot import plot_run
+        out = plot_run(plan.record, plan.scenario)
+        print(f"[launch] bag: {plan.record}\n[launch] plot: {out}", flush=True)
+    return rc
+
+
+def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    p = p or argparse.ArgumentParser(prog="f2c launch", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario YAML")
+    p.add_argument("--episodes", type=int, default=1, help="episodes the simulator runs (0 = until Ctrl-C)")
+    p.add_argument("--mode", choices=["lockstep", "free"], help="simulator mode (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="simulator seed (default: the scenario's)")
+    p.add_argument("--model", help="MV-SSM checkpoint (default: the scenario's)")
+    p.add_argument("--policy", help="latent policy (default: the scenario's)")
+    p.add_argument("--pattern", help="seeded missing-view pattern applied by the sensors, e.g. random_k:2")
+    p.add_argument("--drop", action="append", default=[], metavar="VIEW@SECONDS",
+                   help="stop that sensor process SECONDS (wall) after the simulator starts")
+    p.add_argument("--restore", action="append", default=[], metavar="VIEW@SECONDS",
+                   help="start that sensor again at SECONDS")
+    p.add_argument("--record", metavar="BAG_DIR", help="record every topic into this rosbag2 directory")
+    p.add_argument("--max-seconds", type=float, default=0.0, help="stop after this many wall seconds (0 = no limit)")
+    p.add_argument("--no-monitor", action="store_true", help="no live status lines")
+    return p
+
+
+def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None) -> int:
+    args = args or build_parser().parse_args(argv)
+    plan = LaunchPlan.from_scenario(args.scenario, episodes=args.episodes, mode=args.mode, seed=args.seed,
+                                    model=args.model, policy=args.policy, pattern=args.pattern,
+                                    record=Path(args.record) if args.record else None)
+    if plan.record is not None and plan.record.exists():
+        raise SystemExit(f"f2c launch: {plan.record} exists; choose a new bag directory")
+    drops = parse_timed_views(args.drop, plan.views, "--drop")
+    restores = parse_timed_views(args.restore, plan.views, "--restore")
+    return run(plan, drops, restores, args.max_seconds, monitor=not args.no_monitor)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

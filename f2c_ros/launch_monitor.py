@@ -1,0 +1,88 @@
+"""The launcher's live status: a small rclpy node on a background thread that prints, once a second,
+the sim time, the episode and its return so far, and which views the belief node currently sees (from
+its /diagnostics), plus a line per finished episode."""
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import yaml
+
+
+class Monitor:
+    def __init__(self, scenario: Path, period_s: float = 1.0):
+        with open(scenario) as f:
+            doc = yaml.safe_load(f)
+        self.topics = doc["topics"]
+        self.views = list(doc["sensors"])
+        self.period = period_s
+        self.sim_time = 0.0
+        self.episode = 0
+        self.ret = 0.0
+        self.present: dict[str, bool] = {}
+        self.returns: list[float] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+
+    # callbacks ------------------------------------------------------------------------------
+    def _on_clock(self, msg) -> None:
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_reward(self, msg) -> None:
+        self.ret = float(msg.vector.y)
+
+    def _on_episode(self, msg) -> None:
+        parts = msg.frame_id.split()
+        if parts and parts[0] == "start" and len(parts) > 1:
+            self.episode = int(parts[1])
+        elif parts and parts[0] == "end" and len(parts) > 2:
+            self.returns.append(float(parts[2]))
+            print(f"[monitor] episode {parts[1]} finished: return {float(parts[2]):.1f}", flush=True)
+
+    def _on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            for v in self.views:
+                if st.name.endswith(v) or st.name == v:
+                    self.present[v] = st.level == 0
+
+    def status_line(self) -> str:
+        views = " ".join(f"{v}:{'ok' if self.present.get(v) else '--'}" for v in self.views)
+        return f"[monitor] t_sim={self.sim_time:7.2f}s episode {self.episode} return {self.ret:8.1f} | {views}"
+
+    def _run(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Vector3Stamped
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Header
+
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node("f2c_launch_monitor", context=ctx)
+        node.create_subscription(Clock, self.topics["clock"], self._on_clock, qos_profile_sensor_data)
+        node.create_subscription(Vector3Stamped, self.topics["reward"], self._on_reward, 100)
+        node.create_subscription(Header, self.topics["episode"], self._on_episode, 100)
+        node.create_subscription(DiagnosticArray, self.topics["diagnostics"], self._on_diagnostics, 10)
+        from rclpy.executors import SingleThreadedExecutor
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        last = time.monotonic()
+        try:
+            while not self._stop.is_set():
+                ex.spin_once(timeout_sec=0.1)
+                if time.monotonic() - last >= self.period:
+                    last = time.monotonic()
+                    print(self.status_line(), flush=True)
+        finally:
+            ex.shutdown()
+            node.destroy_node()
+            rclpy.shutdown(context=ctx)
