@@ -1,0 +1,604 @@
+"""The belief node's logic without rclpy: per-view buffers, the time window, validation, fusion, health.
+
+:class:`BeliefCore` holds at most the NEWEST accepted message of each view. At a tick ``t`` (sim time,
+integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - window, t]``
+(``config/bipedal_ros.yaml`` ``belief.window_s``); the present views and the transition prior are fused
+by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or :meth:`f2c_core.mvssm.MVSSM.step` through
+:class:`TorchBeliefFilter` when the model has image views), with the previous action ``a_{t-1}`` as the
+gym wrapper :class:`sim_bridges.bipedal_env.BeliefObservation` feeds it: zeros after :meth:`BeliefCore.reset`,
+then the last action received. A tick with no view present is a pure prediction of the prior.
+
+Validation (:meth:`BeliefCore.on_view`): a message is REJECTED, counted per view and reason, and the
+reason returned (never raised) when
+
+==================  =================================================================================
+reason              when
+==================  =================================================================================
+(caller's string)   the message adapter already refused it (e.g. ``wrong_encoding`` for an image)
+``malformed``       the values are not a numeric array (or anything else unexpected went wrong)
+``wrong_length``    a vector view with the wrong number of floats
+``wrong_shape``     an image view whose size is not C*H*W
+``non_finite``      NaN or +-Inf among the values
+``no_clock``        a headerless message before any sim time is known (it cannot be stamped)
+``bad_stamp``       a negative stamp
+``future``          the stamp is more than ``max_future_s`` ahead of the sim clock
+``duplicate``       the same stamp as the view's last accepted message
+``late``            stamp <= last tick - window: it can never be inside a future tick's window
+``out_of_order``    older than the view's last accepted (buffered) message
+==================  =================================================================================
+
+Checks run in that order; the first failing one is the reason. Headerless messages (``stamp_ns=None``)
+are stamped with the current sim time at receipt. Unknown view names are counted in
+:attr:`BeliefCore.unknown_views`.
+
+Lockstep support (:meth:`BeliefCore.ready`): a view is EXPECTED at the next tick once it delivered a
+message (and its sensor publishes at every tick); an expected view that is not fresh at a tick (no new
+message inside the window: its sensor died, dropped a tick or was too late) stops being expected until
+its next message, so a dead sensor costs the node's ``wait_s`` once and is then simply masked. The same
+holds for the action of the previous tick (the policy node's answer).
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from f2c_core.views import ViewSpec
+
+__all__ = [
+    "BeliefCore",
+    "BeliefFilter",
+    "NumpyFilterAdapter",
+    "REASONS",
+    "TorchBeliefFilter",
+    "ViewHealth",
+    "ViewStatus",
+    "as_belief_filter",
+    "make_belief_filter",
+]
+
+REASONS = ("malformed", "wrong_length", "wrong_shape", "non_finite", "no_clock", "bad_stamp", "future",
+           "duplicate", "late", "out_of_order")
+"""The core's own rejection reasons, in the order they are checked (callers may add their own)."""
+
+_F32 = np.float32
+_NS = 1_000_000_000
+
+
+# ---------------------------------------------------------------------------------------------- filters
+@runtime_checkable
+class BeliefFilter(Protocol):
+    """What :class:`BeliefCore` needs from a one-stream filter (batch 1, Eq. 11)."""
+
+    view_names: list[str]
+    latent_dim: int
+    action_dim: int
+
+    def reset(self) -> None:
+        """Start an episode: the next step uses the N(0, I) prior."""
+
+    def step_views(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
+                   mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fuse the prior r^0(. | s_{t-1}, a_{t-1}) with the views whose mask entry is true -> (mean, logvar)."""
+
+
+class NumpyFilterAdapter:
+    """:class:`f2c_core.fast_step.NumpyBeliefFilter` behind the :class:`BeliefFilter` interface (pack + step)."""
+
+    def __init__(self, filt: Any) -> None:
+        self.filter = filt
+        self.view_names = list(filt.view_names)
+        self.latent_dim = int(filt.latent_dim)
+        self.action_dim = int(filt.action_dim)
+
+    def reset(self) -> None:
+        """Restart the filter (N(0, I) prior at the next step)."""
+        self.filter.reset()
+
+    def step_views(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
+                   mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``NumpyBeliefFilter.pack`` then ``step`` with the given mask (read-only views of its buffers)."""
+        vec, _ = self.filter.pack(views)
+        return self.filter.step(prev_action, vec, mask)
+
+
+class TorchBeliefFilter:
+    """:meth:`f2c_core.mvssm.MVSSM.step` for one stream: the path for models with image views.
+
+    Slower than the numpy filter (torch's per-op dispatch at batch 1) but exact for every view kind.
+    Image views are given as arrays [C, H, W] (uint8 in [0, 255] or float in [0, 1]).
+    """
+
+    def __init__(self, model: Any) -> None:
+        import torch
+
+        self.torch = torch
+        self.model = model.eval()
+        self.view_names = [v.name for v in model.views]
+        self.latent_dim = int(model.cfg.latent_dim)
+        self.action_dim = int(model.action_dim)
+        self._image_names = {v.name for v in model.image_views}
+        self._belief: Any = None
+
+    def reset(self) -> None:
+        """Forget the belief: the next step uses the N(0, I) prior (``MVSSM.step(belief=None)``)."""
+        self._belief = None
+
+    def step_views(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
+                   mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One ``MVSSM.step`` at batch 1 -> (mean [D], logvar [D]) as float32 numpy arrays."""
+        torch = self.torch
+        obs = {n: (None if x is None else (x[None] if n in self._image_names else x)) for n, x in views.items()}
+        with torch.inference_mode():
+            vec, images = self.model.pack_views(obs, (1,))
+            a = torch.as_tensor(np.asarray(prev_action, _F32)).reshape(1, self.action_dim)
+            m = torch.as_tensor(np.asarray(mask, _F32)).reshape(1, len(self.view_names))
+            self._belief = self.model.step(self._belief, a, vec, images, m)
+        return self._belief.mean[0].numpy(), self._belief.logvar[0].numpy()
+
+
+def make_belief_filter(model: Any) -> BeliefFilter:
+    """The fastest exact filter for ``model``: numpy (vector views only) or torch (image views)."""
+    if getattr(model, "image_views", None):
+        return TorchBeliefFilter(model)
+    from f2c_core.fast_step import NumpyBeliefFilter
+
+    return NumpyFilterAdapter(NumpyBeliefFilter.from_model(model))
+
+
+def as_belief_filter(filt: Any) -> BeliefFilter:
+    """Accept a :class:`BeliefFilter`, a ``NumpyBeliefFilter`` or an ``MVSSM`` and return a :class:`BeliefFilter`."""
+    if hasattr(filt, "step_views"):
+        return filt
+    if hasattr(filt, "pack") and hasattr(filt, "step") and hasattr(filt, "view_names"):
+        return NumpyFilterAdapter(filt)
+    if hasattr(filt, "views") and hasattr(filt, "step"):
+        return make_belief_filter(filt)
+    raise TypeError(f"not a belief filter: {type(filt).__name__} (expected NumpyBeliefFilter, MVSSM or an "
+                    "object with reset() and step_views())")
+
+
+# ---------------------------------------------------------------------------------------------- health
+@dataclass
+class ViewHealth:
+    """Counters of one view (cumulative since the core was built; :meth:`BeliefCore.reset` keeps them)."""
+
+    received: int = 0
+    """Messages handed to :meth:`BeliefCore.on_view`."""
+    accepted: int = 0
+    """Messages that passed validation (buffered)."""
+    rejected: dict[str, int] = field(default_factory=dict)
+    """Rejected messages by reason."""
+    present_ticks: int = 0
+    """Ticks at which the view was inside the window."""
+    missing_ticks: int = 0
+    """Ticks at which it was not (masked)."""
+    present: bool = False
+    """Whether it was present at the last tick."""
+    age_s: float | None = None
+    """Last tick time minus the buffered message's stamp (sim seconds) at the last tick; None without one."""
+    last_receive_ns: int | None = None
+    """Receive time (the caller's wall clock) of the last accepted message."""
+    last_rejection: str | None = None
+    """Reason of the latest rejection."""
+    receive_times: deque[int] = field(default_factory=deque, repr=False)
+    """Receive times of the accepted messages of the last ``rate_window_s``."""
+
+    @property
+    def rejected_total(self) -> int:
+        """All rejections of this view."""
+        return sum(self.rejected.values())
+
+
+@dataclass(frozen=True)
+class ViewStatus:
+    """One view's health report (what the node turns into a ``diagnostic_msgs/DiagnosticStatus``)."""
+
+    name: str
+    level: str
+    """``OK``, ``WARN`` (missing at the last tick, or missing ticks / rejections since the last report) or
+    ``STALE`` (no accepted message for ``stale_after_s`` wall seconds, or none yet)."""
+    message: str
+    values: dict[str, str]
+
+
+# ---------------------------------------------------------------------------------------------- the core
+class BeliefCore:
+    """Buffers, validates and fuses the views of one belief stream (see the module docstring).
+
+    Args:
+        views: The model's views, in its spec order (masks and ``tick`` outputs use this order).
+        filter: A ``NumpyBeliefFilter``, an ``MVSSM`` or any :class:`BeliefFilter` over the same views.
+        window_s: A view is present at tick t iff its buffered stamp is in (t - window_s, t] (sim seconds).
+        max_future_s: Stamps more than this ahead of the sim clock are rejected as ``future``.
+        action_dim: Size of the action (default: the filter's).
+        action_clip: Clip received actions to [-action_clip, action_clip] as the simulator applies them
+            (BipedalWalker and the gym wrapper clip to [-1, 1]); None = no clipping.
+        waited_views: Views :meth:`ready` may wait for (default all; leave out sensors slower than the tick rate).
+        rate_window_s: Sliding window (wall seconds) of the per-view message rate.
+        stale_after_s: A view with no accepted message for this long (wall seconds) reports ``STALE``.
+        latency_window: Number of recent ticks the step-latency p50/max are computed over.
+        clock_ns: Wall clock for latencies (``time.perf_counter_ns``).
+    """
+
+    def __init__(self, views: Sequence[ViewSpec], filter: Any, window_s: float, max_future_s: float, *,
+                 action_dim: int | None = None, action_clip: float | None = 1.0,
+                 waited_views: Sequence[str] | None = None, rate_window_s: float = 2.0,
+                 stale_after_s: float = 1.0, latency_window: int = 1000,
+                 clock_ns: Callable[[], int] = time.perf_counter_ns) -> None:
+        self.views = list(views)
+        self.filter = as_belief_filter(filter)
+        names = [v.name for v in self.views]
+        if names != list(self.filter.view_names):
+            raise ValueError(f"the filter's views {list(self.filter.view_names)} differ from the core's views {names}")
+        if not (window_s > 0 and math.isfinite(window_s)):
+            raise ValueError(f"window_s must be a positive number of seconds, got {window_s}")
+        if not (max_future_s >= 0 and math.isfinite(max_future_s)):
+            raise ValueError(f"max_future_s must be >= 0, got {max_future_s}")
+        self.names = names
+        self.index = {n: i for i, n in enumerate(names)}
+        self.window_ns = int(round(window_s * _NS))
+        self.max_future_ns = int(round(max_future_s * _NS))
+        self.action_dim = int(action_dim if action_dim is not None else self.filter.action_dim)
+        self.action_clip = None if action_clip is None or action_clip <= 0 else float(action_clip)
+        waited = names if waited_views is None else list(waited_views)
+        unknown = set(waited) - set(names)
+        if unknown:
+            raise ValueError(f"waited_views {sorted(unknown)} are not views of the model {names}")
+        self.rate_window_ns = int(rate_window_s * _NS)
+        self.stale_after_ns = int(stale_after_s * _NS)
+        self.clock_ns = clock_ns
+
+        V = len(names)
+        self._kind = [v.kind for v in self.views]
+        self._shape = [tuple(v.shape) for v in self.views]
+        self._size = [int(v.size) for v in self.views]
+        self._buf: list[np.ndarray | None] = [None] * V     # newest accepted values per view
+        self._stamp: list[int | None] = [None] * V          # their stamps (None = nothing buffered)
+        self._last_stamp: list[int | None] = [None] * V     # last accepted stamp (duplicate / order checks)
+        self._fresh = [False] * V                           # accepted since the last tick
+        self._waitable = [n in waited for n in names]
+        self._expected = list(self._waitable)               # lockstep: wait for these at the next tick
+        self._mask = np.zeros(V, bool)
+        self.health = {n: ViewHealth() for n in names}
+        self.unknown_views: dict[str, int] = {}
+
+        self._action = np.zeros(self.action_dim, _F32)
+        self._action_stamp: int | None = None
+        self._action_fresh = False
+        self._action_expected = False
+        self.action_received = 0
+        self.action_accepted = 0
+        self.action_rejected: dict[str, int] = {}
+
+        self.last_tick_ns: int | None = None
+        self.episode_start_ns: int | None = None
+        self.ticks = 0
+        self.ticks_in_episode = 0
+        self.episodes = 0
+        self.time_jumps = 0
+        self._latency_us: deque[float] = deque(maxlen=int(latency_window))
+        self._reported = {n: (0, 0) for n in names}           # (missing_ticks, rejected) at the last report
+        self.filter.reset()
+
+    # ------------------------------------------------------------------ inputs
+    def on_view(self, view: str, values: Any, stamp_ns: int | None, receive_ns: int,
+                now_sim_ns: int | None = None) -> str | None:
+        """Validate and buffer one message of ``view``; returns None when accepted, else the rejection reason.
+
+        values: the view's floats (any array-like), an image [C, H, W], or a string: the reason the caller's
+        message adapter already refused it with. stamp_ns: the message's stamp (sim ns), None for a
+        headerless message (stamped ``now_sim_ns``). receive_ns: the caller's wall clock at receipt (rates,
+        staleness). now_sim_ns: the current sim time (the latest ``/clock``), None when unknown (no
+        ``future`` check then). Never raises.
+        """
+        i = self.index.get(view)
+        if i is None:
+            self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
+            return "unknown_view"
+        h = self.health[view]
+        h.received += 1
+        try:
+            reason, arr, stamp = self._validate(i, values, stamp_ns, now_sim_ns)
+        except Exception:  # malformed input must never take the node down
+            reason, arr, stamp = "malformed", None, None
+        if reason is not None:
+            h.rejected[reason] = h.rejected.get(reason, 0) + 1
+            h.last_rejection = reason
+            return reason
+        buf = self._buf[i]
+        if buf is None or buf.dtype != arr.dtype:
+            self._buf[i] = arr.copy()
+        else:
+            buf[...] = arr
+        self._stamp[i] = self._last_stamp[i] = stamp
+        self._fresh[i] = True
+        self._expected[i] = self._waitable[i]
+        h.accepted += 1
+        h.last_receive_ns = receive_ns
+        times = h.receive_times
+        times.append(receive_ns)
+        while times and times[0] <= receive_ns - self.rate_window_ns:
+            times.popleft()
+        return None
+
+    def _validate(self, i: int, values: Any, stamp_ns: int | None, now_sim_ns: int | None
+                  ) -> tuple[str | None, np.ndarray | None, int | None]:
+        if isinstance(values, str):
+            return values or "malformed", None, None
+        if values is None:
+            return "malformed", None, None
+        arr = np.asarray(values)
+        if arr.dtype.kind not in "biuf":
+            return "malformed", None, None
+        if self._kind[i] == "image":
+            if arr.size != self._size[i]:
+                return "wrong_shape", None, None
+            arr = arr.reshape(self._shape[i])
+            if arr.dtype.kind == "f":
+                with np.errstate(over="ignore", invalid="ignore"):
+                    arr = arr.astype(_F32, copy=False)
+                if not np.isfinite(arr).all():
+                    return "non_finite", None, None
+        else:
+            if arr.size != self._size[i]:
+                return "wrong_length", None, None
+            if arr.dtype != _F32:
+                with np.errstate(over="ignore", invalid="ignore"):   # out of float32 range -> inf: rejected below
+                    arr = arr.astype(_F32)
+            arr = arr.reshape(-1)
+            if not np.isfinite(arr).all():
+                return "non_finite", None, None
+        if stamp_ns is None:
+            if now_sim_ns is None:
+                return "no_clock", None, None
+            stamp = int(now_sim_ns)
+        else:
+            stamp = int(stamp_ns)
+            if stamp < 0:
+                return "bad_stamp", None, None
+            if now_sim_ns is not None and stamp > now_sim_ns + self.max_future_ns:
+                return "future", None, None
+        last = self._last_stamp[i]
+        if last is not None and stamp == last:
+            return "duplicate", None, None
+        if self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
+            return "late", None, None
+        if last is not None and stamp < last:
+            return "out_of_order", None, None
+        return None, arr, stamp
+
+    def on_action(self, action: Any, stamp_ns: int | None) -> str | None:
+        """Keep ``action`` (the policy's answer to tick ``stamp_ns``) as a_{t-1} of the next tick.
+
+        Returns None when kept, else a reason: ``malformed``, ``wrong_length``, ``non_finite``,
+        ``previous_episode`` (stamped before the current episode started: the answer to the last tick
+        of the previous episode, whose a_{t-1} is zeros in gym), ``out_of_order`` (older than the kept
+        one). A missing stamp counts as the last tick. Never raises.
+        """
+        self.action_received += 1
+        try:
+            reason = self._take_action(action, stamp_ns)
+        except Exception:
+            reason = "malformed"
+        if reason is None:
+            self.action_accepted += 1
+        else:
+            self.action_rejected[reason] = self.action_rejected.get(reason, 0) + 1
+        return reason
+
+    def _take_action(self, action: Any, stamp_ns: int | None) -> str | None:
+        if action is None or isinstance(action, str):
+            return action or "malformed"
+        a = np.asarray(action)
+        if a.dtype.kind not in "biuf":
+            return "malformed"
+        if a.size != self.action_dim:
+            return "wrong_length"
+        a = a.reshape(-1).astype(_F32)
+        if not np.isfinite(a).all():
+            return "non_finite"
+        stamp = stamp_ns if stamp_ns is not None else (self.last_tick_ns or 0)
+        if self.episode_start_ns is not None and stamp < self.episode_start_ns:
+            return "previous_episode"
+        if self._action_stamp is not None and stamp < self._action_stamp:
+            return "out_of_order"
+        if self.action_clip is not None:
+            np.clip(a, -self.action_clip, self.action_clip, out=a)
+        self._action[:] = a
+        self._action_stamp = int(stamp)
+        self._action_fresh = True
+        self._action_expected = True
+        return None
+
+    # ------------------------------------------------------------------ episode / time
+    def reset(self, start_ns: int | None = None) -> None:
+        """Start a new episode: the filter restarts (N(0, I) prior) and a_{t-1} is zeros.
+
+        start_ns: the episode's first tick (sim ns) when known: buffered messages stamped before it are
+        dropped, and actions stamped before it (answers to the previous episode) are ignored. Without it
+        (a ``~/reset`` call) the buffers are kept and actions up to the last tick are ignored. A start
+        before the last tick means sim time went back: see :meth:`time_jump`. Counters are kept.
+        """
+        if start_ns is not None and self.last_tick_ns is not None and start_ns < self.last_tick_ns:
+            self.time_jump()
+        self.filter.reset()
+        self._action[:] = 0.0
+        self._action_stamp = None
+        self._action_fresh = False
+        if start_ns is not None:
+            self.episode_start_ns = int(start_ns)
+            for i, s in enumerate(self._stamp):
+                if s is not None and s < start_ns:
+                    self._buf[i], self._stamp[i] = None, None
+                    self._fresh[i] = False
+        else:
+            self.episode_start_ns = None if self.last_tick_ns is None else self.last_tick_ns + 1
+        self.ticks_in_episode = 0
+        self.episodes += 1
+
+    def time_jump(self) -> None:
+        """Sim time went backwards (a restarted simulator or bag): forget every buffered message, stamp and
+        the last tick, so the new time line is not rejected as late or out of order. The filter is kept."""
+        V = len(self.names)
+        self._buf, self._stamp, self._last_stamp = [None] * V, [None] * V, [None] * V
+        self._fresh = [False] * V
+        self.last_tick_ns = None
+        self.episode_start_ns = None
+        self._action_stamp = None
+        self.time_jumps += 1
+
+    # ------------------------------------------------------------------ ticks
+    def present(self, t_ns: int) -> np.ndarray:
+        """Mask [V] (spec order): which buffered messages lie inside (t - window, t]."""
+        lo = t_ns - self.window_ns
+        for i, s in enumerate(self._stamp):
+            self._mask[i] = s is not None and lo < s <= t_ns
+        return self._mask.copy()
+
+    def waiting_for(self, t_ns: int) -> list[str]:
+        """Lockstep: what tick ``t_ns`` still waits for (expected views without a fresh message inside the
+        window, and ``action`` when the previous tick's answer has not arrived)."""
+        lo = t_ns - self.window_ns
+        out = []
+        for i, name in enumerate(self.names):
+            if self._expected[i]:
+                s = self._stamp[i]
+                if not (self._fresh[i] and s is not None and lo < s <= t_ns):
+                    out.append(name)
+        if self._action_needed() and not self._action_answered():
+            out.append("action")
+        return out
+
+    def ready(self, t_ns: int) -> bool:
+        """Lockstep: True when every expected view has a fresh message for tick ``t_ns`` and the action
+        answering the previous tick arrived (when the policy is alive): fuse now rather than wait."""
+        return not self.waiting_for(t_ns)
+
+    def _action_needed(self) -> bool:
+        return self._action_expected and self.ticks_in_episode > 0 and self.last_tick_ns is not None
+
+    def _action_answered(self) -> bool:
+        return (self._action_fresh and self._action_stamp is not None and self.last_tick_ns is not None
+                and self._action_stamp >= self.last_tick_ns)
+
+    def tick(self, t_ns: int, prev_action: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fuse tick ``t_ns`` (sim ns) -> (mean [D] float32, variance [D] float64, mask [V] bool), all copies.
+
+        prev_action: a_{t-1}; None = the last action given to :meth:`on_action` (zeros after :meth:`reset`).
+        A tick before the last one is a :meth:`time_jump`.
+        """
+        start = self.clock_ns()
+        t_ns = int(t_ns)
+        if self.last_tick_ns is not None and t_ns < self.last_tick_ns:
+            self.time_jump()
+        mask = self.present(t_ns)
+        values: dict[str, np.ndarray | None] = {}
+        for i, name in enumerate(self.names):
+            h = self.health[name]
+            s = self._stamp[i]
+            h.age_s = None if s is None else (t_ns - s) / _NS
+            if mask[i]:
+                values[name] = self._buf[i]
+                h.present_ticks += 1
+                h.present = True
+            else:
+                values[name] = None
+                h.missing_ticks += 1
+                h.present = False
+                if self._expected[i]:
+                    self._expected[i] = False  # its sensor missed a tick: do not wait for it until it is back
+            if mask[i] and self._expected[i] and not self._fresh[i]:
+                self._expected[i] = False      # only a stale message inside the window
+            self._fresh[i] = False
+        if self._action_needed() and not self._action_answered():
+            self._action_expected = False      # the policy did not answer the last tick: stop waiting for it
+        self._action_fresh = False
+        a = self._action if prev_action is None else np.asarray(prev_action, _F32).reshape(self.action_dim)
+        mean, logvar = self.filter.step_views(a, values, mask)
+        mean = np.array(mean, dtype=_F32)
+        var = np.exp(np.asarray(logvar, np.float64))
+        self.last_tick_ns = t_ns
+        self.ticks += 1
+        self.ticks_in_episode += 1
+        self._latency_us.append((self.clock_ns() - start) / 1000.0)
+        return mean, var, mask
+
+    # ------------------------------------------------------------------ diagnostics
+    @property
+    def prev_action(self) -> np.ndarray:
+        """The a_{t-1} the next tick will use (a copy)."""
+        return self._action.copy()
+
+    def latency_us(self) -> tuple[float | None, float | None]:
+        """(p50, max) wall microseconds of :meth:`tick` over the recent ticks; (None, None) before any."""
+        if not self._latency_us:
+            return None, None
+        lat = np.fromiter(self._latency_us, float)
+        return float(np.median(lat)), float(lat.max())
+
+    def rate_hz(self, view: str, now_ns: int) -> float:
+        """Accepted messages per wall second of ``view``: (n - 1) / (now - oldest) over the n receive times of
+        the last ``rate_window_s`` (exact while messages flow; decays to 0 within the window once they stop)."""
+        h = self.health[view]
+        times = h.receive_times
+        while times and times[0] <= now_ns - self.rate_window_ns:
+            times.popleft()
+        if len(times) < 2:
+            return 0.0
+        span = now_ns - times[0]
+        return (len(times) - 1) * _NS / span if span > 0 else 0.0
+
+    def diagnostics(self, now_ns: int) -> list[ViewStatus]:
+        """One :class:`ViewStatus` per view (spec order); ``now_ns`` is the wall clock of ``receive_ns``.
+
+        WARN covers the time since the previous call (missing ticks or rejections since then), so call it
+        once per report.
+        """
+        p50, pmax = self.latency_us()
+        out = []
+        for name in self.names:
+            h = self.health[name]
+            missed0, rej0 = self._reported[name]
+            missed, rej = h.missing_ticks - missed0, h.rejected_total - rej0
+            self._reported[name] = (h.missing_ticks, h.rejected_total)
+            rate = self.rate_hz(name, now_ns)
+            silent_s = None if h.last_receive_ns is None else (now_ns - h.last_receive_ns) / _NS
+            problems = []
+            if not h.present and self.ticks:
+                problems.append("missing at the last tick")
+            if missed:
+                problems.append(f"{missed} missing tick(s) since the last report")
+            if rej:
+                recent = h.last_rejection or "?"
+                problems.append(f"{rej} rejected since the last report (latest: {recent})")
+            if h.last_receive_ns is None:
+                level, message = "STALE", "no message yet"
+            elif silent_s is not None and silent_s * _NS > self.stale_after_ns:
+                level, message = "STALE", f"no message for {silent_s:.1f} s"
+            elif problems:
+                level, message = "WARN", "; ".join(problems)
+            else:
+                level, message = "OK", "present"
+            values = {
+                "present": str(bool(h.present)).lower(),
+                "rate_hz": f"{rate:.2f}",
+                "age_s": "none" if h.age_s is None else f"{h.age_s:.4f}",
+                "received": str(h.received),
+                "accepted": str(h.accepted),
+                "missing_ticks": str(h.missing_ticks),
+                "present_ticks": str(h.present_ticks),
+                "rejected": str(h.rejected_total),
+            }
+            for reason in sorted(h.rejected):
+                values[f"rejected_{reason}"] = str(h.rejected[reason])
+            values["ticks"] = str(self.ticks)
+            values["step_latency_p50_us"] = "none" if p50 is None else f"{p50:.1f}"
+            values["step_latency_max_us"] = "none" if pmax is None else f"{pmax:.1f}"
+            out.append(ViewStatus(name, level, message, values))
+        return out
