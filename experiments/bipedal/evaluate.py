@@ -1,0 +1,507 @@
+"""Stage 4 of the BipedalWalker pipeline: the paper's two result tables for this scenario.
+
+    python -m experiments.bipedal.evaluate --run-dir runs/bipedal [--protocol reduced]
+
+(a) Returns under missing views (paper section 5.1, Fig. 3; E.1.4 Fig. 13 for the +Dropout variants). Every
+    finished policy unit ``RUN/policy/<method>_k<k>_s<seed>/`` is run for ``episodes`` seeded episodes at every
+    k = 0..4 with the pattern ``random_k:k`` (k views dropped uniformly at random at EVERY step, 5.1). Episode i
+    at k uses the reset seed ``eval_seed(seed, k, i)`` for every policy, so all methods meet the same terrains
+    and the same masks. Per policy the mean over its episodes; per (method, training k) the mean +- std over the
+    policy seeds (population std, ddof 0; the paper averages over seeds 0..4). Fig. 3 trains one policy per k and
+    evaluates it at that k; a policy trained with ``--k random`` is evaluated at every k with the same policy.
+    Outputs ``RUN/results/returns.{md,csv,json,png}``.
+
+(b) Missing-view reconstruction (E.2.3, Table 3 style): for F2C, SLAC(+Dropout) and MVTCAE, every non-empty
+    proper subset of views is missing for whole held-out episodes; the belief of the available views (Eq. 11,
+    filtered from the first step) is decoded into the missing views, error = MSE in standardised units (real
+    views) or Brier score (contacts), averaged per subset size (f2c_core.evaluate.fixed_subset_table /
+    summarize_by_k), then mean +- std over the pretraining seeds. Held-out data: ``RUN/data/held_out.npz``, new
+    episodes recorded from the stage-1 expert checkpoints with another seed (the paper records "a new dataset";
+    Table 3 itself is from SUMO, with 4 views), or each seed's validation split (``data: val``; note that the
+    validation split also chose the best checkpoint). Outputs ``RUN/results/reconstruction.{md,csv,json,png}``.
+
+Per-unit results are cached under ``RUN/eval/`` with the request they answer, so a rerun only evaluates what is
+new (a retrained policy, another k, more episodes).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+
+DISPLAY = {"f2c": "F2C", "slac": "SLAC", "slac_dropout": "SLAC+Dropout", "mvtcae": "MVTCAE", "cmc": "CMC",
+           "cmc_dropout": "CMC+Dropout", "vanilla": "Vanilla-RL"}
+"""Method names as the paper writes them."""
+METHOD_ORDER = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout", "vanilla")
+RECON_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae")
+"""MV-SSMs (they have decoders); CMC has none."""
+
+
+# ---------------------------------------------------------------------------------------------- config
+@dataclass
+class EvalConfig:
+    """Stage-4 settings: the ``evaluate:`` section of config/bipedal_protocol.yaml (fields documented there)."""
+
+    ks: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])
+    episodes: int = 10
+    seed: int = 100_000
+    deterministic: bool = True
+    max_episode_steps: int | None = None
+    recon_methods: list[str] = field(default_factory=lambda: list(RECON_METHODS))
+    recon_data: str = "held_out"
+    held_out_episodes_per_checkpoint: int = 4
+    held_out_seed: int = 1000
+    recon_max_steps: int = 0
+    recon_seeds: list[int] | None = None
+    """Pretraining seeds to evaluate (None: every finished RUN/pretrain/<method>_s<seed>)."""
+    views: str = "config/bipedal.yaml"
+    progress: bool = True
+
+    @classmethod
+    def from_protocol(cls, proto: Mapping[str, Any]) -> EvalConfig:
+        e = dict(proto.get("evaluate", {}))
+        r = dict(e.pop("reconstruction", {}) or {})
+        known = {"ks", "episodes", "seed", "deterministic", "max_episode_steps"}
+        unknown = set(e) - known
+        r_known = {"methods", "data", "held_out_episodes_per_checkpoint", "held_out_seed", "max_steps_per_episode"}
+        unknown |= {f"reconstruction.{k}" for k in set(r) - r_known}
+        if unknown:
+            raise ValueError(f"unknown evaluate config field(s) {sorted(unknown)}")
+        cfg = cls(**{k: v for k, v in e.items()})
+        cfg.ks = [int(k) for k in cfg.ks]
+        cfg.recon_methods = list(r.get("methods", cfg.recon_methods))
+        cfg.recon_data = str(r.get("data", cfg.recon_data))
+        cfg.held_out_episodes_per_checkpoint = int(r.get("held_out_episodes_per_checkpoint",
+                                                         cfg.held_out_episodes_per_checkpoint))
+        cfg.held_out_seed = int(r.get("held_out_seed", cfg.held_out_seed))
+        cfg.recon_max_steps = int(r.get("max_steps_per_episode", cfg.recon_max_steps))
+        seeds = proto.get("pretrain", {}).get("seeds")
+        cfg.recon_seeds = [int(s) for s in seeds] if seeds is not None else None
+        cfg.views = repo_path(proto.get("views", cfg.views))
+        bad = set(cfg.recon_methods) - set(RECON_METHODS)
+        if bad:
+            raise ValueError(f"reconstruction needs MV-SSMs with decoders ({', '.join(RECON_METHODS)}); "
+                             f"got {sorted(bad)}")
+        return cfg
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1) + "\n")
+    tmp.replace(path)
+
+
+def eval_seed(seed: int, k: int, episode: int) -> int:
+    """Reset seed of evaluation episode ``episode`` at ``k`` missing views (simulator AND mask stream)."""
+    return int(np.random.SeedSequence([seed, k, episode, 0xE7A1]).generate_state(1)[0] % (2**31))
+
+
+def _fmt(mean: float, std: float, digits: int = 1) -> str:
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+# ---------------------------------------------------------------------------------------------- (a) returns
+def discover_units(run_dir: Path) -> list[str]:
+    """Names of the finished policy units (final.json present) under RUN/policy."""
+    root = run_dir / "policy"
+    return sorted(p.name for p in root.iterdir() if (p / "final.json").exists()) if root.is_dir() else []
+
+
+def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Returns of one policy at every k of ``cfg.ks`` (cached in RUN/eval/returns/<unit>.json)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from experiments.bipedal.policy import latest_policy, resolve_in_run, train_fill
+    from sim_bridges.bipedal_env import make_bipedal_env
+
+    torch.set_num_threads(1)
+    unit_dir = run_dir / "policy" / unit
+    meta = _read_json(unit_dir / "run.json")
+    if meta is None:
+        raise FileNotFoundError(f"{unit_dir / 'run.json'} missing: not a policy unit")
+    ckpt = latest_policy(unit_dir)
+    request = {"checkpoint_steps": ckpt.steps, "episodes": cfg.episodes, "seed": cfg.seed,
+               "deterministic": cfg.deterministic, "max_episode_steps": cfg.max_episode_steps}
+    cache_path = run_dir / "eval" / "returns" / f"{unit}.json"
+    cache = _read_json(cache_path)
+    if cache is None or cache.get("request") != request:
+        cache = {"unit": unit, "method": meta["method"], "train_k": meta["k"], "seed": meta["seed"],
+                 "request": request, "by_k": {}}
+    todo = [k for k in cfg.ks if str(k) not in cache["by_k"]]
+    if not todo:
+        log(f"[evaluate] {unit}: cached ({cache_path.name}), skipping")
+        return cache
+    representation = resolve_in_run(meta["representation"], run_dir)
+    fill = train_fill(Path(resolve_in_run(meta["data"], run_dir)), int(meta["seed"]), float(meta["val_fraction"]))
+    model = PPO.load(str(ckpt.zip_path), device="cpu")
+    t0 = time.perf_counter()
+    n_steps = 0
+    for k in todo:
+        env = make_bipedal_env(cfg.views, f"random_k:{k}", seed=cfg.seed, representation=representation, fill=fill,
+                               use_variance=bool(meta.get("use_variance", False)),
+                               max_episode_steps=cfg.max_episode_steps)
+        vn = VecNormalize.load(str(ckpt.vecnormalize_path), DummyVecEnv([lambda env=env: env]))
+        vn.training, vn.norm_reward = False, False
+        returns, lengths = [], []
+        for ep in range(cfg.episodes):
+            obs, _ = env.reset(seed=eval_seed(cfg.seed, k, ep))
+            ret, n, done = 0.0, 0, False
+            while not done:
+                action, _ = model.predict(vn.normalize_obs(np.asarray(obs)[None]), deterministic=cfg.deterministic)
+                obs, reward, terminated, truncated, _ = env.step(action[0])
+                ret += float(reward)
+                n += 1
+                done = bool(terminated or truncated)
+            returns.append(ret)
+            lengths.append(n)
+            n_steps += n
+        env.close()
+        cache["by_k"][str(k)] = {"returns": returns, "lengths": lengths, "mean": float(np.mean(returns)),
+                                 "std": float(np.std(returns))}
+        _write_json(cache_path, cache)
+    wall = time.perf_counter() - t0
+    log(f"[evaluate] {unit}: k={todo}, {cfg.episodes} episodes each, {n_steps} steps in {wall:.1f} s; mean returns "
+        + ", ".join(f"k={k}: {cache['by_k'][str(k)]['mean']:.1f}" for k in cfg.ks))
+    return cache
+
+
+def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> list[dict[str, Any]]:
+    """Per (method, training k, evaluation k): mean +- std over seeds of the per-policy mean returns."""
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["method"], str(r["train_k"])), []).append(r)
+    order = {m: i for i, m in enumerate(METHOD_ORDER)}
+    rows = []
+    for (method, train_k), rs in sorted(groups.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1])):
+        rs = sorted(rs, key=lambda r: r["seed"])
+        for k in ks:
+            per_seed = [r["by_k"][str(k)]["mean"] for r in rs if str(k) in r["by_k"]]
+            if not per_seed:
+                continue
+            rows.append({"method": method, "name": DISPLAY.get(method, method), "train_k": train_k, "eval_k": int(k),
+                         "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)),
+                         "n_seeds": len(per_seed), "seeds": [r["seed"] for r in rs if str(k) in r["by_k"]],
+                         "per_seed": per_seed})
+    return rows
+
+
+def returns_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> str:
+    """One row per (method, training k), one column per evaluation k: mean ± std over seeds."""
+    head = "| method | trained with k | seeds | " + " | ".join(f"k={k}" for k in ks) + " |"
+    lines = [head, "|" + "---|" * (3 + len(ks))]
+    keyed: dict[tuple[str, str], dict[int, Mapping[str, Any]]] = {}
+    for r in rows:
+        keyed.setdefault((r["method"], r["train_k"]), {})[r["eval_k"]] = r
+    for (method, train_k), by_k in keyed.items():
+        n = max(r["n_seeds"] for r in by_k.values())
+        cells = [_fmt(by_k[k]["mean_return"], by_k[k]["std_return"]) if k in by_k else "-" for k in ks]
+        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def plot_returns(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> None:
+    """Fig. 3 style: mean return vs number of missing views, one line per method, std-over-seeds bands. Policies
+    trained per k (the paper's protocol) give a line through their own k; a random-k policy gives a line through
+    every k (dashed, labelled "random k" when per-k policies exist too)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        if r["train_k"] == "random":
+            series.setdefault((r["method"], "random"), []).append(r)
+        elif int(r["train_k"]) == r["eval_k"]:
+            series.setdefault((r["method"], "matched"), []).append(r)
+    has_matched = any(kind == "matched" for _, kind in series)
+    order = {m: i for i, m in enumerate(METHOD_ORDER)}
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (method, kind), rs in sorted(series.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1])):
+        rs = sorted(rs, key=lambda r: r["eval_k"])
+        x = np.array([r["eval_k"] for r in rs])
+        m = np.array([r["mean_return"] for r in rs])
+        s = np.array([r["std_return"] for r in rs])
+        color = colors[order.get(method, 0) % len(colors)]
+        label = DISPLAY.get(method, method) + (" (random k)" if kind == "random" and has_matched else "")
+        ax.plot(x, m, marker="o", color=color, linestyle="--" if kind == "random" and has_matched else "-",
+                label=label)
+        ax.fill_between(x, m - s, m + s, color=color, alpha=0.15)
+    ax.set_xlabel("number of missing views (k)")
+    ax.set_ylabel("mean episode return")
+    ax.set_xticks(sorted({r["eval_k"] for r in rows}))
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_dir: Path) -> dict[str, Path]:
+    """returns.{json,csv,md,png} under ``out_dir``."""
+    rows = aggregate_returns(results, ks)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {"returns_json": out_dir / "returns.json", "returns_csv": out_dir / "returns.csv",
+             "returns_md": out_dir / "returns.md", "returns_png": out_dir / "returns.png"}
+    _write_json(files["returns_json"], {"rows": rows, "policies": list(results)})
+    with open(files["returns_csv"], "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "train_k", "eval_k", "mean_return", "std_return", "n_seeds", "seeds", "per_seed"])
+        for r in rows:
+            w.writerow([r["method"], r["train_k"], r["eval_k"], f"{r['mean_return']:.4f}", f"{r['std_return']:.4f}",
+                        r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"])])
+    md = ("# BipedalWalker-v3: episode return under missing views (paper 5.1, Fig. 3)\n\n"
+          "Mean ± std over policy seeds of each policy's mean return over its evaluation episodes; column k = "
+          "k views dropped uniformly at random at every step.\n\n" + returns_markdown(rows, ks) + "\n")
+    files["returns_md"].write_text(md)
+    plot_returns(rows, files["returns_png"], "BipedalWalker-v3 under missing views")
+    return files
+
+
+# ---------------------------------------------------------------------------------------------- (b) reconstruction
+def record_held_out(run_dir: Path, cfg: EvalConfig, log: Callable[[str], None] = print) -> Path | None:
+    """New complete-view episodes from the same expert checkpoints as the training data, another seed
+    (RUN/data/held_out.npz); None when there are no expert checkpoints (data supplied by hand)."""
+    from experiments.bipedal.collect import checkpoint_paths, record_checkpoint
+    from f2c_core.dataset import Trajectories
+    from sim_bridges.bipedal_env import load_scenario
+
+    manifest = _read_json(run_dir / "data" / "manifest.json")
+    if manifest is None or cfg.held_out_episodes_per_checkpoint < 1:
+        return None
+    req = manifest["request"]
+    ckpts = [checkpoint_paths(run_dir / "ppo", s) for s in req["checkpoints"]]
+    if not all(c.zip_path.exists() and c.vecnormalize_path.exists() for c in ckpts):
+        return None
+    out = run_dir / "data" / "held_out.npz"
+    request = {"checkpoints": req["checkpoints"], "episodes_per_checkpoint": cfg.held_out_episodes_per_checkpoint,
+               "seed": cfg.held_out_seed, "max_episode_steps": req.get("max_episode_steps"),
+               "deterministic": req.get("deterministic", False)}
+    meta_path = run_dir / "data" / "held_out.json"
+    if out.exists() and (_read_json(meta_path) or {}).get("request") == request:
+        log(f"[evaluate] held-out data: {out} (already recorded)")
+        return out
+    if request["seed"] == req.get("seed"):
+        raise ValueError(f"held_out_seed {request['seed']} equals the training data's recording seed: the episodes "
+                         "would repeat the training episodes")
+    scen = load_scenario(cfg.views)
+    t0 = time.perf_counter()
+    parts, returns = [], []
+    for c in ckpts:
+        traj, rets, _ = record_checkpoint(c, scen, request["episodes_per_checkpoint"], request["seed"],
+                                          request["max_episode_steps"], request["deterministic"])
+        parts.append(traj)
+        returns += rets
+    traj = Trajectories.concatenate(parts)
+    tmp = out.with_name(".tmp_" + out.name)
+    traj.save(tmp)
+    tmp.replace(out)
+    _write_json(meta_path, {"request": request, "n_steps": len(traj), "n_episodes": len(traj.episodes()),
+                            "returns": returns})
+    log(f"[evaluate] held-out data: recorded {len(traj.episodes())} episodes ({len(traj)} steps) in "
+        f"{time.perf_counter() - t0:.1f} s -> {out}")
+    return out
+
+
+def reconstruction_unit(run_dir: Path, method: str, seed: int, cfg: EvalConfig, held_out: Path | None,
+                        log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Table-3 rows of one pretrained MV-SSM (cached in RUN/eval/reconstruction/<method>_s<seed>.json)."""
+    import torch
+
+    from f2c_core.checkpoint import load_model
+    from f2c_core.dataset import Trajectories, split_episodes
+    from f2c_core.evaluate import fixed_subset_table, summarize_by_k
+    from f2c_core.mvssm import MVSSM
+
+    torch.set_num_threads(1)
+    unit = f"{method}_s{seed}"
+    ckpt_path = run_dir / "pretrain" / unit / "best.pt"
+    if not (run_dir / "pretrain" / unit / "metrics.json").exists():
+        raise FileNotFoundError(f"pretraining unit {unit} is not finished; run stage 2 for it")
+    stat = ckpt_path.stat()
+    source = str(held_out) if held_out is not None else "val"
+    request = {"checkpoint_mtime_ns": stat.st_mtime_ns, "checkpoint_size": stat.st_size, "data": source,
+               "max_steps_per_episode": cfg.recon_max_steps}
+    cache_path = run_dir / "eval" / "reconstruction" / f"{unit}.json"
+    cache = _read_json(cache_path)
+    if cache is not None and cache.get("request") == request:
+        log(f"[evaluate] reconstruction {unit}: cached, skipping")
+        return cache
+    model, ck = load_model(ckpt_path)
+    if not isinstance(model, MVSSM):
+        raise TypeError(f"{ckpt_path}: {ck['method']} has no decoders; reconstruction needs an MV-SSM")
+    if held_out is not None:
+        traj = Trajectories.load(held_out)
+    else:
+        full = Trajectories.load(run_dir / "data" / "trajectories.npz")
+        tc = ck["train_config"]
+        _, val_eps = split_episodes(full, float(tc["val_fraction"]), int(tc["seed"]))
+        traj = full.select_episodes(val_eps) if val_eps else full
+    t0 = time.perf_counter()
+    rows = fixed_subset_table(model, traj, cfg.recon_max_steps)
+    by_k = summarize_by_k(rows)
+    cache = {"unit": unit, "method": method, "seed": seed, "request": request, "n_episodes": len(traj.episodes()),
+             "n_steps": len(traj), "subsets": rows, "by_k": {str(k): v for k, v in by_k.items()}}
+    _write_json(cache_path, cache)
+    log(f"[evaluate] reconstruction {unit}: {len(rows)} subsets on {len(traj.episodes())} episodes in "
+        f"{time.perf_counter() - t0:.1f} s; avg error {by_k[0]:.4f}")
+    return cache
+
+
+def write_reconstruction(results: Sequence[Mapping[str, Any]], n_views: int, out_dir: Path, source: str
+                         ) -> dict[str, Path]:
+    """reconstruction.{json,csv,md,png}: per method, mean ± std over seeds of the per-subset-size errors."""
+    from f2c_core.evaluate import plot_errors
+
+    by_method: dict[str, list[Mapping[str, Any]]] = {}
+    for r in results:
+        by_method.setdefault(r["method"], []).append(r)
+    cols = list(range(1, n_views)) + [0]
+    rows = []
+    for method in [m for m in METHOD_ORDER if m in by_method]:
+        rs = sorted(by_method[method], key=lambda r: r["seed"])
+        row: dict[str, Any] = {"method": method, "name": DISPLAY[method], "seeds": [r["seed"] for r in rs]}
+        for k in cols:
+            vals = [r["by_k"][str(k)] for r in rs]
+            key = "avg" if k == 0 else f"k{k}"
+            row[f"{key}_mean"], row[f"{key}_std"] = float(np.mean(vals)), float(np.std(vals))
+        rows.append(row)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {f"reconstruction_{ext}": out_dir / f"reconstruction.{ext}" for ext in ("json", "csv", "md", "png")}
+    _write_json(files["reconstruction_json"], {"data": source, "rows": rows, "units": list(results)})
+    keys = [("avg" if k == 0 else f"k{k}") for k in cols]
+    with open(files["reconstruction_csv"], "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "n_seeds"] + [f"{k}_{s}" for k in keys for s in ("mean", "std")])
+        for r in rows:
+            w.writerow([r["method"], len(r["seeds"])] + [f"{r[f'{k}_{s}']:.6f}" for k in keys for s in ("mean", "std")])
+    head = ("| method | seeds | " + " | ".join(f"{k} missing view{'s' if k > 1 else ''}" for k in cols if k)
+            + " | avg. of all cases |")
+    lines = [head, "|" + "---|" * (2 + len(cols))]
+    for r in rows:
+        lines.append(f"| {r['name']} | {len(r['seeds'])} | "
+                     + " | ".join(_fmt(r[f"{k}_mean"], r[f"{k}_std"], 3) for k in keys) + " |")
+    files["reconstruction_md"].write_text(
+        "# BipedalWalker-v3: reconstruction error of views missing for whole episodes (Table 3 style, E.2.3)\n\n"
+        f"Data: {source}. Every non-empty proper subset of the views is missing over whole episodes; the error of "
+        "decoding the missing views from the belief (MSE in standardised units; Brier score for contacts) is "
+        "averaged over subsets of equal size; mean ± std over pretraining seeds. Lower is better.\n\n"
+        + "\n".join(lines) + "\n")
+    plot_errors({r["name"]: {k: r[("avg" if k == 0 else f"k{k}") + "_mean"] for k in cols} for r in rows},
+                files["reconstruction_png"], "views missing for whole episodes")
+    return files
+
+
+# ---------------------------------------------------------------------------------------------- driver
+def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | None = None,
+                   methods: Sequence[str] | None = None, returns: bool = True, reconstruction: bool = True,
+                   log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Both parts; ``units`` = policy units to evaluate (None: every finished one). Returns the output paths."""
+    from tqdm import tqdm
+
+    from sim_bridges.bipedal_env import load_scenario
+
+    run_dir = Path(run_dir)
+    out_dir = run_dir / "results"
+    files: dict[str, Path] = {}
+    if returns:
+        if units is None:
+            units = discover_units(run_dir)
+            if methods:
+                units = [u for u in units if u.rsplit("_k", 1)[0] in methods]
+        missing = [u for u in units if not (run_dir / "policy" / u / "final.json").exists()]
+        if missing:
+            raise FileNotFoundError(f"unfinished policy unit(s) {missing}; run stage 3 for them first")
+        if not units:
+            raise FileNotFoundError(f"no finished policy under {run_dir / 'policy'}; run stage 3 first")
+        results = []
+        for u in tqdm(units, desc="evaluate policies", unit="policy", disable=not cfg.progress or len(units) < 2,
+                      file=sys.stderr):
+            results.append(evaluate_unit(run_dir, u, cfg, log))
+        files.update(write_returns(results, cfg.ks, out_dir))
+    if reconstruction and cfg.recon_methods:
+        held_out: Path | None = None
+        if cfg.recon_data == "held_out":
+            held_out = record_held_out(run_dir, cfg, log)
+            if held_out is None:
+                log("[evaluate] no expert checkpoints to record held-out episodes from: reconstruction uses each "
+                    "seed's validation split")
+        elif cfg.recon_data != "val":
+            held_out = Path(cfg.recon_data)
+            if not held_out.exists():
+                raise FileNotFoundError(f"reconstruction data {held_out} not found")
+        recon = []
+        for method in cfg.recon_methods:
+            seeds = cfg.recon_seeds
+            if seeds is None:
+                seeds = sorted(int(p.name.rsplit("_s", 1)[1]) for p in (run_dir / "pretrain").glob(f"{method}_s*")
+                               if (p / "metrics.json").exists() and p.name.rsplit("_s", 1)[0] == method)
+            for seed in seeds:
+                recon.append(reconstruction_unit(run_dir, method, seed, cfg, held_out, log))
+        if recon:
+            n_views = len(load_scenario(cfg.views).views)
+            source = str(held_out) if held_out is not None else "validation split of each pretraining seed"
+            files.update(write_reconstruction(recon, n_views, out_dir, source))
+        else:
+            log("[evaluate] no finished MV-SSM pretraining unit: no reconstruction table")
+    for key, path in files.items():
+        log(f"[evaluate] {key}: {path}")
+    return {"files": {k: str(v) for k, v in files.items()}}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.bipedal.evaluate",
+        description="Pipeline stage 4: (a) returns of every finished policy at k = 0..4 missing views (paper 5.1, "
+                    "Fig. 3) -> RUN/results/returns.{md,csv,json,png}; (b) reconstruction error of views missing "
+                    "for whole held-out episodes (E.2.3, Table 3 style) -> RUN/results/reconstruction.*. Cached per "
+                    "unit under RUN/eval, so reruns only evaluate what is new.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--run-dir", type=Path, required=True, help="run directory")
+    p.add_argument("--config", type=Path, default=DEFAULT_PROTOCOL_CONFIG, help="protocol YAML")
+    p.add_argument("--protocol", default=None, help="protocol block to apply (full, reduced, smoke)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override an evaluate field, e.g. --set episodes=3 --set reconstruction.data=val")
+    p.add_argument("--methods", nargs="+", default=None, help="only the policies of these methods")
+    p.add_argument("--units", nargs="+", default=None, help="only these policy units (<method>_k<k>_s<seed>)")
+    p.add_argument("--skip-returns", action="store_true", help="no policy evaluation (part a)")
+    p.add_argument("--skip-reconstruction", action="store_true", help="no reconstruction table (part b)")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm progress bars")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        proto = load_protocol(args.config, args.protocol, [parse_set(f"evaluate.{s}") for s in args.set])
+        proto.get("pretrain", {}).pop("seeds", None)   # standalone: every finished pretraining seed
+        cfg = EvalConfig.from_protocol(proto)
+        cfg.progress = not args.no_progress
+        run_evaluation(args.run_dir, cfg, args.units, args.methods, not args.skip_returns,
+                       not args.skip_reconstruction)
+    except (FileNotFoundError, ValueError, TypeError) as e:
+        raise SystemExit(f"error: {e}") from None
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,440 @@
+"""Stage 3 of the BipedalWalker pipeline (paper section 5.1, appendix D.1 step 3): PPO on a FROZEN representation
+with missing views.
+
+    python -m experiments.bipedal.policy --run-dir runs/bipedal --method f2c --k 2 --seed 0
+    python -m experiments.bipedal.policy --run-dir runs/bipedal --method vanilla --k random --seed 1
+
+One unit = (method, k, seed), trained into ``RUN/policy/<method>_k<k>_s<seed>/``:
+
+    ppo_<steps>_steps.zip (+ _vecnormalize.pkl)   checkpoints every ``checkpoint_every`` timesteps (and the final)
+    run.json                                      settings the unit was started with (a rerun must match)
+    final.json                                    written when the unit is done: steps, wall time, speed
+    tb/ppo_1/                                     TensorBoard: SB3's keys (rollout/ep_rew_mean, train/...) plus
+                                                  charts/episodic_return and charts/episodic_length
+
+Observation per method (sim_bridges.bipedal_env.make_bipedal_env): f2c / slac / slac_dropout / mvtcae -> the
+belief mean of ``RUN/pretrain/<method>_s<seed>/best.pt`` (Eq. 11), cmc / cmc_dropout -> the average embedding of
+the available views, vanilla -> Vanilla-RL: the 24 raw floats with missing views replaced by the mean of the
+dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at random at every step
+(``random_k:K``, the paper's protocol: one policy per k); ``--k random`` draws k uniformly in 0..V-1 at every
+step, then k random views (:class:`RandomKPerStep`), so one policy sees every k.
+
+PPO: SB3 PPO with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
+(``experiments.bipedal.collect.ZOO_PPO``), configurable in ``config/bipedal_protocol.yaml`` (``policy:``).
+Rerunning the same command resumes from the latest checkpoint for the remaining timesteps only
+(``reset_num_timesteps=False``; the partial rollout since that checkpoint is not restored) and skips a unit that
+is done.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint
+from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+from f2c_core.missing import MissingPattern, RandomK
+
+REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
+"""Methods whose policy observes a pretrained representation (RUN/pretrain/<method>_s<seed>/best.pt)."""
+METHODS = (*REPRESENTATION_METHODS, "vanilla")
+"""Every method stage 3 trains a policy for (vanilla = Vanilla-RL, mean imputation, paper D.1)."""
+
+
+# ---------------------------------------------------------------------------------------------- missing views
+@dataclass(repr=False)
+class RandomKPerStep(MissingPattern):
+    """At EVERY step draw k uniformly in ``0..k_max`` (``k_max=None``: V-1), then drop k views chosen uniformly
+    at random (paper 5.1's per-step sampling with a random k), so one policy is trained across all k."""
+
+    k_max: int | None = None
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]
+        return "random_k_per_step" + ("" if self.k_max is None else f":{self.k_max}")
+
+    def sample(self, T: int, V: int, rng: np.random.Generator) -> np.ndarray:
+        k_max = V - 1 if self.k_max is None else self.k_max
+        if not 0 <= k_max <= V:
+            raise ValueError(f"random_k_per_step: k_max={k_max} must lie in [0, V={V}]")
+        k = rng.integers(0, k_max + 1, size=T)                          # [T]
+        rank = np.argsort(np.argsort(rng.random((T, V)), axis=1), axis=1)  # a random permutation rank per step
+        return rank >= k[:, None]                                         # the k lowest-ranked views are dropped
+
+
+def parse_k(text: str | int) -> int | str:
+    """``--k`` value: an int 0..4 (fixed number of missing views per step) or ``random``."""
+    if isinstance(text, int):
+        return text
+    if str(text).strip().lower() == "random":
+        return "random"
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--k expects an integer number of missing views or 'random', got {text!r}"
+                                         ) from None
+    if k < 0:
+        raise argparse.ArgumentTypeError(f"--k must be >= 0, got {k}")
+    return k
+
+
+def pattern_for_k(k: int | str, n_views: int) -> MissingPattern:
+    """``random_k:K`` for an int k (paper 5.1), :class:`RandomKPerStep` for ``random``."""
+    if k == "random":
+        return RandomKPerStep()
+    if not isinstance(k, int) or not 0 <= k <= n_views:
+        raise ValueError(f"k must be 'random' or an integer in [0, {n_views}], got {k!r}")
+    return RandomK(k)
+
+
+def unit_name(method: str, k: int | str, seed: int) -> str:
+    """Directory name of a policy unit: ``<method>_k<k>_s<seed>`` (k an int or ``random``)."""
+    return f"{method}_k{k}_s{seed}"
+
+
+# ---------------------------------------------------------------------------------------------- config
+@dataclass
+class PolicyConfig:
+    """Stage-3 settings: the ``policy:`` section of config/bipedal_protocol.yaml (every field documented there)."""
+
+    timesteps: int = 3_000_000
+    """PPO timesteps per policy (paper D.1: 3M)."""
+    n_envs: int = 4
+    """Envs in the DummyVecEnv."""
+    checkpoint_every: int = 100_000
+    """Checkpoint at the first PPO update past every multiple of this many timesteps."""
+    max_episode_steps: int | None = None
+    """Env step limit (None = 1600)."""
+    use_variance: bool = False
+    """Belief observation [mean, logvar] instead of the mean."""
+    val_fraction: float = 0.2
+    """Episode split of the dataset; Vanilla-RL's fill values are the TRAIN split's view means."""
+    threads: int = 1
+    """torch intra-op threads."""
+    normalize_obs: bool = True
+    """VecNormalize the policy input."""
+    normalize_reward: bool = True
+    """VecNormalize reward scaling (gamma = PPO gamma)."""
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    """SB3 MlpPolicy kwargs."""
+    ppo: dict[str, Any] = field(default_factory=lambda: dict(ZOO_PPO))
+    """SB3 PPO kwargs (default: RL Zoo BipedalWalker-v3)."""
+    progress: bool = True
+    """tqdm progress bar."""
+    views: str = "config/bipedal.yaml"
+    """Scenario YAML."""
+
+    @classmethod
+    def from_protocol(cls, proto: Mapping[str, Any]) -> PolicyConfig:
+        """From a loaded protocol config (its ``policy`` section; ``views`` from the top level)."""
+        sec = dict(proto.get("policy", {}))
+        for k in ("methods", "ks", "seeds", "workers"):
+            sec.pop(k, None)
+        names = {f.name for f in fields(cls)}
+        unknown = set(sec) - names
+        if unknown:
+            raise ValueError(f"unknown policy config field(s) {sorted(unknown)}; known: {sorted(names)}")
+        sec["ppo"] = {**ZOO_PPO, **dict(sec.get("ppo") or {})}
+        sec["views"] = repo_path(proto.get("views", cls.views))
+        return cls(**sec)
+
+    def run_meta(self, method: str, k: int | str, seed: int, representation: str, pattern: str) -> dict[str, Any]:
+        """What a unit's run.json records; a resumed unit must match it (progress/threads excluded)."""
+        d = {k_: v for k_, v in asdict(self).items() if k_ not in ("progress", "threads", "checkpoint_every",
+                                                                     "timesteps")}
+        return {"method": method, "k": k, "seed": seed, "representation": representation, "pattern": pattern, **d}
+
+
+# ---------------------------------------------------------------------------------------------- environments
+def representation_for(run_dir: Path, method: str, seed: int) -> str:
+    """``vanilla`` or the path of the pretrained representation ``RUN/pretrain/<method>_s<seed>/best.pt``."""
+    if method == "vanilla":
+        return "vanilla"
+    if method not in REPRESENTATION_METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    path = run_dir / "pretrain" / f"{method}_s{seed}" / "best.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"no pretrained representation {path}; run stage 2 first: python -m "
+                                f"experiments.bipedal.pretrain --run-dir {run_dir} --methods {method} --seeds {seed}")
+    return str(path)
+
+
+def train_fill(data: Path, seed: int, val_fraction: float) -> dict[str, np.ndarray]:
+    """Per-view means of the TRAIN split (f2c_core.dataset.split_episodes with this seed): Vanilla-RL's fill
+    values for missing views (paper D.1: "mean values of the train data")."""
+    from f2c_core.dataset import Trajectories, split_episodes
+    from sim_bridges.bipedal_env import view_means
+
+    if not data.exists():
+        raise FileNotFoundError(f"no trajectory data {data}; run stage 1 first (python -m experiments.bipedal.collect)")
+    traj = Trajectories.load(data)
+    train_eps, _ = split_episodes(traj, val_fraction, seed)
+    return view_means(traj, train_eps)
+
+
+def make_policy_env(views: str, pattern: MissingPattern, seed: int, representation: str,
+                    fill: Mapping[str, np.ndarray], use_variance: bool, max_episode_steps: int | None) -> Any:
+    """One Monitor-wrapped env: views -> missing views -> representation (sim_bridges.bipedal_env)."""
+    from stable_baselines3.common.monitor import Monitor
+
+    from sim_bridges.bipedal_env import make_bipedal_env
+
+    env = make_bipedal_env(views, pattern, seed=seed, representation=representation, fill=fill,
+                           use_variance=use_variance, max_episode_steps=max_episode_steps)
+    return Monitor(env)
+
+
+def env_seed(seed: int, steps: int) -> int:
+    """Reset seed of the training envs of a policy seed (started at ``steps`` timesteps); the same for every method
+    and k, so all units of one seed see the same terrain stream."""
+    return int(np.random.SeedSequence([seed, steps, 0xB1FED]).generate_state(1)[0] % (2**31 - 1000))
+
+
+# ---------------------------------------------------------------------------------------------- callbacks
+def _callbacks(total: int, unit_dir: Path, every: int, progress: bool, desc: str) -> list[Any]:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class PeriodicCheckpoint(BaseCallback):
+        """Checkpoint at the first rollout start (after a PPO update) at or past each multiple of ``every``."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_due = 0
+
+        def _on_training_start(self) -> None:
+            n = self.model.num_timesteps
+            self.next_due = (n // every + 1) * every
+
+        def _on_rollout_start(self) -> None:
+            if self.model.num_timesteps >= self.next_due:
+                save_checkpoint(self.model, unit_dir)
+                self.next_due = (self.model.num_timesteps // every + 1) * every
+
+        def _on_step(self) -> bool:
+            return True
+
+    class EpisodicReturn(BaseCallback):
+        """``charts/episodic_return`` / ``charts/episodic_length`` (cleanrl's keys): the mean over the episodes that
+        ended since the last log dump (Monitor's raw, unnormalised returns), written with SB3's logger."""
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", ()):
+                ep = info.get("episode")
+                if ep is not None:
+                    self.logger.record_mean("charts/episodic_return", float(ep["r"]))
+                    self.logger.record_mean("charts/episodic_length", float(ep["l"]))
+            return True
+
+    class TqdmProgress(BaseCallback):
+        """tqdm bar over the unit's timesteps; postfix = mean return of the last 100 episodes."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.bar: Any = None
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
+                            dynamic_ncols=True, mininterval=1.0, desc=desc, disable=not progress, file=sys.stderr)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            buf = self.model.ep_info_buffer
+            if buf:
+                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return [PeriodicCheckpoint(), EpisodicReturn(), TqdmProgress()]
+
+
+# ---------------------------------------------------------------------------------------------- training
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    tmp.replace(path)
+
+
+def _rel(path: str | Path, run_dir: Path) -> str:
+    """``path`` relative to the run directory when it lies inside (run.json stays valid if RUN moves)."""
+    if str(path) == "vanilla":
+        return "vanilla"
+    try:
+        return str(Path(path).resolve().relative_to(run_dir.resolve()))
+    except ValueError:
+        return str(Path(path).resolve())
+
+
+def resolve_in_run(path: str, run_dir: str | Path) -> str:
+    """Inverse of :func:`_rel`: a run.json path back to a usable one."""
+    if path == "vanilla" or Path(path).is_absolute():
+        return path
+    return str(Path(run_dir) / path)
+
+
+def _jsonable(obj: Any) -> Any:
+    return json.loads(json.dumps(obj, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
+
+
+def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg: PolicyConfig,
+                 data: str | Path | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Train (or resume, or skip) one policy unit up to ``cfg.timesteps``; returns its final.json content
+    (plus ``skipped``). Paper D.1 step 3: PPO on the frozen latent state extracted with the pretrained model of
+    the same seed, views missing by ``k`` at every step."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sim_bridges.bipedal_env import load_scenario
+
+    run_dir = Path(run_dir)
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    k = parse_k(k)
+    name = unit_name(method, k, seed)
+    unit_dir = run_dir / "policy" / name
+    data = Path(data) if data is not None else run_dir / "data" / "trajectories.npz"
+    scen = load_scenario(cfg.views)
+    pattern = pattern_for_k(k, len(scen.views))
+    final = _read_json(unit_dir / "final.json")
+    ckpts = list_checkpoints(unit_dir)
+    start = ckpts[-1].steps if ckpts else 0
+    if final is not None and start >= cfg.timesteps:
+        log(f"[policy] {name}: already done ({start} >= {cfg.timesteps} timesteps), skipping")
+        return {**final, "skipped": True}
+
+    representation = representation_for(run_dir, method, seed)
+    meta = _jsonable({**cfg.run_meta(method, k, seed, _rel(representation, run_dir), pattern.spec),
+                      "data": _rel(data, run_dir), "views": [v.to_dict() for v in scen.views]})
+    unit_dir.mkdir(parents=True, exist_ok=True)
+    old = _read_json(unit_dir / "run.json")
+    if old is not None:
+        diff = {key: (old.get(key), v) for key, v in meta.items() if old.get(key) != v}
+        if diff:
+            raise SystemExit(f"error: {unit_dir} was started with different settings "
+                             f"{ {key: f'{a!r} -> {b!r}' for key, (a, b) in diff.items()} }; rerun with the "
+                             "original settings or use another --run-dir")
+    else:
+        _write_json(unit_dir / "run.json", meta)
+
+    torch.set_num_threads(cfg.threads)
+    fill = train_fill(data, seed, cfg.val_fraction)
+    fns = [lambda i=i: make_policy_env(cfg.views, pattern, seed * 1000 + i, representation, fill, cfg.use_variance,
+                                       cfg.max_episode_steps) for i in range(cfg.n_envs)]
+    venv: Any = DummyVecEnv(fns)
+    tb = str(unit_dir / "tb")
+    gamma = float(cfg.ppo.get("gamma", 0.99))
+    if ckpts:
+        last: Checkpoint = ckpts[-1]
+        log(f"[policy] {name}: resuming from {last.zip_path.name} for {cfg.timesteps - start} more timesteps")
+        venv = VecNormalize.load(str(last.vecnormalize_path), venv)
+        venv.training, venv.norm_reward = True, cfg.normalize_reward
+        model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
+        model.set_random_seed(seed + start)
+    else:
+        log(f"[policy] {name}: PPO from scratch for {cfg.timesteps} timesteps on {representation} with missing "
+            f"views {pattern.spec}, {cfg.n_envs} envs")
+        venv = VecNormalize(venv, norm_obs=cfg.normalize_obs, norm_reward=cfg.normalize_reward, gamma=gamma)
+        model = PPO("MlpPolicy", venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=0,
+                    policy_kwargs=dict(cfg.policy_kwargs) or None, **cfg.ppo)
+        save_checkpoint(model, unit_dir)   # step 0: marks the unit started (a crash before the first save resumes)
+    venv.seed(env_seed(seed, start))       # applied at learn()'s first reset
+    callbacks = _callbacks(cfg.timesteps, unit_dir, cfg.checkpoint_every, cfg.progress, name)
+    t0 = time.perf_counter()
+    if cfg.timesteps > start:
+        model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
+                    tb_log_name="ppo", progress_bar=False)
+    wall = time.perf_counter() - t0
+    ck = save_checkpoint(model, unit_dir)
+    venv.close()
+    done = ck.steps - start
+    prev = _read_json(unit_dir / "progress.json") or {"wall_s_total": 0.0}
+    ep_returns = [float(e["r"]) for e in model.ep_info_buffer]
+    result = {"unit": name, "method": method, "k": k, "seed": seed, "timesteps": ck.steps,
+              "checkpoint": str(ck.zip_path), "vecnormalize": str(ck.vecnormalize_path),
+              "representation": representation, "pattern": pattern.spec, "trained_this_run": done,
+              "wall_s": round(wall, 3), "wall_s_total": round(prev["wall_s_total"] + wall, 3),
+              "steps_per_s": round(done / wall, 1) if wall > 0 else None,
+              "train_return_last100": float(np.mean(ep_returns)) if ep_returns else None}
+    _write_json(unit_dir / "progress.json", {"wall_s_total": result["wall_s_total"]})
+    _write_json(unit_dir / "final.json", result)
+    log(f"[policy] {name}: {done} timesteps in {wall:.1f} s ({result['steps_per_s']} steps/s); "
+        f"final checkpoint {ck.zip_path}")
+    return {**result, "skipped": False}
+
+
+def latest_policy(unit_dir: str | Path) -> Checkpoint:
+    """The final checkpoint of a finished policy unit (error if the unit is not done)."""
+    unit_dir = Path(unit_dir)
+    if not (unit_dir / "final.json").exists():
+        raise FileNotFoundError(f"policy unit {unit_dir} is not finished (no final.json); run stage 3 for it")
+    ckpts = list_checkpoints(unit_dir)
+    if not ckpts:
+        raise FileNotFoundError(f"no checkpoints in {unit_dir}")
+    return ckpts[-1]
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.bipedal.policy",
+        description="Pipeline stage 3 (paper 5.1, D.1 step 3): PPO on a frozen pretrained representation (or "
+                    "Vanilla-RL on mean-imputed raw views) with k views missing at every step. Writes "
+                    "RUN/policy/<method>_k<k>_s<seed>/ (checkpoints, TensorBoard, final.json); rerunning the same "
+                    "command resumes from the latest checkpoint or skips a finished unit.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--run-dir", type=Path, required=True, help="run directory (RUN/data, RUN/pretrain are read)")
+    p.add_argument("--method", choices=METHODS, required=True, help="representation (vanilla = raw views)")
+    p.add_argument("--k", type=parse_k, nargs="+", required=True,
+                   help="missing views per step: integers (one policy each, random_k:K) and/or 'random' "
+                        "(k uniform in 0..V-1 drawn at every step)")
+    p.add_argument("--seed", type=int, nargs="+", default=[0], help="policy seed(s); seed s uses <method>_s<s>")
+    p.add_argument("--config", type=Path, default=DEFAULT_PROTOCOL_CONFIG, help="protocol YAML")
+    p.add_argument("--protocol", default=None, help="protocol block of the YAML to apply (full, reduced, smoke)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a policy field, e.g. --set ppo.n_steps=256 --set n_envs=2")
+    p.add_argument("--timesteps", type=int, default=None, help="shortcut for --set timesteps=N")
+    p.add_argument("--data", type=Path, default=None, help="trajectories npz (default RUN/data/trajectories.npz)")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    sets = [f"policy.{s}" for s in args.set]
+    if args.timesteps is not None:
+        sets.append(f"policy.timesteps={args.timesteps}")
+    try:
+        proto = load_protocol(args.config, args.protocol, [parse_set(s) for s in sets])
+        cfg = PolicyConfig.from_protocol(proto)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    cfg.progress = not args.no_progress
+    if cfg.timesteps < 1 or cfg.n_envs < 1 or cfg.checkpoint_every < 1:
+        raise SystemExit("error: timesteps, n_envs and checkpoint_every must be >= 1")
+    for k in args.k:
+        for seed in args.seed:
+            try:
+                train_policy(args.run_dir, args.method, k, seed, cfg, args.data)
+            except (FileNotFoundError, ValueError) as e:
+                raise SystemExit(f"error: {e}") from None
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

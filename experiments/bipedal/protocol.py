@@ -1,0 +1,263 @@
+"""The whole BipedalWalker protocol of Fuse2Control (paper section 5.1, appendix D.1, E.1.4, E.2.3) in ONE command.
+
+    python -m experiments.bipedal.protocol --protocol reduced            # fits this 2-core machine
+    python -m experiments.bipedal.protocol --protocol full               # the paper's protocol (days here)
+    python -m experiments.bipedal.protocol --protocol smoke              # tiny budgets, CI
+
+Stages (settings: ``config/bipedal_protocol.yaml``, ``defaults`` + the protocol's block + ``--set`` overrides):
+
+1. ``collect``   experiments.bipedal.collect: PPO expert on the full state, complete-view trajectories
+                 -> RUN/data/trajectories.npz (skipped when that file exists without a collect run, i.e. data
+                 supplied by hand)
+2. ``pretrain``  experiments.bipedal.pretrain: methods x seeds -> RUN/pretrain/<method>_s<seed>/best.pt
+3. ``policy``    experiments.bipedal.policy: PPO per (method, k, seed) -> RUN/policy/<method>_k<k>_s<seed>/
+4. ``evaluate``  experiments.bipedal.evaluate: returns at every k -> RUN/results/returns.{md,csv,json,png};
+                 missing-view reconstruction (Table 3 style) -> RUN/results/reconstruction.{md,csv,json}
+
+Every stage resumes, so rerunning the same command finishes what is missing and skips what is done.
+This module also holds the protocol-config loader the stage commands share (:func:`load_protocol`).
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+DEFAULT_PROTOCOL_CONFIG = ROOT / "config" / "bipedal_protocol.yaml"
+"""The repository's protocol YAML."""
+STAGES = ("collect", "pretrain", "policy", "evaluate")
+
+
+def repo_path(path: str | Path) -> str:
+    """A relative path that does not exist from the working directory is taken relative to the repository root
+    (so ``views: config/bipedal.yaml`` works from anywhere)."""
+    p = Path(path)
+    if not p.is_absolute() and not p.exists() and (ROOT / p).exists():
+        return str(ROOT / p)
+    return str(p)
+
+
+# ---------------------------------------------------------------------------------------------- config
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else copy.deepcopy(v)
+    return out
+
+
+def parse_set(item: str) -> tuple[list[str], Any]:
+    """``section.key=value`` -> (["section", "key"], YAML-parsed value)."""
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise ValueError(f"override {item!r} must look like section.key=value")
+    return key.split("."), yaml.safe_load(value)
+
+
+def load_protocol(path: str | Path = DEFAULT_PROTOCOL_CONFIG, name: str | None = None,
+                  sets: Sequence[tuple[list[str], Any]] = ()) -> dict[str, Any]:
+    """``defaults`` merged with the block ``name`` (None: defaults only) and the ``sets`` overrides."""
+    with open(path) as f:
+        blocks = yaml.safe_load(f)
+    if not isinstance(blocks, dict) or "defaults" not in blocks:
+        raise ValueError(f"{path}: expected a mapping with a `defaults` block")
+    cfg = copy.deepcopy(blocks["defaults"])
+    if name is not None:
+        if name not in blocks or name == "defaults":
+            raise ValueError(f"no protocol {name!r} in {path}; available: "
+                             f"{sorted(k for k in blocks if k != 'defaults')}")
+        cfg = _merge(cfg, blocks[name])
+    for keys, value in sets:
+        node = cfg
+        for k in keys[:-1]:
+            if not isinstance(node.get(k), dict):
+                node[k] = {}
+            node = node[k]
+        node[keys[-1]] = value
+    for section in ("collect", "pretrain", "policy", "evaluate"):
+        if not isinstance(cfg.get(section, {}), dict):
+            raise ValueError(f"{path}: section {section!r} must be a mapping")
+    return cfg
+
+
+# ---------------------------------------------------------------------------------------------- stages
+def collect_argv(run_dir: Path, cfg: Mapping[str, Any], views: str, progress: bool) -> list[str]:
+    """experiments.bipedal.collect flags from the ``collect:`` section."""
+    c = cfg.get("collect", {})
+    argv = ["--run-dir", str(run_dir), "--timesteps", str(c.get("timesteps", 3_000_000)),
+            "--n-envs", str(c.get("n_envs", 4)), "--seed", str(c.get("seed", 0)),
+            "--checkpoint-every", str(c.get("checkpoint_every", 100_000)),
+            "--record-checkpoints", str(c.get("record_checkpoints", 6)),
+            "--episodes-per-checkpoint", str(c.get("episodes_per_checkpoint", 10)), "--views", views]
+    if c.get("max_episode_steps"):
+        argv += ["--max-episode-steps", str(c["max_episode_steps"])]
+    for k, v in (c.get("ppo") or {}).items():
+        argv += ["--ppo", f"{k}={v}"]
+    if not progress:
+        argv.append("--no-progress")
+    return argv
+
+
+def run_collect(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]) -> None:
+    """Stage 1 (D.1 step 1) through experiments.bipedal.collect (resumes/skips by itself)."""
+    data = run_dir / "data" / "trajectories.npz"
+    if data.exists() and not (run_dir / "data" / "manifest.json").exists():
+        log(f"[protocol] stage 1 skipped: {data} exists and was not made by collect (data supplied by hand)")
+        return
+    from experiments.bipedal import collect
+
+    argv = collect_argv(run_dir, cfg, repo_path(cfg.get("views", "config/bipedal.yaml")), progress)
+    log("[protocol] stage 1: python -m experiments.bipedal.collect " + " ".join(argv))
+    collect.main(argv)
+
+
+def run_pretrain_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]) -> None:
+    """Stage 2 (D.1 step 2)."""
+    from experiments.bipedal.pretrain import run_pretrain
+
+    p = cfg.get("pretrain", {})
+    log(f"[protocol] stage 2: pretrain {p.get('methods')} x seeds {p.get('seeds')}")
+    run_pretrain(run_dir, p.get("methods", ()), p.get("seeds", ()), p.get("presets") or (),
+                 p.get("overrides") or (), int(p.get("workers", 1)), int(p.get("threads", 1)), progress=progress,
+                 log=log)
+
+
+def _policy_worker(args: tuple[str, str, Any, int, dict[str, Any]]) -> dict[str, Any]:
+    from experiments.bipedal.policy import PolicyConfig, train_policy
+
+    run_dir, method, k, seed, proto = args
+    cfg = PolicyConfig.from_protocol(proto)
+    cfg.progress = False
+    return train_policy(run_dir, method, k, seed, cfg, log=lambda s: print(s, flush=True))
+
+
+def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]) -> None:
+    """Stage 3 (D.1 step 3): one PPO unit per (method, k, seed); ``policy.workers`` parallel processes."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    from experiments.bipedal.policy import PolicyConfig, parse_k, representation_for, train_policy
+
+    p = cfg.get("policy", {})
+    units = [(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in p.get("ks", ()) for s in p.get("seeds", ())]
+    for m, _, s in units:   # fail before training anything when a representation is missing
+        representation_for(run_dir, m, s)
+    workers = int(p.get("workers", 1))
+    log(f"[protocol] stage 3: {len(units)} policy unit(s) ({p.get('methods')} x k {p.get('ks')} x seeds "
+        f"{p.get('seeds')}), {p.get('timesteps')} timesteps each, {workers} worker(s)")
+    if workers <= 1:
+        pcfg = PolicyConfig.from_protocol(cfg)
+        pcfg.progress = progress
+        for m, k, s in units:
+            train_policy(run_dir, m, k, s, pcfg, log=log)
+        return
+    bar = tqdm(total=len(units), desc="policy units", unit="unit", disable=not progress, file=sys.stderr)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futs = [pool.submit(_policy_worker, (str(run_dir), m, k, s, dict(cfg))) for m, k, s in units]
+        for fut in as_completed(futs):
+            res = fut.result()
+            log(f"[protocol] policy {res['unit']}: {'skipped (done)' if res['skipped'] else 'trained'}")
+            bar.update(1)
+    bar.close()
+
+
+def run_evaluate_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]
+                       ) -> dict[str, Any]:
+    """Stage 4: returns at every k (Fig. 3) and the reconstruction table (Table 3 style)."""
+    from experiments.bipedal.evaluate import EvalConfig, run_evaluation
+    from experiments.bipedal.policy import parse_k, unit_name
+
+    ecfg = EvalConfig.from_protocol(cfg)
+    ecfg.progress = progress
+    p = cfg.get("policy", {})
+    units = [unit_name(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in p.get("ks", ())
+             for s in p.get("seeds", ())]
+    log(f"[protocol] stage 4: evaluate {len(units)} policies at k = {ecfg.ks}, reconstruction of "
+        f"{ecfg.recon_methods}")
+    return run_evaluation(run_dir, ecfg, units=units, log=log)
+
+
+def run_protocol(cfg: Mapping[str, Any], stages: Sequence[str] = STAGES, progress: bool = True,
+                 log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the selected stages in order; returns the evaluation's output paths (when stage 4 ran)."""
+    run_dir = Path(cfg["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "protocol.json").write_text(json.dumps(cfg, indent=1) + "\n")
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {}
+    times: dict[str, float] = {}
+    for stage in STAGES:
+        if stage not in stages:
+            continue
+        ts = time.perf_counter()
+        if stage == "collect":
+            run_collect(run_dir, cfg, progress, log)
+        elif stage == "pretrain":
+            run_pretrain_stage(run_dir, cfg, progress, log)
+        elif stage == "policy":
+            run_policy_stage(run_dir, cfg, progress, log)
+        else:
+            out = run_evaluate_stage(run_dir, cfg, progress, log)
+        times[stage] = round(time.perf_counter() - ts, 2)
+        log(f"[protocol] stage {stage} finished in {times[stage]:.1f} s")
+    log(f"[protocol] done in {time.perf_counter() - t0:.1f} s ({times})")
+    log(f"[protocol] run directory: {run_dir}")
+    for key, path in out.get("files", {}).items():
+        log(f"[protocol]   {key}: {path}")
+    return {**out, "stage_seconds": times}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.bipedal.protocol", description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--protocol", required=True, help="protocol block of the YAML: full, reduced or smoke")
+    p.add_argument("--config", type=Path, default=DEFAULT_PROTOCOL_CONFIG, help="protocol YAML")
+    p.add_argument("--run-dir", type=Path, default=None, help="override the protocol's run_dir")
+    p.add_argument("--stages", default=",".join(STAGES),
+                   help=f"comma-separated subset of {','.join(STAGES)} (run in this order)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a setting, e.g. --set policy.timesteps=100000 --set pretrain.workers=2")
+    p.add_argument("--dry-run", action="store_true", help="print the merged config and the unit counts, run nothing")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm progress bars")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    stages = [s.strip() for s in args.stages.split(",") if s.strip()]
+    bad = set(stages) - set(STAGES)
+    if bad:
+        raise SystemExit(f"error: unknown stage(s) {sorted(bad)}; choose from {', '.join(STAGES)}")
+    try:
+        sets = [parse_set(s) for s in args.set]
+        if args.run_dir is not None:
+            sets.append((["run_dir"], str(args.run_dir)))
+        cfg = load_protocol(args.config, args.protocol, sets)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"error: {e}") from None
+    if args.dry_run:
+        print(yaml.safe_dump(cfg, sort_keys=False))
+        pre, pol = cfg.get("pretrain", {}), cfg.get("policy", {})
+        n_pre = len(pre.get("methods", ())) * len(pre.get("seeds", ()))
+        n_pol = len(pol.get("methods", ())) * len(pol.get("ks", ())) * len(pol.get("seeds", ()))
+        print(f"# {n_pre} pretraining units, {n_pol} policy units x {pol.get('timesteps')} timesteps")
+        return 0
+    try:
+        run_protocol(cfg, stages, progress=not args.no_progress)
+    except (FileNotFoundError, ValueError) as e:
+        raise SystemExit(f"error: {e}") from None
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
