@@ -51,6 +51,8 @@ __all__ = [
     "MeanImputationFlatten",
     "MissingViews",
     "MultiViewObservation",
+    "draw_masks",
+    "episode_mask",
     "load_fill",
     "load_scenario",
     "make_bipedal_env",
@@ -135,6 +137,30 @@ def load_fill(fill: Mapping[str, Any] | str | Path | None, views: Sequence[ViewS
 
 def _mask_rng(seed: int | None) -> np.random.Generator:
     return np.random.default_rng(None if seed is None else [int(seed), _MASK_SEED_SALT])
+
+
+def draw_masks(pattern: MissingPattern, rng: np.random.Generator, T: int, V: int, rows: int = 0,
+               masks: np.ndarray | None = None) -> np.ndarray:
+    """Extend ``masks`` (none: start empty) by whole blocks ``pattern.sample(T, V, rng)`` until it has at
+    least ``rows`` rows and at least one block: exactly how :class:`MissingViews` draws an episode's mask
+    (one block at reset, another block from the same stream when an episode outlives it)."""
+    out = masks if masks is not None else np.ones((0, V), dtype=bool)
+    while len(out) < max(int(rows), 1):
+        out = np.concatenate([out, pattern.sample(T, V, rng)], 0)
+    return out
+
+
+def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T: int, V: int,
+                 rows: int | None = None, view_names: Sequence[str] | None = None) -> np.ndarray:
+    """The mask ``bool[R, V]`` (R = T, or more blocks of T to cover ``rows``) that :class:`MissingViews` uses
+    for an episode started with ``reset(seed=seed + episode_index)``, which is how the ROS simulator
+    (``sim_bridges.bipedal_node``) seeds episode ``episode_index``. Pure: same arguments, same mask.
+
+    ``view_names`` resolves ``fixed:NAME`` patterns given as strings.
+    """
+    pat = parse_pattern(pattern, view_names) if isinstance(pattern, str) else pattern
+    rng = _mask_rng(int(seed) + int(episode_index))
+    return draw_masks(pat, rng, int(T), int(V), rows=int(rows or T))
 
 
 # ---------------------------------------------------------------------------------------------- wrappers
@@ -226,8 +252,8 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _apply(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict]:
         if self._t >= len(self._masks):
-            more = self.pattern.sample(self.horizon, len(self.views), self._rng)
-            self._masks = np.concatenate([self._masks, more], 0)
+            self._masks = draw_masks(self.pattern, self._rng, self.horizon, len(self.views), rows=self._t + 1,
+                                     masks=self._masks)
         mask = self._masks[self._t]
         self.current_mask = mask.copy()
         out = {}
@@ -242,7 +268,7 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if seed is not None:
             self._rng = _mask_rng(seed)
         obs, info = self.env.reset(seed=seed, options=options)
-        self._masks = self.pattern.sample(self.horizon, len(self.views), self._rng)
+        self._masks = draw_masks(self.pattern, self._rng, self.horizon, len(self.views))
         self._t = 0
         return self._apply(obs, info)
 

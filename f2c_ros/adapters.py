@@ -1,0 +1,461 @@
+"""Message <-> array adapters for the scenario contract (``config/bipedal_ros.yaml``); pure functions, no Node.
+
+View messages, by the sensor's :class:`~f2c_ros.scenario.SensorSpec` (``type`` + ``field`` + ``names``):
+
+=====================================  ================================  =========================================
+type                                   field                             values
+=====================================  ================================  =========================================
+``sensor_msgs/msg/JointState``         ``position|velocity|effort``      that array; ``name`` = the spec's names
+``geometry_msgs/msg/TwistStamped``     ``linear.xy`` (any of ``linear``/ the named axes, in order; several groups
+                                       ``angular`` + axes ``xyz``, e.g.  joined by ``,``: ``linear.xy,angular.z``)
+                                       ``linear.xyz,angular.z``)
+``std_msgs/msg/Float32MultiArray``     ``data``                          ``data``; one layout dim labelled with the
+                                                                         view name (headerless: stamp ``None``)
+``sensor_msgs/msg/LaserScan``          ``ranges``                        ``ranges`` (BipedalWalker lidar geometry:
+                                                                         angles ``i * 1.5 / n``, range in [0, 1])
+``sensor_msgs/msg/Image``              ``rgb8`` | ``mono8`` (default by  uint8 ``[C, H, W]`` (C = 3 for rgb8,
+                                       the view's channels)              1 for mono8)
+=====================================  ================================  =========================================
+
+:func:`to_msg` builds a message stamped ``stamp_ns`` (header ``frame_id`` = the view name);
+:func:`from_msg` returns ``(values, stamp_ns)`` (float32 for vectors, uint8 for images; ``stamp_ns`` is
+``None`` for headerless types) and raises :class:`AdapterError` when the message does not fit the spec.
+``AdapterError.reason`` is one of :data:`REASONS` (the belief node counts rejections by it).
+
+The contract's other topics have their own pairs: observation (JointState ``position``), action (JointState
+``effort``, names hip1 knee1 hip2 knee2), belief (JointState ``s0..``, position = mean, effort = variance),
+reward (Vector3Stamped: x reward, y return so far, z 1 at episode end), episode (std_msgs/Header
+``frame_id`` ``start <n>`` / ``end <n> <return>``) and clock (rosgraph_msgs/Clock).
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from f2c_ros.ros_env import get_message_class
+
+if TYPE_CHECKING:
+    from f2c_ros.scenario import SensorSpec
+
+__all__ = [
+    "ACTION_NAMES",
+    "REASONS",
+    "SUPPORTED_TYPES",
+    "AdapterError",
+    "EpisodeEvent",
+    "RewardSample",
+    "action_from_msg",
+    "action_to_msg",
+    "belief_from_msg",
+    "belief_to_msg",
+    "check_spec",
+    "clock_from_msg",
+    "clock_to_msg",
+    "default_field",
+    "episode_from_msg",
+    "episode_to_msg",
+    "from_msg",
+    "message_class",
+    "ns_to_stamp",
+    "observation_from_msg",
+    "observation_to_msg",
+    "reward_from_msg",
+    "reward_to_msg",
+    "stamp_to_ns",
+    "to_msg",
+]
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
+IMAGE = "sensor_msgs/msg/Image"
+SUPPORTED_TYPES = (JOINT_STATE, TWIST_STAMPED, FLOAT32_MULTI_ARRAY, LASER_SCAN, IMAGE)
+"""View message types :func:`to_msg` / :func:`from_msg` handle."""
+
+ACTION_NAMES = ("hip1", "knee1", "hip2", "knee2")
+"""Joint names of the action message (BipedalWalker's motor order)."""
+
+REASONS = ("wrong_type", "wrong_length", "non_finite", "wrong_names", "wrong_label", "wrong_encoding",
+           "wrong_size", "bad_frame_id")
+"""The values :attr:`AdapterError.reason` takes."""
+
+_JOINT_FIELDS = ("position", "velocity", "effort")
+_ENCODINGS = {"rgb8": 3, "mono8": 1}
+_LIDAR_SPAN_RAD = 1.5  # BipedalWalker: ray i at angle 1.5 * i / n
+
+
+class AdapterError(ValueError):
+    """A message does not fit its spec (or a spec cannot be adapted).
+
+    Attributes:
+        reason: Short machine-readable reason, one of :data:`REASONS`.
+    """
+
+    def __init__(self, reason: str, message: str) -> None:
+        assert reason in REASONS, reason
+        super().__init__(message)
+        self.reason = reason
+
+
+# ---------------------------------------------------------------------------------------------- time
+def stamp_to_ns(stamp: Any) -> int:
+    """``builtin_interfaces/Time`` -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Any:
+    """Integer nanoseconds (>= 0) -> ``builtin_interfaces/Time``."""
+    from builtin_interfaces.msg import Time
+
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _header(stamp_ns: int, frame_id: str = "") -> Any:
+    from std_msgs.msg import Header
+
+    return Header(stamp=ns_to_stamp(stamp_ns), frame_id=frame_id)
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+def _f32(values: Any) -> array.array:
+    return array.array("f", np.ascontiguousarray(values, dtype=np.float32).reshape(-1).tobytes())
+
+
+def _f64(values: Any) -> array.array:
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).reshape(-1).tobytes())
+
+
+def _vector(values: Any, size: int, what: str) -> np.ndarray:
+    """Validate an outgoing or incoming vector: length ``size``, all finite; returns float32."""
+    x = np.asarray(values, dtype=np.float32).reshape(-1)
+    if x.shape[0] != size:
+        raise AdapterError("wrong_length", f"{what}: {x.shape[0]} values, expected {size}")
+    if not np.isfinite(x).all():
+        bad = np.flatnonzero(~np.isfinite(x)).tolist()
+        raise AdapterError("non_finite", f"{what}: NaN/Inf at index {bad}")
+    return x
+
+
+def _check_type(msg: Any, msgtype: str, what: str) -> None:
+    cls = get_message_class(msgtype)
+    if not isinstance(msg, cls):
+        raise AdapterError("wrong_type", f"{what}: expected {msgtype}, got {type(msg).__name__}")
+
+
+def _ordered(values: np.ndarray, got: Sequence[str], want: Sequence[str], what: str) -> np.ndarray:
+    """Values in the order of ``want`` when the message names them (empty names: order as sent)."""
+    got = list(got)
+    if not got or not want or got == list(want):
+        return values
+    if sorted(got) != sorted(want) or len(got) != len(values):
+        raise AdapterError("wrong_names", f"{what}: names {got}, expected {list(want)}")
+    return values[[got.index(n) for n in want]]
+
+
+def _twist_parts(field: str) -> list[tuple[str, str]]:
+    """``'linear.xy,angular.z'`` -> ``[('linear', 'x'), ('linear', 'y'), ('angular', 'z')]``."""
+    parts: list[tuple[str, str]] = []
+    for group in field.split(","):
+        vec, _, axes = group.strip().partition(".")
+        if vec not in ("linear", "angular") or not axes or any(a not in "xyz" for a in axes):
+            raise AdapterError("wrong_type", f"TwistStamped field {field!r}: expected e.g. linear.xy, "
+                               "angular.z or linear.xyz,angular.xyz")
+        parts.extend((vec, a) for a in axes)
+    if len(set(parts)) != len(parts):
+        raise AdapterError("wrong_type", f"TwistStamped field {field!r} names an axis twice")
+    return parts
+
+
+def default_field(msgtype: str, view: Any) -> str:
+    """The field used when a sensor entry gives none (``data``, ``ranges``, the image encoding)."""
+    if msgtype == FLOAT32_MULTI_ARRAY:
+        return "data"
+    if msgtype == LASER_SCAN:
+        return "ranges"
+    if msgtype == IMAGE:
+        return "rgb8" if tuple(view.shape)[:1] == (3,) else "mono8"
+    return ""
+
+
+def _field(spec: SensorSpec) -> str:
+    return spec.field or default_field(spec.type, spec.view)
+
+
+def check_spec(spec: SensorSpec) -> None:
+    """Raise :class:`AdapterError` (reason ``wrong_type``) when ``spec`` cannot be adapted: unsupported
+    type, a field the type has not, names of the wrong length, an image type for a vector view or back."""
+    t, f, view = spec.type, _field(spec), spec.view
+    w = f"sensor {view.name!r}"
+    if t not in SUPPORTED_TYPES:
+        raise AdapterError("wrong_type", f"{w}: unsupported message type {t!r}; supported: {list(SUPPORTED_TYPES)}")
+    if (t == IMAGE) != (view.kind == "image"):
+        raise AdapterError("wrong_type", f"{w}: {t} cannot carry a {view.kind} view")
+    if t == JOINT_STATE:
+        if f not in _JOINT_FIELDS:
+            raise AdapterError("wrong_type", f"{w}: JointState field must be one of {_JOINT_FIELDS}, got {f!r}")
+        if len(spec.names) != view.size:
+            raise AdapterError("wrong_type", f"{w}: JointState needs {view.size} names, got {list(spec.names)}")
+    elif t == TWIST_STAMPED:
+        n = len(_twist_parts(f))
+        if n != view.size:
+            raise AdapterError("wrong_type", f"{w}: field {f!r} holds {n} values, the view has {view.size}")
+    elif t == FLOAT32_MULTI_ARRAY:
+        if f != "data":
+            raise AdapterError("wrong_type", f"{w}: Float32MultiArray field must be 'data', got {f!r}")
+        if spec.names and len(spec.names) != view.size:
+            raise AdapterError("wrong_type", f"{w}: {len(spec.names)} names for {view.size} values")
+    elif t == LASER_SCAN:
+        if f != "ranges":
+            raise AdapterError("wrong_type", f"{w}: LaserScan field must be 'ranges', got {f!r}")
+    elif t == IMAGE:
+        if f not in _ENCODINGS:
+            raise AdapterError("wrong_type", f"{w}: Image field must be an encoding of {list(_ENCODINGS)}, got {f!r}")
+        if view.shape[0] != _ENCODINGS[f]:
+            raise AdapterError("wrong_type", f"{w}: encoding {f} has {_ENCODINGS[f]} channels, view shape "
+                               f"{list(view.shape)}")
+
+
+def message_class(spec: SensorSpec) -> type:
+    """The Python message class of a sensor's topic."""
+    return get_message_class(spec.type)
+
+
+# ---------------------------------------------------------------------------------------------- view messages
+def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
+    """Build the view message of ``spec`` holding ``values`` (vector: ``view.size`` floats; image: ``[C, H, W]``
+    uint8, or floats in [0, 1] scaled to 0..255), stamped ``stamp_ns`` where the type has a header.
+
+    Raises:
+        AdapterError: Wrong length/shape or non-finite values (nothing malformed is ever published).
+    """
+    t, f, view = spec.type, _field(spec), spec.view
+    cls = get_message_class(t)
+    what = f"view {view.name!r}"
+    if t == IMAGE:
+        return _image_to_msg(cls, values, f, view, stamp_ns)
+    x = _vector(values, view.size, what)
+    if t == JOINT_STATE:
+        msg = cls(header=_header(stamp_ns, view.name), name=list(spec.names))
+        setattr(msg, f, _f64(x))
+        return msg
+    if t == TWIST_STAMPED:
+        msg = cls(header=_header(stamp_ns, view.name))
+        for (vec, axis), v in zip(_twist_parts(f), x.tolist()):
+            setattr(getattr(msg.twist, vec), axis, float(v))
+        return msg
+    if t == FLOAT32_MULTI_ARRAY:
+        from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
+
+        layout = MultiArrayLayout(dim=[MultiArrayDimension(label=view.name, size=view.size, stride=view.size)],
+                                  data_offset=0)
+        return cls(layout=layout, data=_f32(x))
+    if t == LASER_SCAN:
+        n = view.size
+        inc = _LIDAR_SPAN_RAD / n
+        return cls(header=_header(stamp_ns, view.name), angle_min=0.0, angle_max=inc * (n - 1), angle_increment=inc,
+                   time_increment=0.0, scan_time=0.0, range_min=0.0, range_max=1.0, ranges=_f32(x))
+    raise AdapterError("wrong_type", f"{what}: unsupported message type {t!r}")
+
+
+def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
+    """Read a view message: ``(values, stamp_ns)``; values float32 ``[size]`` (uint8 ``[C, H, W]`` for images),
+    ``stamp_ns`` ``None`` for headerless types (Float32MultiArray).
+
+    Raises:
+        AdapterError: Wrong type, length, names, label, encoding or size, or NaN/Inf values.
+    """
+    t, f, view = spec.type, _field(spec), spec.view
+    what = f"view {view.name!r}"
+    _check_type(msg, t, what)
+    if t == IMAGE:
+        return _image_from_msg(msg, f, view), stamp_to_ns(msg.header.stamp)
+    if t == JOINT_STATE:
+        raw = np.asarray(getattr(msg, f), dtype=np.float32)
+        x = _vector(raw, view.size, what)
+        return _ordered(x, msg.name, spec.names, what), stamp_to_ns(msg.header.stamp)
+    if t == TWIST_STAMPED:
+        vals = [getattr(getattr(msg.twist, vec), axis) for vec, axis in _twist_parts(f)]
+        return _vector(vals, view.size, what), stamp_to_ns(msg.header.stamp)
+    if t == FLOAT32_MULTI_ARRAY:
+        dims = list(msg.layout.dim)
+        if dims and dims[0].label and dims[0].label != view.name:
+            raise AdapterError("wrong_label", f"{what}: layout label {dims[0].label!r}, expected {view.name!r}")
+        data = np.asarray(msg.data, dtype=np.float32)[int(msg.layout.data_offset):]
+        return _vector(data, view.size, what), None
+    if t == LASER_SCAN:
+        return _vector(np.asarray(msg.ranges, dtype=np.float32), view.size, what), stamp_to_ns(msg.header.stamp)
+    raise AdapterError("wrong_type", f"{what}: unsupported message type {t!r}")
+
+
+def _image_to_msg(cls: type, values: Any, encoding: str, view: Any, stamp_ns: int) -> Any:
+    C, H, W = (int(s) for s in view.shape)
+    x = np.asarray(values)
+    if x.size != C * H * W:
+        raise AdapterError("wrong_size", f"image view {view.name!r}: {x.size} values, expected {C}x{H}x{W}")
+    x = x.reshape(C, H, W)
+    if x.dtype != np.uint8:
+        if not np.isfinite(x).all():
+            raise AdapterError("non_finite", f"image view {view.name!r}: NaN/Inf pixels")
+        x = np.clip(np.rint(np.asarray(x, np.float64) * 255.0), 0, 255).astype(np.uint8)
+    hwc = np.ascontiguousarray(x.transpose(1, 2, 0))
+    return cls(header=_header(stamp_ns, view.name), height=H, width=W, encoding=encoding, is_bigendian=0,
+               step=W * C, data=hwc.tobytes())
+
+
+def _image_from_msg(msg: Any, encoding: str, view: Any) -> np.ndarray:
+    C, H, W = (int(s) for s in view.shape)
+    w = f"image view {view.name!r}"
+    if msg.encoding != encoding:
+        raise AdapterError("wrong_encoding", f"{w}: encoding {msg.encoding!r}, expected {encoding!r}")
+    if (msg.height, msg.width) != (H, W):
+        raise AdapterError("wrong_size", f"{w}: {msg.height}x{msg.width}, expected {H}x{W}")
+    if msg.step < W * C or len(msg.data) < msg.step * H:
+        raise AdapterError("wrong_size", f"{w}: step {msg.step}, {len(msg.data)} bytes for {H} rows of {W * C}")
+    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: msg.step * H].reshape(H, msg.step)[:, : W * C]
+    return np.ascontiguousarray(buf.reshape(H, W, C).transpose(2, 0, 1))
+
+
+# ---------------------------------------------------------------------------------------------- contract topics
+def observation_to_msg(obs: Any, stamp_ns: int) -> Any:
+    """The simulator's full observation as a JointState (``position`` = the observation, no names)."""
+    from sensor_msgs.msg import JointState
+
+    x = np.asarray(obs, dtype=np.float32).reshape(-1)
+    return JointState(header=_header(stamp_ns), position=_f64(x))
+
+
+def observation_from_msg(msg: Any, size: int | None = None) -> tuple[np.ndarray, int]:
+    """``(observation float32, stamp_ns)``; ``size`` (when given) is checked, as is finiteness."""
+    _check_type(msg, JOINT_STATE, "observation")
+    x = np.asarray(msg.position, dtype=np.float32)
+    return _vector(x, len(x) if size is None else size, "observation"), stamp_to_ns(msg.header.stamp)
+
+
+def action_to_msg(action: Any, stamp_ns: int) -> Any:
+    """An action JointState: names hip1 knee1 hip2 knee2, ``effort`` = the motor commands, stamped with the
+    tick it answers."""
+    from sensor_msgs.msg import JointState
+
+    x = _vector(action, len(ACTION_NAMES), "action")
+    return JointState(header=_header(stamp_ns), name=list(ACTION_NAMES), effort=_f64(x))
+
+
+def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:
+    """``(action float32[4] in the order hip1 knee1 hip2 knee2, stamp_ns)`` (names, when sent, reorder)."""
+    _check_type(msg, JOINT_STATE, "action")
+    x = _vector(np.asarray(msg.effort, dtype=np.float32), len(ACTION_NAMES), "action")
+    return _ordered(x, msg.name, ACTION_NAMES, "action"), stamp_to_ns(msg.header.stamp)
+
+
+def belief_names(dim: int) -> list[str]:
+    """``['s0', ..., 's{dim-1}']``."""
+    return [f"s{i}" for i in range(int(dim))]
+
+
+def belief_to_msg(mean: Any, variance: Any, stamp_ns: int) -> Any:
+    """The belief JointState: names s0.., ``position`` = mean, ``effort`` = variance."""
+    from sensor_msgs.msg import JointState
+
+    m = np.asarray(mean, dtype=np.float32).reshape(-1)
+    v = _vector(variance, m.shape[0], "belief variance")
+    m = _vector(m, m.shape[0], "belief mean")
+    return JointState(header=_header(stamp_ns), name=belief_names(m.shape[0]), position=_f64(m), effort=_f64(v))
+
+
+def belief_from_msg(msg: Any, dim: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(mean, variance, stamp_ns)`` as float32; ``dim`` (when given) is checked."""
+    _check_type(msg, JOINT_STATE, "belief")
+    m = np.asarray(msg.position, dtype=np.float32)
+    d = len(m) if dim is None else int(dim)
+    mean = _vector(m, d, "belief mean")
+    var = _vector(np.asarray(msg.effort, dtype=np.float32), d, "belief variance")
+    if msg.name and list(msg.name) != belief_names(d):
+        raise AdapterError("wrong_names", f"belief: names {list(msg.name)[:4]}..., expected s0..s{d - 1}")
+    return mean, var, stamp_to_ns(msg.header.stamp)
+
+
+@dataclass(frozen=True)
+class RewardSample:
+    """One reward message: the step's reward, the episode return so far, whether the episode ended."""
+
+    reward: float
+    episode_return: float
+    done: bool
+    stamp_ns: int
+
+
+def reward_to_msg(reward: float, episode_return: float, done: bool, stamp_ns: int) -> Any:
+    """Vector3Stamped: x reward, y return so far, z 1.0 at episode end (else 0.0)."""
+    from geometry_msgs.msg import Vector3, Vector3Stamped
+
+    return Vector3Stamped(header=_header(stamp_ns),
+                          vector=Vector3(x=float(reward), y=float(episode_return), z=1.0 if done else 0.0))
+
+
+def reward_from_msg(msg: Any) -> RewardSample:
+    """Read a reward message (NaN/Inf rejected)."""
+    _check_type(msg, "geometry_msgs/msg/Vector3Stamped", "reward")
+    v = msg.vector
+    _vector([v.x, v.y, v.z], 3, "reward")
+    return RewardSample(float(v.x), float(v.y), v.z >= 0.5, stamp_to_ns(msg.header.stamp))
+
+
+@dataclass(frozen=True)
+class EpisodeEvent:
+    """An episode start (``kind='start'``, ``episode_return`` None) or end (with the episode's return)."""
+
+    kind: str
+    index: int
+    stamp_ns: int
+    episode_return: float | None = None
+
+
+def episode_to_msg(event: EpisodeEvent) -> Any:
+    """std_msgs/Header with ``frame_id`` ``start <n>`` or ``end <n> <return>`` (the return as Python's repr of
+    the float, so it reads back exactly), stamped with the tick time."""
+    if event.kind == "start":
+        frame_id = f"start {int(event.index)}"
+    elif event.kind == "end":
+        if event.episode_return is None or not math.isfinite(event.episode_return):
+            raise AdapterError("non_finite", f"episode end needs a finite return, got {event.episode_return}")
+        frame_id = f"end {int(event.index)} {float(event.episode_return)!r}"
+    else:
+        raise AdapterError("bad_frame_id", f"episode event kind must be 'start' or 'end', got {event.kind!r}")
+    return _header(event.stamp_ns, frame_id)
+
+
+def episode_from_msg(msg: Any) -> EpisodeEvent:
+    """Parse an episode Header (raises :class:`AdapterError` ``bad_frame_id`` if the frame_id is neither form)."""
+    _check_type(msg, "std_msgs/msg/Header", "episode")
+    parts = msg.frame_id.split()
+    try:
+        if len(parts) == 2 and parts[0] == "start":
+            return EpisodeEvent("start", int(parts[1]), stamp_to_ns(msg.stamp))
+        if len(parts) == 3 and parts[0] == "end":
+            ret = float(parts[2])
+            if math.isfinite(ret):
+                return EpisodeEvent("end", int(parts[1]), stamp_to_ns(msg.stamp), ret)
+    except ValueError:
+        pass
+    raise AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
+                       "'end <n> <return>'")
+
+
+def clock_to_msg(stamp_ns: int) -> Any:
+    """rosgraph_msgs/Clock at ``stamp_ns``."""
+    from rosgraph_msgs.msg import Clock
+
+    return Clock(clock=ns_to_stamp(stamp_ns))
+
+
+def clock_from_msg(msg: Any) -> int:
+    """Sim time of a Clock message in nanoseconds."""
+    return stamp_to_ns(msg.clock)

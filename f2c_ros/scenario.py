@@ -1,0 +1,477 @@
+"""The ROS scenario contract (``config/bipedal_ros.yaml``) as typed, validated dataclasses.
+
+:func:`load_scenario` reads the YAML once; every node takes its block (``sim``, ``belief``, one entry of
+``sensors``) and the shared ones (``views``, ``tick_hz``, ``topics``) from the returned :class:`Scenario`.
+Paths (``views``, ``model``, ``policy``) are resolved relative to the YAML file. Unknown fields, views
+without a sensor entry (or sensors without a view), unsupported message types and malformed values fail
+with a :class:`ScenarioError` that names the file and the field.
+
+Per-sensor defaults (the YAML's comment): ``rate_hz`` = ``tick_hz``, ``noise_std`` 0, ``dropout`` 0,
+``latency_s`` 0, ``qos`` ``sensor_data``.
+
+QoS names (:func:`qos_profile`): ``sensor_data`` = ``rclpy.qos.qos_profile_sensor_data`` (best effort,
+keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless here, see
+FACTS.md). The contract's non-sensor topics (observation, action, reward, episode, belief) use ``reliable``;
+the episode topic is additionally transient-local so a late-joining node learns the current episode.
+
+Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
+can be overridden with ``--ros-args -p name:=value``), :class:`StopFlag` turns SIGINT/SIGTERM into a flag a
+spin loop polls, :func:`make_executor` picks the EventsExecutor.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from f2c_core.views import ViewSpec, ViewSpecError, load_views
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "QOS_NAMES",
+    "BeliefSpec",
+    "Scenario",
+    "ScenarioError",
+    "SensorSpec",
+    "SimSpec",
+    "StopFlag",
+    "Topics",
+    "declare",
+    "episode_qos",
+    "load_scenario",
+    "make_executor",
+    "parameter_help",
+    "qos_profile",
+    "stamp_ns_of_tick",
+]
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
+"""The repository's BipedalWalker ROS scenario."""
+
+QOS_NAMES = ("sensor_data", "reliable")
+SIM_MODES = ("lockstep", "free")
+
+
+class ScenarioError(ValueError):
+    """The scenario YAML is malformed (the message names the file and the field)."""
+
+
+# ---------------------------------------------------------------------------------------------- blocks
+@dataclass(frozen=True)
+class SimSpec:
+    """The ``sim:`` block: how the simulator node runs (see the YAML for the meaning of each field)."""
+
+    mode: str = "lockstep"
+    real_time_factor: float = 1.0
+    action_timeout_s: float = 0.5
+    seed: int = 0
+    episodes: int = 0
+    max_episode_steps: int = 1600
+    env_id: str = "BipedalWalker-v3"  # from the views YAML's ``env`` (not a field of the ``sim:`` block)
+    action_dim: int = 4  # from the views YAML's ``action_dim``
+
+    def check(self, where: str) -> None:
+        """Raise :class:`ScenarioError` for out-of-range values."""
+        if self.mode not in SIM_MODES:
+            raise ScenarioError(f"{where}: sim.mode must be one of {SIM_MODES}, got {self.mode!r}")
+        _positive(where, "sim.real_time_factor", self.real_time_factor)
+        _positive(where, "sim.action_timeout_s", self.action_timeout_s)
+        if self.episodes < 0:
+            raise ScenarioError(f"{where}: sim.episodes must be >= 0 (0 = forever), got {self.episodes}")
+        if self.max_episode_steps <= 0:
+            raise ScenarioError(f"{where}: sim.max_episode_steps must be > 0, got {self.max_episode_steps}")
+
+
+@dataclass(frozen=True)
+class BeliefSpec:
+    """The ``belief:`` block (read by the belief node)."""
+
+    window_s: float = 0.03
+    wait_s: float = 0.05
+    max_future_s: float = 0.005
+    diagnostics_hz: float = 1.0
+
+
+@dataclass(frozen=True)
+class Topics:
+    """The ``topics:`` block: the contract's shared topic names."""
+
+    clock: str = "/clock"
+    observation: str = "/f2c/sim/observation"
+    episode: str = "/f2c/sim/episode"
+    reward: str = "/f2c/sim/reward"
+    belief: str = "/f2c/belief"
+    action: str = "/f2c/action"
+    diagnostics: str = "/diagnostics"
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """One entry of ``sensors:``: which topic and message type carry a view, and the sensor's imperfections.
+
+    Attributes:
+        view: The view this sensor publishes (name, kind, size/shape, indices into the observation).
+        topic: Topic name.
+        type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.adapters.SUPPORTED_TYPES`).
+        field: Where the view's values live in the message (``position``, ``linear.xy``, ``data``, ...).
+        names: JointState joint names, or Float32MultiArray element labels (informational there).
+        rate_hz: Publication rate in sim time (``tick_hz`` = every tick).
+        noise_std: Standard deviation of additive Gaussian noise, raw units.
+        dropout: Probability that a tick's message is not sent.
+        latency_s: Sim-time delay before a message is sent (it keeps its original stamp).
+        qos: ``sensor_data`` or ``reliable``.
+    """
+
+    view: ViewSpec
+    topic: str
+    type: str
+    field: str = ""
+    names: tuple[str, ...] = ()
+    rate_hz: float = 50.0
+    noise_std: float = 0.0
+    dropout: float = 0.0
+    latency_s: float = 0.0
+    qos: str = "sensor_data"
+
+    @property
+    def name(self) -> str:
+        """The view name."""
+        return self.view.name
+
+    def check(self, where: str) -> None:
+        """Raise :class:`ScenarioError` for out-of-range values or a type/field the adapters cannot handle."""
+        from f2c_ros.adapters import AdapterError, check_spec
+
+        w = f"{where}: sensors.{self.name}"
+        if not self.topic:
+            raise ScenarioError(f"{w}: `topic` is required")
+        _positive(w, "rate_hz", self.rate_hz)
+        if not (self.noise_std >= 0 and math.isfinite(self.noise_std)):
+            raise ScenarioError(f"{w}: noise_std must be >= 0, got {self.noise_std}")
+        if not 0.0 <= self.dropout <= 1.0:
+            raise ScenarioError(f"{w}: dropout must lie in [0, 1], got {self.dropout}")
+        if not (self.latency_s >= 0 and math.isfinite(self.latency_s)):
+            raise ScenarioError(f"{w}: latency_s must be >= 0, got {self.latency_s}")
+        if self.qos not in QOS_NAMES:
+            raise ScenarioError(f"{w}: qos must be one of {QOS_NAMES}, got {self.qos!r}")
+        try:
+            check_spec(self)
+        except AdapterError as err:
+            raise ScenarioError(f"{w}: {err}") from None
+
+
+_SENSOR_FIELDS = ("topic", "type", "field", "names", "rate_hz", "noise_std", "dropout", "latency_s", "qos")
+_TOP_FIELDS = ("scenario", "views", "model", "policy", "tick_hz", "sim", "belief", "topics", "sensors")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded ROS scenario (``config/bipedal_ros.yaml``).
+
+    Attributes:
+        name: The ``scenario:`` name.
+        path: The YAML file (absolute).
+        views_path: The views YAML (absolute).
+        views: The view specs, in the model's order.
+        model: MV-SSM checkpoint for the belief node (absolute; may not exist yet).
+        policy: Latent policy for the policy node (absolute; may not exist yet).
+        tick_hz: Simulator steps per second of sim time.
+        sim, belief, topics: The blocks of the same names.
+        sensors: View name -> :class:`SensorSpec`, in view order.
+    """
+
+    name: str
+    path: Path
+    views_path: Path
+    views: list[ViewSpec]
+    model: Path | None
+    policy: Path | None
+    tick_hz: float
+    sim: SimSpec
+    belief: BeliefSpec
+    topics: Topics
+    sensors: dict[str, SensorSpec] = field(default_factory=dict)
+
+    @property
+    def view_names(self) -> list[str]:
+        """View names in order."""
+        return [v.name for v in self.views]
+
+    def view_index(self, name: str) -> int:
+        """Position of view ``name`` (raises :class:`ScenarioError` listing the views if unknown)."""
+        try:
+            return self.view_names.index(name)
+        except ValueError:
+            raise ScenarioError(f"{self.path}: unknown view {name!r}; views: {self.view_names}") from None
+
+    def sensor(self, name: str) -> SensorSpec:
+        """The sensor spec of view ``name``."""
+        self.view_index(name)
+        return self.sensors[name]
+
+    def stamp_ns(self, tick: int) -> int:
+        """Sim time of ``tick`` in nanoseconds (``tick / tick_hz`` seconds, rounded to 1 ns)."""
+        return stamp_ns_of_tick(tick, self.tick_hz)
+
+
+def stamp_ns_of_tick(tick: int, tick_hz: float) -> int:
+    """Sim time of ``tick`` at ``tick_hz``, in integer nanoseconds (exact for 50 Hz)."""
+    return int(round(int(tick) * 1e9 / float(tick_hz)))
+
+
+# ---------------------------------------------------------------------------------------------- loading
+def _positive(where: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ScenarioError(f"{where}: {name} must be a positive number, got {value!r}")
+
+
+def _block(doc: Mapping[str, Any], key: str, cls: type, where: str) -> Any:
+    raw = doc.get(key) or {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{where}: `{key}` must be a mapping, got {type(raw).__name__}")
+    allowed = {f.name: f for f in fields(cls) if f.name not in ("env_id", "action_dim")}
+    unknown = set(raw) - set(allowed)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown field(s) in `{key}`: {sorted(unknown)}; known: {sorted(allowed)}")
+    values: dict[str, Any] = {}
+    for name, value in raw.items():
+        default = allowed[name].default
+        try:
+            values[name] = _coerce(value, default)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"{where}: {key}.{name} must be a {type(default).__name__}, got {value!r}") from None
+    return cls(**values)
+
+
+def _coerce(value: Any, default: Any) -> Any:
+    """Convert a YAML value to the type of ``default`` (int <-> float where lossless, str as is)."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise TypeError(value)
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            raise TypeError(value)
+        return int(value)
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise TypeError(value)
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise TypeError(value)
+        return value
+    return value
+
+
+def _resolve(base: Path, value: Any, where: str, key: str) -> Path | None:
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f"{where}: `{key}` must be a path string, got {value!r}")
+    p = Path(value).expanduser()
+    return (p if p.is_absolute() else base / p).resolve()
+
+
+def _sensor(name: str, raw: Any, view: ViewSpec, tick_hz: float, where: str) -> SensorSpec:
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{where}: sensors.{name} must be a mapping, got {raw!r}")
+    unknown = set(raw) - set(_SENSOR_FIELDS)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown field(s) in sensors.{name}: {sorted(unknown)}; "
+                            f"known: {list(_SENSOR_FIELDS)}")
+    for key in ("topic", "type"):
+        if not isinstance(raw.get(key), str) or not raw.get(key):
+            raise ScenarioError(f"{where}: sensors.{name}.{key} is required (a string)")
+    names = raw.get("names") or ()
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(f"{where}: sensors.{name}.names must be a list of strings, got {names!r}")
+    kw: dict[str, Any] = {"rate_hz": tick_hz}
+    defaults = {"rate_hz": 0.0, "noise_std": 0.0, "dropout": 0.0, "latency_s": 0.0, "qos": "", "field": ""}
+    for key, default in defaults.items():
+        if key in raw and raw[key] is not None:
+            try:
+                kw[key] = _coerce(raw[key], default)
+            except (TypeError, ValueError):
+                raise ScenarioError(f"{where}: sensors.{name}.{key} must be a {type(default).__name__}, "
+                                    f"got {raw[key]!r}") from None
+    if not kw.get("field"):
+        from f2c_ros.adapters import default_field
+
+        kw["field"] = default_field(raw["type"], view)
+    spec = SensorSpec(view=view, topic=raw["topic"], type=raw["type"], names=tuple(names), **kw)
+    spec.check(where)
+    return spec
+
+
+def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+    """Read and validate a ROS scenario YAML (see the module docstring).
+
+    Raises:
+        ScenarioError: Anything malformed, naming the file and the field.
+        FileNotFoundError: The YAML or its views YAML does not exist.
+    """
+    path = Path(path).expanduser().resolve()
+    where = str(path)
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    if not isinstance(doc, Mapping):
+        raise ScenarioError(f"{where}: expected a mapping at the top level")
+    unknown = set(doc) - set(_TOP_FIELDS)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown top-level field(s) {sorted(unknown)}; known: {list(_TOP_FIELDS)}")
+    base = path.parent
+    if "views" not in doc:
+        raise ScenarioError(f"{where}: `views` (the view spec YAML) is required")
+    views_path = _resolve(base, doc["views"], where, "views")
+    assert views_path is not None
+    try:
+        views = load_views(views_path)
+    except ViewSpecError as err:
+        raise ScenarioError(f"{where}: views {views_path}: {err}") from None
+    with open(views_path) as f:
+        views_doc = yaml.safe_load(f)
+    views_doc = views_doc if isinstance(views_doc, Mapping) else {}
+    tick_hz = doc.get("tick_hz", 50.0)
+    _positive(where, "tick_hz", tick_hz)
+    tick_hz = float(tick_hz)
+
+    sim = _block(doc, "sim", SimSpec, where)
+    sim = SimSpec(**{**sim.__dict__, "env_id": str(views_doc.get("env", "BipedalWalker-v3")),
+                     "action_dim": int(views_doc.get("action_dim", 4))})
+    sim.check(where)
+    belief = _block(doc, "belief", BeliefSpec, where)
+    _positive(where, "belief.window_s", belief.window_s)
+    _positive(where, "belief.diagnostics_hz", belief.diagnostics_hz)
+    for name in ("wait_s", "max_future_s"):
+        if not (math.isfinite(getattr(belief, name)) and getattr(belief, name) >= 0):
+            raise ScenarioError(f"{where}: belief.{name} must be >= 0, got {getattr(belief, name)}")
+    topics = _block(doc, "topics", Topics, where)
+    for f_ in fields(Topics):
+        if not getattr(topics, f_.name):
+            raise ScenarioError(f"{where}: topics.{f_.name} must be a non-empty topic name")
+
+    raw_sensors = doc.get("sensors") or {}
+    if not isinstance(raw_sensors, Mapping):
+        raise ScenarioError(f"{where}: `sensors` must be a mapping view name -> sensor entry")
+    names = [v.name for v in views]
+    missing = [n for n in names if n not in raw_sensors]
+    if missing:
+        raise ScenarioError(f"{where}: view(s) {missing} have no entry in `sensors` (every view needs a sensor)")
+    extra = [n for n in raw_sensors if n not in names]
+    if extra:
+        raise ScenarioError(f"{where}: sensors {extra} name no view of {views_path.name} (views: {names})")
+    sensors = {v.name: _sensor(v.name, raw_sensors[v.name], v, tick_hz, where) for v in views}
+    topic_names = [s.topic for s in sensors.values()]
+    dup = sorted({t for t in topic_names if topic_names.count(t) > 1})
+    if dup:
+        raise ScenarioError(f"{where}: several sensors publish on {dup}")
+    return Scenario(
+        name=str(doc.get("scenario", path.stem)), path=path, views_path=views_path, views=views,
+        model=_resolve(base, doc.get("model"), where, "model"),
+        policy=_resolve(base, doc.get("policy"), where, "policy"),
+        tick_hz=tick_hz, sim=sim, belief=belief, topics=topics, sensors=sensors,
+    )
+
+
+# ---------------------------------------------------------------------------------------------- QoS
+def qos_profile(name: str) -> Any:
+    """The rclpy ``QoSProfile`` of a QoS name: ``sensor_data`` (best effort, keep last 5) or ``reliable``
+    (reliable, volatile, keep last 100)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+    if name == "sensor_data":
+        return qos_profile_sensor_data
+    if name == "reliable":
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    raise ScenarioError(f"unknown QoS name {name!r}; expected one of {QOS_NAMES}")
+
+
+def episode_qos() -> Any:
+    """QoS of the episode topic's publisher: reliable, keep last 100, transient local (late joiners get the
+    recent start/end events; volatile subscribers still match)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+# ---------------------------------------------------------------------------------------------- node helpers
+def declare(node: Any, name: str, default: Any, description: str) -> Any:
+    """Declare ROS parameter ``name`` with ``default`` and ``description``; return its value converted to
+    the default's type (``-p rate_hz:=25`` gives 25.0 for a float parameter, not a type error).
+
+    Raises:
+        ScenarioError: The value given cannot be converted (names the parameter).
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    descriptor = ParameterDescriptor(description=description, dynamic_typing=True)
+    value = node.declare_parameter(name, default, descriptor).value
+    if value is None:
+        return default
+    try:
+        if isinstance(default, bool):
+            if isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(value)
+                return value.lower() in ("true", "1")
+            return bool(value)
+        if isinstance(default, int):
+            if isinstance(value, float) and int(value) != value:
+                raise ValueError(value)
+            return int(value)
+        if isinstance(default, float):
+            return float(value)
+        if isinstance(default, str):
+            return str(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"parameter {name!r}: cannot use {value!r} as a {type(default).__name__}") from None
+    return value
+
+
+def parameter_help(table: Iterable[tuple[str, Any, str]]) -> str:
+    """Format ``(name, default, description)`` rows for ``--help``."""
+    rows = list(table)
+    width = max((len(n) for n, _, _ in rows), default=0)
+    return "\n".join(f"  {n:<{width}}  {d}  (default: {v!r})" for n, v, d in rows)
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM; a spin loop polls it (no rclpy work inside the signal handler)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+    def install(self, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
+        """Install the handler for ``signals``."""
+        for signum in signals:
+            signal.signal(signum, self._handle)
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        self.signum = signum
+
+
+def make_executor(kind: str = "events", context: Any = None) -> Any:
+    """``rclpy.experimental.EventsExecutor`` (lower latency, much higher capacity here, FACTS.md) unless
+    ``kind == 'single'`` or it is unavailable, then ``SingleThreadedExecutor``. Drive it with
+    ``spin_once(timeout_sec=...)`` in a loop (its ``spin()`` has no timeout in the 7.1.6 wheels)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)

@@ -1,0 +1,425 @@
+"""``f2c-sensor``: one simulated sensor = one view's topic (``python -m f2c_ros.sensor --ros-args -p view:=lidar``).
+
+One executable serves every view of the scenario (``config/bipedal_ros.yaml``, ``sensors:``). The node
+subscribes to the simulator's ground-truth observation, cuts out its view (``obs[view.indices]``) and
+publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.adapters`) and QoS,
+stamped with the observation's stamp (the tick). On the way the sensor can be imperfect:
+
+* ``rate_hz``: publish every tick when it equals ``tick_hz``, else decimate by sim time (the first tick of
+  every ``1 / rate_hz`` sim-time period is published).
+* ``noise_std``: additive Gaussian noise (raw units); ``dropout``: probability that a tick's message is not
+  sent. Both are seeded per tick (``noise_seed``, view index, stamp): reproducible, whatever got lost.
+* ``latency_s``: the message is sent once the sim clock (``/clock``, or a newer observation) reaches
+  stamp + latency; it keeps its ORIGINAL stamp.
+* ``pattern`` (an :mod:`f2c_core.missing` spec such as ``random_k:2``) + ``pattern_seed``: the sensor draws
+  exactly the mask :class:`sim_bridges.bipedal_env.MissingViews` draws for an episode reset with
+  ``pattern_seed + k`` (:func:`sim_bridges.bipedal_env.episode_mask`; the simulator resets episode k with
+  ``seed + k``, so ``pattern_seed = seed`` reproduces ``make_bipedal_env(pattern=..., seed=s)`` evaluated
+  with ``reset(seed=s + k)``), for T = ``max_episode_steps``, and sends nothing at ticks where its view
+  is masked. The episode index k and its first tick come from the episode topic (``start <n>``); an
+  observation whose episode is not known yet is held until it is.
+
+Stopping the process (SIGINT/SIGTERM) drops the topic; the node exits cleanly and prints its counters.
+
+Structure: :class:`SensorCore` is the plain logic (no ROS); :class:`SensorNode` is the thin rclpy node,
+event driven (no timers), spun by a ``spin_once`` loop on the EventsExecutor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from f2c_core.missing import NoMissing, parse_pattern
+from f2c_ros import adapters
+from f2c_ros.scenario import (
+    DEFAULT_SCENARIO,
+    Scenario,
+    ScenarioError,
+    SensorSpec,
+    StopFlag,
+    declare,
+    episode_qos,
+    load_scenario,
+    make_executor,
+    parameter_help,
+    qos_profile,
+)
+
+__all__ = ["Reading", "SensorCore", "SensorNode", "main", "parameter_table"]
+
+
+# ---------------------------------------------------------------------------------------------- plain logic
+@dataclass(frozen=True)
+class Reading:
+    """A view message to send: the values and the ORIGINAL stamp (the tick it was measured at)."""
+
+    values: np.ndarray
+    stamp_ns: int
+
+
+class SensorCore:
+    """What the sensor sends, and when; no ROS. Feed it observations, episode events and clock times; each
+    ``on_*`` call returns the :class:`Reading` objects to publish now, in order.
+
+    Args:
+        spec: The sensor spec (parameter overrides already applied).
+        tick_hz: Simulator ticks per sim second.
+        view_index: Position of the view among the scenario's views (mask column, noise seed).
+        view_names: All view names (``V`` and ``fixed:NAME`` patterns).
+        pattern: Missing-view pattern spec (``none`` = never masked).
+        pattern_seed: Episode k's mask is MissingViews' mask for ``reset(seed=pattern_seed + k)``.
+        horizon: T of the per-episode mask (the simulator's ``max_episode_steps``).
+        noise_seed: Seeds noise and dropout (with the view index and the stamp).
+        max_pending: Observations held at most while their episode is unknown (oldest dropped first).
+    """
+
+    def __init__(self, spec: SensorSpec, tick_hz: float, view_index: int, view_names: Sequence[str],
+                 pattern: str = "none", pattern_seed: int = 0, horizon: int = 1600, noise_seed: int = 0,
+                 max_pending: int = 256) -> None:
+        if spec.view.kind == "image" or not spec.view.indices:
+            raise ScenarioError(f"sensor {spec.name!r}: needs a vector view with `indices` into the simulator "
+                                "observation (image views need a camera source, which this sensor has not)")
+        self.spec = spec
+        self.tick_hz = float(tick_hz)
+        self.view_index = int(view_index)
+        self.view_names = list(view_names)
+        self.indices = np.asarray(spec.view.indices, dtype=np.intp)
+        self.pattern = parse_pattern(pattern, self.view_names)
+        self.pattern.sample(1, len(self.view_names), np.random.default_rng(0))  # fail now on e.g. random_k:9
+        self.masked_pattern = not isinstance(self.pattern, NoMissing)
+        self._episode_mask: Any = None
+        if self.masked_pattern:  # imports gymnasium and torch (~1 s): at start-up, not in the first callback
+            from sim_bridges.bipedal_env import episode_mask
+
+            self._episode_mask = episode_mask
+        self.pattern_seed = int(pattern_seed)
+        self.horizon = int(horizon)
+        self.noise_seed = int(noise_seed)
+        self.max_pending = int(max_pending)
+        self.every_tick = spec.rate_hz >= self.tick_hz * (1 - 1e-9)
+        self.period_ns = int(round(1e9 / spec.rate_hz))
+        self.latency_ns = int(round(spec.latency_s * 1e9))
+        self.counters = {k: 0 for k in ("received", "decimated", "masked", "dropped", "sent", "held",
+                                        "unknown_episode", "duplicates", "time_jumps")}
+        self._starts: list[tuple[int, int]] = []  # (stamp_ns, episode index), by stamp
+        self._ends: dict[int, int] = {}  # episode index -> stamp of its last tick
+        self._pending: deque[tuple[np.ndarray, int]] = deque()  # waiting for their episode
+        self._delayed: deque[tuple[int, Reading]] = deque()  # (release time, reading), FIFO
+        self._now_ns = -1
+        self._last_stamp: int | None = None
+        self._last_bucket: int | None = None
+        self._mask_key: int | None = None
+        self._masks = np.ones((0, len(self.view_names)), dtype=bool)
+
+    # -------------------------------------------------------------------------------- inputs
+    def on_observation(self, obs: np.ndarray, stamp_ns: int) -> list[Reading]:
+        """A full simulator observation stamped ``stamp_ns``."""
+        obs = np.asarray(obs, dtype=np.float32).reshape(-1)
+        if obs.shape[0] <= int(self.indices.max()):
+            raise adapters.AdapterError("wrong_length", f"observation has {obs.shape[0]} values; view "
+                                        f"{self.spec.name!r} needs index {int(self.indices.max())}")
+        if self._last_stamp is not None and stamp_ns <= self._last_stamp:
+            if stamp_ns == self._last_stamp:
+                self.counters["duplicates"] += 1
+                return []
+            self._time_jump(stamp_ns)
+        self._last_stamp = stamp_ns
+        self._now_ns = max(self._now_ns, stamp_ns)
+        self.counters["received"] += 1
+        if not self._due(stamp_ns):
+            self.counters["decimated"] += 1
+            return self._release()
+        values = obs[self.indices].copy()
+        if self.masked_pattern:
+            self._pending.append((values, stamp_ns))
+            while len(self._pending) > self.max_pending:
+                self._pending.popleft()
+                self.counters["unknown_episode"] += 1
+            self._resolve()
+            if self._pending and self._pending[-1][1] == stamp_ns:
+                self.counters["held"] += 1  # its episode is not known yet
+        else:
+            self._emit(values, stamp_ns)
+        return self._release()
+
+    def on_episode(self, event: adapters.EpisodeEvent) -> list[Reading]:
+        """An episode start/end event (from the episode topic)."""
+        if event.kind == "start":
+            if (event.stamp_ns, event.index) in self._starts:
+                return self._release()  # replayed by a transient-local publisher
+            if self._starts and event.stamp_ns < self._starts[-1][0]:
+                self._starts.clear()  # the simulator restarted
+                self._ends.clear()
+            self._starts.append((event.stamp_ns, event.index))
+            del self._starts[:-64]
+        else:
+            self._ends[event.index] = event.stamp_ns
+            if len(self._ends) > 64:
+                self._ends.pop(min(self._ends))
+        self._resolve()
+        return self._release()
+
+    def on_clock(self, now_ns: int) -> list[Reading]:
+        """The sim clock reached ``now_ns``: send what its latency held back. (A clock going backwards is
+        ignored here; the next observation's stamp detects a restarted simulator.)"""
+        self._now_ns = max(self._now_ns, now_ns)
+        return self._release()
+
+    # -------------------------------------------------------------------------------- internals
+    def _time_jump(self, stamp_ns: int) -> None:
+        """Sim time went backwards (a new simulator run): forget schedules that belong to the old run."""
+        self.counters["time_jumps"] += 1
+        self._last_bucket = None
+        self._delayed.clear()
+        self._pending.clear()
+        self._now_ns = stamp_ns
+        self._last_stamp = None
+        self._starts = [s for s in self._starts if s[0] <= stamp_ns]
+        self._ends = {k: v for k, v in self._ends.items() if v < stamp_ns}
+
+    def _due(self, stamp_ns: int) -> bool:
+        if self.every_tick:
+            return True
+        bucket = stamp_ns // self.period_ns
+        if bucket == self._last_bucket:
+            return False
+        self._last_bucket = bucket
+        return True
+
+    def episode_of(self, stamp_ns: int) -> tuple[int, int] | None:
+        """``(episode index, step within the episode)`` of a tick, or ``None`` while unknown."""
+        start = None
+        for s in reversed(self._starts):
+            if s[0] <= stamp_ns:
+                start = s
+                break
+        if start is None:
+            return None
+        s0, k = start
+        end = self._ends.get(k)
+        if end is not None and stamp_ns > end:
+            return None  # after episode k ended: the next start has not arrived yet
+        return k, int(round((stamp_ns - s0) * self.tick_hz / 1e9))
+
+    def mask_row(self, episode: int, step: int) -> np.ndarray:
+        """Row ``step`` of episode ``episode``'s mask ``bool[V]`` (MissingViews' draw, extended like it)."""
+        if self._mask_key != episode or step >= len(self._masks):
+            # same arguments -> same stream: a longer draw extends the episode's mask, keeping its rows
+            self._mask_key = episode
+            self._masks = self._episode_mask(self.pattern, self.pattern_seed, episode, self.horizon,
+                                             len(self.view_names), rows=max(step + 1, self.horizon))
+        return self._masks[step]
+
+    def _resolve(self) -> None:
+        while self._pending:
+            values, stamp = self._pending[0]
+            where = self.episode_of(stamp)
+            if where is None:
+                if self._starts and stamp < self._starts[0][0]:
+                    self._pending.popleft()  # before every episode we know of: can never be resolved
+                    self.counters["unknown_episode"] += 1
+                    continue
+                return
+            self._pending.popleft()
+            if not self.mask_row(*where)[self.view_index]:
+                self.counters["masked"] += 1
+                continue
+            self._emit(values, stamp)
+
+    def _emit(self, values: np.ndarray, stamp_ns: int) -> None:
+        spec = self.spec
+        if spec.dropout > 0 or spec.noise_std > 0:
+            rng = np.random.default_rng([self.noise_seed, self.view_index, int(stamp_ns)])
+            if spec.dropout > 0 and rng.random() < spec.dropout:
+                self.counters["dropped"] += 1
+                return
+            if spec.noise_std > 0:
+                values = (values + rng.normal(0.0, spec.noise_std, size=values.shape)).astype(np.float32)
+        self._delayed.append((stamp_ns + self.latency_ns, Reading(values, stamp_ns)))
+
+    def _release(self) -> list[Reading]:
+        out = []
+        while self._delayed and self._delayed[0][0] <= self._now_ns:
+            out.append(self._delayed.popleft()[1])
+        self.counters["sent"] += len(out)
+        return out
+
+    def summary(self) -> str:
+        """Counters as one line."""
+        return f"f2c-sensor {self.spec.name}: " + ", ".join(f"{k} {v}" for k, v in self.counters.items())
+
+
+# ---------------------------------------------------------------------------------------------- parameters
+SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
+
+
+def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, Any, str]]:
+    """``(name, default, description)`` of every ROS parameter (defaults from the view's sensor entry)."""
+    s = spec
+    return [
+        ("scenario", str(scen.path), SCENARIO_DOC),
+        ("view", "" if s is None else s.name, f"the view this sensor publishes (required): one of {scen.view_names}"),
+        ("topic", "" if s is None else s.topic, "topic to publish on (default: the sensor entry's)"),
+        ("rate_hz", scen.tick_hz if s is None else s.rate_hz, "publication rate in sim time (tick_hz = every tick)"),
+        ("noise_std", 0.0 if s is None else s.noise_std, "standard deviation of additive Gaussian noise (raw units)"),
+        ("dropout", 0.0 if s is None else s.dropout, "probability that a tick's message is not sent"),
+        ("latency_s", 0.0 if s is None else s.latency_s, "sim-time delay before sending (the stamp is kept)"),
+        ("qos", "sensor_data" if s is None else s.qos, "publisher QoS: sensor_data (best effort) or reliable"),
+        ("pattern", "none", "seeded missing-view pattern (f2c_core.missing), e.g. random_k:2 or fixed:lidar"),
+        ("pattern_seed", scen.sim.seed, "episode k's mask = MissingViews' mask for reset(seed=pattern_seed + k)"),
+        ("max_episode_steps", scen.sim.max_episode_steps, "T of the per-episode mask (the simulator's step limit)"),
+        ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
+        ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
+    ]
+
+
+# ---------------------------------------------------------------------------------------------- rclpy node
+class SensorNode(Node):
+    """Thin rclpy node around :class:`SensorCore`.
+
+    Subscriptions: observation (reliable keep-last 100); the episode topic (reliable, transient local, so a
+    restarted sensor learns the current episode) only with a pattern; ``/clock`` (best effort) only with a
+    latency. Publisher: the view's topic with the sensor's QoS.
+    """
+
+    def __init__(self, node_name: str | None = None, context: Any = None, view: str | None = None) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        super().__init__(node_name or "f2c_sensor", context=context)
+        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
+        scen = load_scenario(path)
+        name = declare(self, "view", view or "", parameter_table(scen, None)[1][2])
+        if not name:
+            raise ScenarioError(f"parameter `view` is required (-p view:=NAME); views: {scen.view_names}")
+        base = scen.sensor(name)
+        values = {n: declare(self, n, d, doc) for n, d, doc in parameter_table(scen, base)[2:]}
+        spec = replace(base, topic=values["topic"] or base.topic, rate_hz=values["rate_hz"],
+                       noise_std=values["noise_std"], dropout=values["dropout"], latency_s=values["latency_s"],
+                       qos=values["qos"])
+        spec.check("parameters")
+        self.scenario, self.spec, self.params = scen, spec, values
+        self.core = SensorCore(spec, scen.tick_hz, scen.view_index(name), scen.view_names, values["pattern"],
+                               values["pattern_seed"], values["max_episode_steps"], values["noise_seed"])
+        self.rejected = 0
+        self.pub = self.create_publisher(adapters.message_class(spec), spec.topic, qos_profile(spec.qos))
+        t = scen.topics
+        joint_state = adapters.get_message_class(adapters.JOINT_STATE)
+        self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"))
+        if self.core.masked_pattern:
+            self.create_subscription(adapters.get_message_class("std_msgs/msg/Header"), t.episode, self._on_episode,
+                                     episode_qos())
+        if self.core.latency_ns > 0:
+            from rosgraph_msgs.msg import Clock
+
+            self.create_subscription(Clock, t.clock, self._on_clock,
+                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.get_logger().info(
+            f"view {name!r} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate {spec.rate_hz:g} Hz, noise "
+            f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
+            f"{values['pattern']} (seed {values['pattern_seed']})")
+
+    def _send(self, readings: list[Reading]) -> None:
+        for r in readings:
+            self.pub.publish(adapters.to_msg(self.spec, r.values, r.stamp_ns))
+
+    def _on_observation(self, msg: Any) -> None:
+        try:
+            obs, stamp = adapters.observation_from_msg(msg)
+            readings = self.core.on_observation(obs, stamp)
+        except adapters.AdapterError as err:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected observation ({err.reason}): {err}")
+            return
+        self._send(readings)
+
+    def _on_episode(self, msg: Any) -> None:
+        try:
+            event = adapters.episode_from_msg(msg)
+        except adapters.AdapterError as err:
+            self.get_logger().warning(f"ignored episode message ({err.reason}): {err}")
+            return
+        self._send(self.core.on_episode(event))
+
+    def _on_clock(self, msg: Any) -> None:
+        self._send(self.core.on_clock(adapters.clock_from_msg(msg)))
+
+
+# ---------------------------------------------------------------------------------------------- command line
+def _param_from_argv(argv: Sequence[str], name: str) -> str | None:
+    for i, a in enumerate(argv):
+        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith(f"{name}:="):
+            return argv[i + 1].split(":=", 1)[1]
+    return None
+
+
+def build_parser(ros_argv: Sequence[str]) -> argparse.ArgumentParser:
+    """``--help`` text: what the node does and its ROS parameters with their defaults."""
+    path = _param_from_argv(ros_argv, "scenario") or str(DEFAULT_SCENARIO)
+    try:
+        scen = load_scenario(path)
+        view = _param_from_argv(ros_argv, "view")
+        table = parameter_help(parameter_table(scen, scen.sensor(view) if view else None))
+    except (OSError, ScenarioError) as err:
+        table = f"  (cannot read the scenario {path}: {err})"
+    return argparse.ArgumentParser(
+        prog="f2c-sensor",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="One simulated sensor: publishes one view of the simulator observation on its own topic "
+                    "(natural message type, QoS, rate, noise, dropout, latency and a seeded missing-view pattern "
+                    "from the scenario). Stop it (Ctrl-C / SIGTERM) to drop the topic.",
+        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
+        + "\n\nexample: f2c-sensor --ros-args -p view:=lidar -p pattern:=random_k:2 -p pattern_seed:=0",
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``f2c-sensor``; returns the exit status (0 on SIGINT/SIGTERM, 2 on a configuration error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    build_parser(argv[ros_at:]).parse_args(argv[:ros_at])
+
+    from f2c_ros.ros_env import ensure_ros_env
+
+    ensure_ros_env()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopFlag()
+    stop.install()
+    node: SensorNode | None = None
+    executor = None
+    try:
+        rclpy.init(args=["f2c-sensor", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            view = re.sub(r"\W", "_", _param_from_argv(argv[ros_at:], "view") or "unset")
+            node = SensorNode(node_name=f"f2c_sensor_{view}")
+        except (ScenarioError, ValueError, FileNotFoundError) as err:
+            print(f"f2c-sensor: error: {err}", file=sys.stderr)
+            return 2
+        executor = make_executor(str(node.params["executor"]))
+        executor.add_node(node)
+        stop.install()  # again: the EventsExecutor may install handlers of its own
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        print(node.core.summary() + f", rejected {node.rejected}", flush=True)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,268 @@
+"""Message <-> array adapters (f2c_ros.adapters) and the scenario loader (f2c_ros.scenario); no ROS graph."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from f2c_core.views import ViewSpec
+from f2c_ros import adapters as A
+from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, SensorSpec, load_scenario, qos_profile
+
+SCEN = load_scenario()
+
+
+def _vec(n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).normal(size=n).astype(np.float32)
+
+
+def _image_spec(shape: tuple[int, int, int], field: str = "") -> SensorSpec:
+    view = ViewSpec(name="cam0", kind="image", shape=shape)
+    return SensorSpec(view=view, topic="/cam0", type=A.IMAGE, field=field or A.default_field(A.IMAGE, view))
+
+
+# ---------------------------------------------------------------------------------------------- scenario
+def test_scenario_loads_the_contract():
+    assert SCEN.name == "bipedal" and SCEN.tick_hz == 50.0
+    assert SCEN.view_names == ["angles", "angular_speeds", "hull_velocity", "contacts", "lidar"]
+    assert list(SCEN.sensors) == SCEN.view_names
+    assert SCEN.views_path == (DEFAULT_SCENARIO.parent / "bipedal.yaml").resolve()
+    assert SCEN.model == (DEFAULT_SCENARIO.parent / "../models/bipedal_f2c.pt").resolve()
+    assert (SCEN.sim.mode, SCEN.sim.action_timeout_s, SCEN.sim.max_episode_steps) == ("lockstep", 0.5, 1600)
+    assert SCEN.sim.env_id == "BipedalWalker-v3" and SCEN.belief.window_s == 0.03
+    assert SCEN.topics.observation == "/f2c/sim/observation" and SCEN.topics.action == "/f2c/action"
+    lidar = SCEN.sensor("lidar")
+    assert (lidar.type, lidar.field, lidar.rate_hz, lidar.qos, lidar.latency_s) == (A.LASER_SCAN, "ranges", 50.0,
+                                                                                   "sensor_data", 0.0)
+    assert SCEN.sensor("angles").names == ("hull", "hip1", "knee1", "hip2", "knee2")
+    assert SCEN.sensor("angular_speeds").field == "velocity"
+    assert SCEN.stamp_ns(3) == 60_000_000
+
+
+def test_qos_profiles():
+    from rclpy.qos import ReliabilityPolicy, qos_profile_sensor_data
+
+    assert qos_profile("sensor_data") is qos_profile_sensor_data
+    rel = qos_profile("reliable")
+    assert rel.reliability == ReliabilityPolicy.RELIABLE and rel.depth == 100
+    with pytest.raises(ScenarioError, match="unknown QoS"):
+        qos_profile("fast")
+
+
+def _write(tmp_path: Path, edit) -> Path:
+    doc = yaml.safe_load(DEFAULT_SCENARIO.read_text())
+    doc["views"] = str(DEFAULT_SCENARIO.parent / "bipedal.yaml")
+    edit(doc)
+    path = tmp_path / "scen.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d.update(colour="red"), r"unknown top-level field\(s\) \['colour'\]"),
+    (lambda d: d["sim"].update(speed=2), r"unknown field\(s\) in `sim`: \['speed'\]"),
+    (lambda d: d["sensors"]["lidar"].update(gain=2), r"unknown field\(s\) in sensors.lidar: \['gain'\]"),
+    (lambda d: d["sensors"].pop("lidar"), r"view\(s\) \['lidar'\] have no entry in `sensors`"),
+    (lambda d: d["sensors"].update(sonar={"topic": "/s", "type": A.LASER_SCAN}), r"sensors \['sonar'\] name no view"),
+    (lambda d: d["sensors"]["lidar"].update(type="sensor_msgs/msg/Range"), "unsupported message type"),
+    (lambda d: d["sensors"]["angles"].update(field="torque"), "JointState field must be one of"),
+    (lambda d: d["sensors"]["angles"].update(names=["a", "b"]), "JointState needs 5 names"),
+    (lambda d: d["sensors"]["hull_velocity"].update(field="linear.xyz"), "holds 3 values, the view has 2"),
+    (lambda d: d["sensors"]["lidar"].update(dropout=1.5), r"dropout must lie in \[0, 1\]"),
+    (lambda d: d["sensors"]["lidar"].update(qos="fast"), "qos must be one of"),
+    (lambda d: d["sensors"]["lidar"].update(rate_hz="often"), "rate_hz must be a float"),
+    (lambda d: d["sim"].update(mode="turbo"), "sim.mode must be one of"),
+    (lambda d: d.update(tick_hz=0), "tick_hz must be a positive number"),
+])
+def test_scenario_errors_are_clear(tmp_path, edit, match):
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(_write(tmp_path, edit))
+
+
+def test_scenario_unknown_view_lists_views():
+    with pytest.raises(ScenarioError, match="unknown view 'sonar'; views: \\['angles'"):
+        SCEN.sensor("sonar")
+
+
+def test_per_sensor_defaults(tmp_path):
+    scen = load_scenario(_write(tmp_path, lambda d: d["sensors"]["lidar"].update(rate_hz=10, latency_s=0.02,
+                                                                                   qos="reliable")))
+    lidar, angles = scen.sensor("lidar"), scen.sensor("angles")
+    assert (lidar.rate_hz, lidar.latency_s, lidar.qos) == (10.0, 0.02, "reliable")
+    assert (angles.rate_hz, angles.noise_std, angles.dropout, angles.latency_s, angles.qos) == (
+        50.0, 0.0, 0.0, 0.0, "sensor_data")
+
+
+# ---------------------------------------------------------------------------------------------- view messages
+@pytest.mark.parametrize("view", ["angles", "angular_speeds", "hull_velocity", "contacts", "lidar"])
+def test_view_round_trip(view):
+    spec = SCEN.sensor(view)
+    x = _vec(spec.view.size)
+    msg = A.to_msg(spec, x, 1_234_567_890_123)
+    assert isinstance(msg, A.message_class(spec))
+    values, stamp = A.from_msg(spec, msg)
+    assert values.dtype == np.float32
+    np.testing.assert_array_equal(values, x)
+    if spec.type == A.FLOAT32_MULTI_ARRAY:
+        assert stamp is None  # headerless
+        assert msg.layout.dim[0].label == "contacts" and msg.layout.dim[0].size == 2
+    else:
+        assert stamp == 1_234_567_890_123 and msg.header.frame_id == view
+    if spec.type == A.JOINT_STATE:
+        assert list(msg.name) == list(spec.names)
+        other = [f for f in ("position", "velocity", "effort") if f != spec.field]
+        assert all(len(getattr(msg, f)) == 0 for f in other)
+
+
+def test_twist_fields():
+    view = ViewSpec(name="twist", kind="real", size=6)
+    spec = SensorSpec(view=view, topic="/t", type=A.TWIST_STAMPED, field="linear.xyz,angular.xyz")
+    x = _vec(6)
+    msg = A.to_msg(spec, x, 5)
+    assert msg.twist.angular.z == pytest.approx(float(x[5]))
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], x)
+    xy = SCEN.sensor("hull_velocity")
+    msg = A.to_msg(xy, [1.5, -2.0], 0)
+    assert (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z) == (1.5, -2.0, 0.0)
+
+
+def test_joint_state_names_reorder():
+    spec = SCEN.sensor("angles")
+    msg = A.to_msg(spec, np.arange(5, dtype=np.float32), 0)
+    msg.name = list(reversed(msg.name))
+    msg.position = list(reversed(msg.position))
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], np.arange(5))
+    msg.name = []  # no names: the order as sent
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], np.arange(5)[::-1])
+
+
+@pytest.mark.parametrize("shape", [(3, 4, 5), (1, 6, 2)])
+def test_image_round_trip(shape):
+    spec = _image_spec(shape)
+    assert spec.field == ("rgb8" if shape[0] == 3 else "mono8")
+    x = np.random.default_rng(1).integers(0, 256, size=shape, dtype=np.uint8)
+    msg = A.to_msg(spec, x, 42)
+    assert (msg.height, msg.width, msg.step, msg.encoding) == (shape[1], shape[2], shape[2] * shape[0], spec.field)
+    values, stamp = A.from_msg(spec, msg)
+    assert values.dtype == np.uint8 and stamp == 42
+    np.testing.assert_array_equal(values, x)
+    # floats in [0, 1] are scaled to 0..255
+    np.testing.assert_array_equal(A.from_msg(spec, A.to_msg(spec, x / 255.0, 0))[0], x)
+
+
+def test_image_with_row_padding():
+    spec = _image_spec((3, 2, 2))
+    x = np.arange(12, dtype=np.uint8).reshape(3, 2, 2)
+    msg = A.to_msg(spec, x, 0)
+    rows = np.frombuffer(bytes(msg.data), np.uint8).reshape(2, 6)
+    msg.step = 8
+    msg.data = np.concatenate([rows, np.zeros((2, 2), np.uint8)], 1).tobytes()
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], x)
+
+
+# ---------------------------------------------------------------------------------------------- rejections
+def _reason(fn, *args) -> str:
+    with pytest.raises(A.AdapterError) as info:
+        fn(*args)
+    assert str(info.value)
+    return info.value.reason
+
+
+def test_every_rejection_reason():
+    lidar, angles, contacts = SCEN.sensor("lidar"), SCEN.sensor("angles"), SCEN.sensor("contacts")
+    seen = set()
+
+    def check(expected, fn, *args):
+        assert _reason(fn, *args) == expected
+        seen.add(expected)
+
+    msg = A.to_msg(lidar, _vec(10), 0)
+    check("wrong_type", A.from_msg, angles, msg)                         # a LaserScan is no JointState
+    check("wrong_type", A.check_spec, replace(lidar, type="sensor_msgs/msg/Range"))
+    msg.ranges = list(_vec(9))
+    check("wrong_length", A.from_msg, lidar, msg)
+    check("wrong_length", A.to_msg, lidar, _vec(11), 0)                  # never publishes a malformed message
+    bad = _vec(10)
+    bad[3] = np.nan
+    msg.ranges = list(bad)
+    check("non_finite", A.from_msg, lidar, msg)
+    bad[3] = np.inf
+    check("non_finite", A.to_msg, lidar, bad, 0)
+    js = A.to_msg(angles, _vec(5), 0)
+    js.name = ["a", "b", "c", "d", "e"]
+    check("wrong_names", A.from_msg, angles, js)
+    fa = A.to_msg(contacts, [0.0, 1.0], 0)
+    fa.layout.dim[0].label = "lidar"
+    check("wrong_label", A.from_msg, contacts, fa)
+    spec = _image_spec((3, 4, 5))
+    im = A.to_msg(spec, np.zeros((3, 4, 5), np.uint8), 0)
+    im.encoding = "bgr8"
+    check("wrong_encoding", A.from_msg, spec, im)
+    im = A.to_msg(spec, np.zeros((3, 4, 5), np.uint8), 0)
+    im.width = 6
+    check("wrong_size", A.from_msg, spec, im)
+    check("wrong_size", A.to_msg, spec, np.zeros((3, 4, 4), np.uint8), 0)
+    from std_msgs.msg import Header
+
+    check("bad_frame_id", A.episode_from_msg, Header(frame_id="restart 3"))
+    check("bad_frame_id", A.episode_from_msg, Header(frame_id="end 3 nan"))
+    assert seen == set(A.REASONS)
+
+
+def test_float32_multiarray_offset_and_missing_layout():
+    spec = SCEN.sensor("contacts")
+    from std_msgs.msg import Float32MultiArray
+
+    values, stamp = A.from_msg(spec, Float32MultiArray(data=[1.0, 0.0]))  # no layout at all: accepted
+    np.testing.assert_array_equal(values, [1.0, 0.0])
+    assert stamp is None
+    msg = A.to_msg(spec, [1.0, 1.0], 0)
+    msg.layout.data_offset = 1
+    msg.data = [9.0, 1.0, 1.0]
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [1.0, 1.0])
+
+
+# ---------------------------------------------------------------------------------------------- contract topics
+def test_contract_topic_round_trips():
+    obs = _vec(24)
+    o, s = A.observation_from_msg(A.observation_to_msg(obs, 20_000_000), 24)
+    np.testing.assert_array_equal(o, obs)
+    assert s == 20_000_000
+    assert _reason(A.observation_from_msg, A.observation_to_msg(obs, 0), 23) == "wrong_length"
+
+    a = np.array([0.5, -1.0, 0.25, 1.0], np.float32)
+    msg = A.action_to_msg(a, 40_000_000)
+    assert list(msg.name) == ["hip1", "knee1", "hip2", "knee2"] and len(msg.position) == 0
+    got, s = A.action_from_msg(msg)
+    np.testing.assert_array_equal(got, a)
+    assert s == 40_000_000
+    msg.name = ["knee2", "hip2", "knee1", "hip1"]
+    np.testing.assert_array_equal(A.action_from_msg(msg)[0], a[::-1])
+    assert _reason(A.action_to_msg, [0.0, 0.0, 0.0], 0) == "wrong_length"
+
+    mean, var = _vec(6), np.abs(_vec(6, 1)) + 0.1
+    msg = A.belief_to_msg(mean, var, 60_000_000)
+    assert list(msg.name) == [f"s{i}" for i in range(6)]
+    m, v, s = A.belief_from_msg(msg, 6)
+    np.testing.assert_array_equal(m, mean)
+    np.testing.assert_array_equal(v, var)
+    assert s == 60_000_000
+
+    r = A.reward_from_msg(A.reward_to_msg(-0.25, -3.5, True, 80_000_000))
+    assert (r.reward, r.episode_return, r.done, r.stamp_ns) == (-0.25, -3.5, True, 80_000_000)
+    assert not A.reward_from_msg(A.reward_to_msg(1.0, 1.0, False, 0)).done
+
+    ret = -104.12345678901234
+    for ev in (A.EpisodeEvent("start", 3, 100), A.EpisodeEvent("end", 3, 200, ret)):
+        msg = A.episode_to_msg(ev)
+        assert A.episode_from_msg(msg) == ev
+    assert A.episode_to_msg(A.EpisodeEvent("start", 7, 0)).frame_id == "start 7"
+    assert A.episode_to_msg(A.EpisodeEvent("end", 7, 0, ret)).frame_id == f"end 7 {ret!r}"
+
+    assert A.clock_from_msg(A.clock_to_msg(3_000_000_007)) == 3_000_000_007
+    stamp = A.ns_to_stamp(3_000_000_007)
+    assert (stamp.sec, stamp.nanosec) == (3, 7) and A.stamp_to_ns(stamp) == 3_000_000_007
