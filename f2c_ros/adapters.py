@@ -53,6 +53,7 @@ __all__ = [
     "action_from_msg",
     "action_to_msg",
     "belief_from_msg",
+    "belief_names",
     "belief_to_msg",
     "check_spec",
     "clock_from_msg",
