@@ -27,6 +27,8 @@ setup(
             "f2c = f2c_ros.cli:main",
             "f2c-record = f2c_ros.recorder:main",
             "f2c-play = f2c_ros.player:main",
+            "f2c-sim = sim_bridges.bipedal_node:main",
+            "f2c-sensor = f2c_ros.sensor:main",
         ],
     },
 )
