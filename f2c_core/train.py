@@ -256,25 +256,23 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
 
 
 def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
-    """Trajectories from ``.npz`` files (and, once available, rosbag2 directories), concatenated."""
+    """Trajectories from ``.npz`` files, concatenated. (rosbag2 directories: ``f2c train`` from the
+    f2c_ros command line, which passes :func:`f2c_ros.bag_dataset.load_data` as the loader.)"""
     parts = []
     for p in paths:
         p = Path(p)
-        if p.is_dir() or p.suffix == ".mcap":
-            from .bag_dataset import trajectories_from_bag  # noqa: PLC0415 (optional; ROS bags)
-            parts.append(trajectories_from_bag(p, views_yaml))
-        elif p.suffix == ".npz":
-            parts.append(Trajectories.load(p))
-        else:
-            raise ValueError(f"{p}: expected a .npz trajectory file or a rosbag2 directory")
+        if p.suffix != ".npz":
+            raise ValueError(f"{p}: expected a .npz trajectory file (bags: use the `f2c train` command)")
+        parts.append(Trajectories.load(p))
     return Trajectories.concatenate(parts)
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or argparse.ArgumentParser(prog="f2c train", description=__doc__,
                                           formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", nargs="+", required=True, help="trajectory .npz file(s) (or rosbag2 directories)")
-    p.add_argument("--views", help="view-spec YAML (needed for bags)")
+    p.add_argument("--data", nargs="+", required=True,
+                   help="trajectory .npz file(s); with the f2c command also rosbag2 directories")
+    p.add_argument("--views", help="scenario YAML for bags (default config/bipedal_ros.yaml)")
     p.add_argument("--out", required=True, help="run directory (checkpoints, metrics.json, tb/)")
     p.add_argument("--config", default=str(DEFAULT_CONFIG), help="YAML of named config blocks")
     p.add_argument("--preset", action="append", default=[], help="config block(s) to apply, in order")
@@ -285,11 +283,12 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     return p
 
 
-def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None) -> int:
+def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None, loader=None) -> int:
+    """``loader(paths, views_yaml) -> Trajectories`` replaces :func:`load_data` (the ROS CLI adds bags)."""
     args = args or build_parser().parse_args(argv)
     overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
     cfg = load_config(args.config, args.preset, overrides)
-    traj = load_data(args.data, args.views)
+    traj = (loader or load_data)(args.data, args.views)
     print(f"[f2c train] {cfg.method}: {len(traj.episodes())} episodes, {len(traj)} steps, views "
           f"{[v.name for v in traj.views]}, action dim {traj.action_dim}", file=sys.stderr)
     res = train(cfg, traj, args.out, progress=not args.no_progress)

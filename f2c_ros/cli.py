@@ -32,6 +32,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     lp.set_defaults(fn=lambda a: launch.main(args=a))
     sub.add_parser("record", help="record topics into a bag (f2c record --help)", add_help=False)
     sub.add_parser("play", help="replay a bag (f2c play --help)", add_help=False)
+    from f2c_core import train as train_mod
+    from f2c_ros.bag_dataset import load_data
+
+    sub.choices["train"].set_defaults(fn=lambda a: train_mod.main(args=a, loader=load_data))
     args = parser.parse_args(argv)
     return int(args.fn(args) or 0)
 
