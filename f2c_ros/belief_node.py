@@ -1,0 +1,456 @@
+"""``f2c-belief``: the belief-state node: fuses whichever views arrived in time into the MV-SSM belief.
+
+    python -m f2c_ros.belief_node --ros-args -p scenario:=config/bipedal_ros.yaml -p model:=models/bipedal_f2c.pt
+
+Per the scenario contract (``config/bipedal_ros.yaml``) it subscribes to every sensor topic (QoS: the
+sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic (``start <n>``
+resets the belief at that tick) and the action topic (a_{t-1} for the next tick), and publishes
+
+* the belief (``sensor_msgs/JointState``: names ``s0..s{D-1}``, position = mean, effort = variance as
+  float64, header.stamp = the tick) once per tick, every tick, whatever is missing;
+* ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per view: OK / WARN (missing at the
+  last tick, missing ticks or rejections since the last report) / STALE (silent for ``stale_after_s``),
+  with rate, age, missing and rejected counts by reason, and the fusion step latency) at ``diagnostics_hz``;
+* the ``~/reset`` service (``std_srvs/Trigger``): restart the belief (N(0, I) prior, a_{t-1} = 0).
+
+Ticks (``tick_source``): ``clock`` fuses tick t when a new sim time t appears on ``/clock``; lockstep
+friendly, it fuses as soon as every view whose sensor is alive delivered its message for t (and the
+policy's answer to the previous tick arrived), or after ``wait_s`` wall seconds, so a dead sensor costs
+``wait_s`` once and is masked from then on (see :mod:`f2c_ros.belief_core`). ``timer`` fuses at ``tick_hz``
+wall rate at the latest sim time (the system time when there is no ``/clock``), for free-running graphs.
+
+All logic (window, validation, fusion, health) is :class:`f2c_ros.belief_core.BeliefCore`; this module
+wires it to rclpy. The spin loop calls ``spin_once`` and checks its deadlines itself (no executor timers:
+the EventsExecutor's timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.recorder`).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import deque
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from f2c_ros import adapters
+from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
+from f2c_ros.scenario import (
+    DEFAULT_SCENARIO,
+    Scenario,
+    ScenarioError,
+    StopFlag,
+    declare,
+    load_scenario,
+    make_executor,
+    parameter_help,
+    qos_profile,
+)
+
+__all__ = ["BeliefNode", "RateLimitedLog", "main", "parameter_table"]
+
+SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
+TICK_SOURCES = ("clock", "timer")
+_LEVELS = {"OK": b"\x00", "WARN": b"\x01", "ERROR": b"\x02", "STALE": b"\x03"}
+
+
+def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
+    """``(name, default, description)`` of every ROS parameter of the belief node; defaults from ``scen``."""
+    b = scen.belief
+    return [
+        ("scenario", str(scen.path), SCENARIO_DOC),
+        ("model", str(scen.model or ""), "MV-SSM checkpoint (f2c/slac/mvtcae) whose views must be the scenario's"),
+        ("window_s", b.window_s, "a view is present at tick t iff its newest message's stamp is in (t - window_s, t] "
+                                 "(sim seconds)"),
+        ("wait_s", b.wait_s, "clock ticks: wall seconds to wait for the alive views' messages of a tick before "
+                             "fusing without them"),
+        ("max_future_s", b.max_future_s, "stamps more than this ahead of the sim clock are rejected (future)"),
+        ("diagnostics_hz", b.diagnostics_hz, "/diagnostics publications per wall second"),
+        ("tick_source", "clock", "clock: fuse at each new sim time on /clock (lockstep friendly); timer: fuse at "
+                                 "tick_hz wall rate (free running)"),
+        ("tick_hz", scen.tick_hz, "timer ticks per wall second (tick_source timer)"),
+        ("action_clip", 1.0, "clip received actions to [-action_clip, action_clip] as the simulator applies them "
+                             "(0 = no clipping)"),
+        ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
+        ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
+        ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
+    ]
+
+
+class RateLimitedLog:
+    """Rate limiter for log lines: at most one line per key per ``period_s``.
+
+    ``limit(key)`` returns None to stay quiet, else the suffix to append (how many lines were suppressed since
+    the last one). The caller logs: rclpy ties a logger's severity to the calling line, so one shared
+    ``log()`` call site for several severities would raise.
+    """
+
+    def __init__(self, period_s: float, clock: Any = time.monotonic) -> None:
+        self.period_s, self.clock = float(period_s), clock
+        self._next: dict[Any, float] = {}
+        self._suppressed: dict[Any, int] = {}
+
+    def __call__(self, key: Any) -> str | None:
+        """None when a line under ``key`` was logged less than ``period_s`` ago, else the suffix to log with."""
+        now = self.clock()
+        if now < self._next.get(key, -1.0):
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            return None
+        n = self._suppressed.pop(key, 0)
+        self._next[key] = now + self.period_s
+        return f" ({n} more like it suppressed)" if n else ""
+
+
+class BeliefNode(Node):
+    """Thin rclpy node around :class:`~f2c_ros.belief_core.BeliefCore` (see the module docstring).
+
+    Args:
+        node_name: ROS node name (the reset service is ``/<node_name>/reset``).
+        context: rclpy context (the default one when ``None``).
+
+    Raises:
+        ScenarioError, FileNotFoundError, ValueError: Bad scenario, missing checkpoint, views that do not
+            match the model, or bad parameter values (the message names the problem).
+    """
+
+    def __init__(self, node_name: str = "f2c_belief", context: Any = None) -> None:
+        super().__init__(node_name, context=context)
+        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
+        scen = load_scenario(path)
+        p = {name: declare(self, name, default, doc) for name, default, doc in parameter_table(scen)
+             if name != "scenario"}
+        self.scenario, self.params = scen, p
+        if p["tick_source"] not in TICK_SOURCES:
+            raise ValueError(f"parameter tick_source must be one of {TICK_SOURCES}, got {p['tick_source']!r}")
+        for name in ("window_s", "diagnostics_hz", "tick_hz", "log_every_s"):
+            if not p[name] > 0:
+                raise ValueError(f"parameter {name} must be > 0, got {p[name]}")
+        for name in ("wait_s", "max_future_s", "action_clip", "stale_after_s"):
+            if not p[name] >= 0:
+                raise ValueError(f"parameter {name} must be >= 0, got {p[name]}")
+
+        self.model, self.checkpoint = _load_mvssm(p["model"], scen)
+        tick_ns = 1e9 / scen.tick_hz
+        # sensors slower than the tick rate are used when inside the window but never waited for
+        waited = [n for n, s in scen.sensors.items() if 1e9 / s.rate_hz <= tick_ns * 1.001]
+        self.core = BeliefCore(scen.views, make_belief_filter(self.model), p["window_s"], p["max_future_s"],
+                               action_dim=self.model.action_dim, action_clip=p["action_clip"] or None,
+                               waited_views=waited, stale_after_s=p["stale_after_s"])
+        D = self.model.cfg.latent_dim
+        self._belief_names = adapters.belief_names(D)
+        self.wait_s = float(p["wait_s"])
+        self.limit = RateLimitedLog(p["log_every_s"])
+
+        # time state
+        self.sim_now_ns: int | None = None      # latest /clock value
+        self.pending_ns: int | None = None      # clock tick waiting for its views
+        self.pending_since = 0.0                # monotonic time the pending tick appeared
+        self.deadline = 0.0
+        self.timeouts = 0                       # ticks fused after wait_s with something still missing
+        self.preempted = 0                      # ticks fused because the next /clock tick arrived first
+        self.late_starts = 0                    # episode starts that arrived after their tick was fused
+        self.e2e_us: deque[float] = deque(maxlen=1000)   # clock receipt -> belief published, wall us
+        period = 1.0 / p["tick_hz"]
+        self.timer_period = period
+        self.next_timer = time.monotonic() + period
+        self.diag_period = 1.0 / p["diagnostics_hz"]
+        self.next_diag = time.monotonic() + self.diag_period
+
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Header
+        from std_srvs.srv import Trigger
+
+        self._JointState = JointState
+        t = scen.topics
+        reliable = qos_profile("reliable")
+        self.subs = []
+        for name, spec in scen.sensors.items():
+            self.subs.append(self.create_subscription(adapters.message_class(spec), spec.topic,
+                                                      self._view_callback(name, spec), qos_profile(spec.qos)))
+        # /clock best effort: matches reliable and best-effort clock publishers alike
+        self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
+                                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
+        self.subs.append(self.create_subscription(Header, t.episode, self._on_episode, reliable))
+        self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
+        self.belief_pub = self.create_publisher(JointState, t.belief, reliable)
+        self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
+        self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
+        self.get_logger().info(
+            f"belief over {len(scen.views)} views {scen.view_names} (D={D}, {type(self.core.filter).__name__}) "
+            f"from {p['model']}; window {p['window_s']} s, ticks from {p['tick_source']}"
+            + (f", wait {self.wait_s} s" if p["tick_source"] == "clock" else f" at {p['tick_hz']} Hz"))
+
+    # ------------------------------------------------------------------ callbacks
+    def _view_callback(self, name: str, spec: Any) -> Any:
+        core, from_msg, AdapterError = self.core, adapters.from_msg, adapters.AdapterError
+
+        def callback(msg: Any) -> None:
+            receive = time.monotonic_ns()
+            detail = ""
+            try:
+                values, stamp = from_msg(spec, msg)
+            except AdapterError as err:
+                values, stamp, detail = err.reason, None, str(err)
+            except Exception as err:  # a message the adapter did not expect: count it, never crash
+                values, stamp, detail = "malformed", None, f"{type(err).__name__}: {err}"
+            reason = core.on_view(name, values, stamp, receive, self._now_sim())
+            if reason is not None:
+                if (more := self.limit((name, reason))) is not None:
+                    self.get_logger().warning(
+                        f"rejected a {name!r} message ({reason})"
+                        + (f": {detail}" if detail else f", stamp {stamp}, sim time {self.sim_now_ns}") + more)
+            elif self.pending_ns is not None and core.ready(self.pending_ns):
+                self.fuse(self.pending_ns)
+
+        return callback
+
+    def _now_sim(self) -> int | None:
+        """The current sim time; without any /clock in timer mode, the system time."""
+        if self.sim_now_ns is None and self.params["tick_source"] == "timer":
+            return time.time_ns()
+        return self.sim_now_ns
+
+    def _on_clock(self, msg: Any) -> None:
+        t = adapters.stamp_to_ns(msg.clock)
+        if self.sim_now_ns is not None and t < self.sim_now_ns:
+            self.get_logger().warning(f"sim time went back ({self.sim_now_ns} -> {t} ns): forgetting buffered "
+                                      "messages")
+            self.core.time_jump()
+            self.pending_ns = None
+        self.sim_now_ns = t
+        if self.params["tick_source"] != "clock":
+            return
+        last = self.core.last_tick_ns
+        if (last is not None and t <= last) or (self.pending_ns is not None and t <= self.pending_ns):
+            return
+        if self.pending_ns is not None:
+            self.preempted += 1
+            self.fuse(self.pending_ns)
+        now = time.monotonic()
+        self.pending_ns, self.pending_since, self.deadline = t, now, now + self.wait_s
+        if self.core.ready(t):
+            self.fuse(t)
+
+    def _on_episode(self, msg: Any) -> None:
+        try:
+            ev = adapters.episode_from_msg(msg)
+        except adapters.AdapterError as err:
+            if (more := self.limit(("episode", err.reason))) is not None:
+                self.get_logger().warning(f"ignored an episode message: {err}{more}")
+            return
+        if ev.kind != "start":
+            return
+        if self.core.last_tick_ns is not None and self.core.last_tick_ns >= ev.stamp_ns:
+            self.late_starts += 1
+            if (more := self.limit("late_start")) is not None:
+                self.get_logger().warning(f"episode {ev.index} start (tick {ev.stamp_ns} ns) arrived after that "
+                                          f"tick was fused: belief reset from the next tick{more}")
+            self.core.reset(start_ns=None)
+        else:
+            self.core.reset(start_ns=ev.stamp_ns)
+        if self.pending_ns is not None and self.core.ready(self.pending_ns):
+            self.fuse(self.pending_ns)
+
+    def _on_action(self, msg: Any) -> None:
+        try:
+            action, stamp = adapters.action_from_msg(msg)
+        except adapters.AdapterError as err:
+            reason = self.core.on_action(err.reason, None)
+            if (more := self.limit(("action", reason))) is not None:
+                self.get_logger().warning(f"rejected an action ({reason}): {err}{more}")
+            return
+        reason = self.core.on_action(action, stamp)
+        if reason is not None and reason != "previous_episode" and (more := self.limit(("action", reason))) is not None:
+            self.get_logger().warning(f"rejected an action stamped {stamp} ns ({reason}){more}")
+        if self.pending_ns is not None and self.core.ready(self.pending_ns):
+            self.fuse(self.pending_ns)
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        self.core.reset()
+        response.success = True
+        response.message = f"belief reset after tick {self.core.last_tick_ns} (reset #{self.core.episodes})"
+        self.get_logger().info(response.message)
+        return response
+
+    # ------------------------------------------------------------------ fusion and periodic work
+    def fuse(self, t_ns: int) -> None:
+        """Fuse tick ``t_ns`` and publish the belief stamped ``t_ns``."""
+        mean, var, _ = self.core.tick(t_ns)
+        msg = self._JointState()
+        msg.header.stamp = adapters.ns_to_stamp(t_ns)
+        msg.name = self._belief_names
+        msg.position = mean.astype(np.float64)
+        msg.effort = var                         # float64: log(effort) gives back the float32 logvar exactly
+        self.belief_pub.publish(msg)
+        if self.pending_ns == t_ns:
+            self.e2e_us.append((time.monotonic() - self.pending_since) * 1e6)
+            self.pending_ns = None
+
+    def poll(self) -> float:
+        """Deadlines: a pending tick's ``wait_s``, timer ticks, diagnostics. Returns seconds to the next one."""
+        now = time.monotonic()
+        if self.pending_ns is not None and now >= self.deadline:
+            t = self.pending_ns
+            self.timeouts += 1
+            missing = self.core.waiting_for(t)
+            if (more := self.limit(("timeout", tuple(missing)))) is not None:
+                self.get_logger().info(f"tick {t / 1e9:.3f} s: fused after wait_s = {self.wait_s} s without "
+                                       f"{missing}{more}")
+            self.fuse(t)
+        if self.params["tick_source"] == "timer" and now >= self.next_timer:
+            self.next_timer = max(self.next_timer + self.timer_period, now)
+            t = self._now_sim()
+            if t is not None and (self.core.last_tick_ns is None or t > self.core.last_tick_ns):
+                self.fuse(t)
+        if now >= self.next_diag:
+            self.next_diag = max(self.next_diag + self.diag_period, now)
+            self.publish_diagnostics()
+        nxt = self.next_diag
+        if self.params["tick_source"] == "timer":
+            nxt = min(nxt, self.next_timer)
+        if self.pending_ns is not None:
+            nxt = min(nxt, self.deadline)
+        return max(0.0, nxt - time.monotonic())
+
+    def publish_diagnostics(self) -> None:
+        """One ``DiagnosticStatus`` per view on the diagnostics topic."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        arr = DiagnosticArray()
+        stamp = self.sim_now_ns if self.sim_now_ns is not None else time.time_ns()
+        arr.header.stamp = adapters.ns_to_stamp(stamp)
+        statuses: list[ViewStatus] = self.core.diagnostics(time.monotonic_ns())
+        for st in statuses:
+            values = dict(st.values)
+            values["wait_timeouts"] = str(self.timeouts)
+            arr.status.append(DiagnosticStatus(
+                level=_LEVELS[st.level], name=f"{self.get_name()}: {st.name}", message=st.message,
+                hardware_id=self.scenario.sensors[st.name].topic,
+                values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.diag_pub.publish(arr)
+
+    def run(self, executor: Any, stop: StopFlag) -> None:
+        """Spin until ``stop`` is set (or rclpy shuts down)."""
+        import rclpy
+
+        context = self.context
+        while not stop and rclpy.ok(context=context):
+            executor.spin_once(timeout_sec=min(self.poll(), 0.05))
+        self.poll()
+
+    def summary(self) -> str:
+        """Counters for the log at exit."""
+        c = self.core
+        p50, pmax = c.latency_us()
+        e2e = np.fromiter(self.e2e_us, float) if self.e2e_us else None
+        lines = [f"f2c-belief: {c.ticks} ticks, {c.episodes} resets, {self.timeouts} wait timeouts, "
+                 f"{self.preempted} preempted, {self.late_starts} late episode starts; step latency p50 "
+                 f"{_us(p50)} max {_us(pmax)}"
+                 + ("" if e2e is None else f"; clock -> belief p50 {_us(float(np.median(e2e)))} "
+                                           f"max {_us(float(e2e.max()))}")]
+        for name, h in c.health.items():
+            rej = ", ".join(f"{k} {v}" for k, v in sorted(h.rejected.items())) or "none"
+            lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "
+                         f"rejected: {rej}")
+        if c.action_rejected:
+            lines.append(f"  actions: received {c.action_received}, rejected {c.action_rejected}")
+        return "\n".join(lines)
+
+
+def _us(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.0f} us"
+
+
+def _load_mvssm(path: str, scen: Scenario) -> tuple[Any, dict[str, Any]]:
+    """Load the checkpoint, checking its views against the scenario's; only MV-SSM methods have a belief."""
+    from f2c_core.checkpoint import load_model
+    from f2c_core.mvssm import MVSSM
+
+    if not path:
+        raise FileNotFoundError(f"no model: set the parameter model:=<checkpoint> (the scenario {scen.path} names "
+                                "none)")
+    if not Path(path).exists():
+        raise FileNotFoundError(f"model checkpoint not found: {path} (train one, or pass -p model:=<checkpoint>)")
+    model, ckpt = load_model(path, expected_views=scen.views, what=f"scenario {scen.path.name}")
+    if not isinstance(model, MVSSM):
+        raise ValueError(f"{path}: method {ckpt.get('method')!r} has no belief state; the belief node needs an "
+                         "MV-SSM checkpoint (f2c, slac or mvtcae)")
+    if model.action_dim != scen.sim.action_dim:
+        raise ValueError(f"{path}: model action_dim {model.action_dim} != the scenario's {scen.sim.action_dim}")
+    import torch
+
+    torch.set_num_threads(1)  # batch-1 steps: threads only add overhead (and the graph shares the cores)
+    return model, ckpt
+
+
+# ---------------------------------------------------------------------------------------------- command line
+def _scenario_from_argv(argv: Sequence[str]) -> str:
+    for i, a in enumerate(argv):
+        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith("scenario:="):
+            return argv[i + 1].split(":=", 1)[1]
+    return str(DEFAULT_SCENARIO)
+
+
+def build_parser(scen_path: str) -> argparse.ArgumentParser:
+    """``--help``: what the node does and its ROS parameters with their defaults."""
+    try:
+        table = parameter_help(parameter_table(load_scenario(scen_path)))
+    except (OSError, ScenarioError) as err:
+        table = f"  (cannot read the scenario {scen_path}: {err})"
+    return argparse.ArgumentParser(
+        prog="f2c-belief",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="F2C belief node: fuses the sensor views that arrived within the window into the MV-SSM "
+                    "belief (Eq. 11), publishes it every tick with /diagnostics per view; ~/reset restarts it.",
+        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
+        + "\n\nexample: f2c-belief --ros-args -p model:=models/bipedal_f2c.pt -p wait_s:=0.02",
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``f2c-belief``; returns the exit status (2 on a configuration error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    build_parser(_scenario_from_argv(argv[ros_at:])).parse_args(argv[:ros_at])
+
+    from f2c_ros.ros_env import ensure_ros_env
+
+    ensure_ros_env()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopFlag()
+    stop.install()
+    node: BeliefNode | None = None
+    executor = None
+    try:
+        rclpy.init(args=["f2c-belief", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = BeliefNode()
+        except (ScenarioError, ValueError, FileNotFoundError) as err:
+            print(f"f2c-belief: error: {err}", file=sys.stderr)
+            return 2
+        executor = make_executor(str(node.params["executor"]))
+        executor.add_node(node)
+        stop.install()  # again: the EventsExecutor may install handlers of its own
+        print(f"f2c-belief: running with {type(executor).__name__}", flush=True)
+        node.run(executor, stop)
+        print(node.summary(), flush=True)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,353 @@
+"""``f2c-policy``: the latent policy node: belief in, action out, one action per belief message.
+
+    python -m f2c_ros.policy_node --ros-args -p policy:=models/bipedal_latent_ppo.zip
+
+Loads an SB3 PPO policy trained on the frozen MV-SSM belief (``experiments/bipedal/policy.py``; paper 5.1)
+with its VecNormalize statistics when there are any (``<zip stem>_vecnormalize.pkl`` beside the zip by
+default), subscribes to the belief (``sensor_msgs/JointState``: position = mean, effort = variance) and
+publishes the action (``sensor_msgs/JointState``: names hip1 knee1 hip2 knee2, effort = the motor commands
+in [-1, 1], header.stamp = the belief's stamp, i.e. the tick it answers). Deterministic actions by default.
+
+The policy input is EXACTLY what :class:`sim_bridges.bipedal_env.BeliefObservation` gives the policy in
+gym: the mean as float32 (the belief's float64 ``position`` holds float32 values, so the cast is exact),
+or ``[mean, logvar]`` with ``use_variance`` (logvar = log(effort) in float64, then float32: exact because
+the belief node publishes the variance as float64 exp(logvar)); then VecNormalize's ``normalize_obs``.
+So a graph run and a gym run of the same policy on the same beliefs act identically.
+
+The logic is :class:`LatentPolicy` (no rclpy); :class:`PolicyNode` only wires it to topics.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import deque
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from f2c_ros import adapters
+from f2c_ros.belief_node import RateLimitedLog
+from f2c_ros.scenario import (
+    DEFAULT_SCENARIO,
+    Scenario,
+    ScenarioError,
+    StopFlag,
+    declare,
+    load_scenario,
+    make_executor,
+    parameter_help,
+    qos_profile,
+)
+
+__all__ = ["LatentPolicy", "PolicyError", "PolicyNode", "main", "parameter_table"]
+
+SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
+
+
+class PolicyError(ValueError):
+    """A belief message the policy cannot act on (``reason`` says why), or a policy that does not fit."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+def vecnormalize_path_for(policy_path: str | Path) -> Path:
+    """``<zip without .zip>_vecnormalize.pkl`` (the naming of ``experiments.bipedal.collect``)."""
+    p = Path(policy_path)
+    return p.with_name(p.name.removesuffix(".zip") + "_vecnormalize.pkl")
+
+
+class LatentPolicy:
+    """An SB3 policy acting on the belief (plain logic, testable without a graph).
+
+    Args:
+        model: A loaded SB3 model (``PPO``) whose observation space is ``Box(D)`` or ``Box(2 D)``.
+        vecnormalize: A frozen ``VecNormalize`` (``training=False``) or None.
+        use_variance: Feed ``[mean, logvar]`` (True), the mean only (False) or decide from the policy's
+            input size at the first belief (None: D inputs -> mean, 2 D -> mean and logvar).
+        deterministic: Deterministic actions (the mode of the action distribution).
+    """
+
+    def __init__(self, model: Any, vecnormalize: Any = None, use_variance: bool | None = None,
+                 deterministic: bool = True) -> None:
+        space = model.observation_space
+        if getattr(space, "shape", None) is None or len(space.shape) != 1:
+            raise PolicyError("wrong_policy", f"the policy's observation space {space} is not a flat Box")
+        self.model = model
+        self.vecnormalize = vecnormalize
+        self.obs_dim = int(space.shape[0])
+        self.use_variance = use_variance
+        self.deterministic = bool(deterministic)
+        act = model.action_space
+        self.action_dim = int(np.prod(act.shape))
+        self._low = np.asarray(getattr(act, "low", -np.inf), np.float32)
+        self._high = np.asarray(getattr(act, "high", np.inf), np.float32)
+
+    @classmethod
+    def load(cls, policy_path: str | Path, vecnormalize_path: str | Path | None = None,
+             use_variance: bool | None = None, deterministic: bool = True) -> LatentPolicy:
+        """Load a PPO zip and (optionally) its VecNormalize statistics.
+
+        vecnormalize_path: None or '' = the sibling ``<stem>_vecnormalize.pkl`` when it exists, ``'none'`` =
+        no normalisation, else that file (which must exist).
+        """
+        from stable_baselines3 import PPO
+
+        policy_path = Path(policy_path)
+        if not policy_path.exists():
+            raise FileNotFoundError(f"policy not found: {policy_path} (train one with experiments.bipedal.policy, "
+                                    "or pass -p policy:=<zip>)")
+        model = PPO.load(str(policy_path), device="cpu")
+        vn = None
+        if vecnormalize_path is None or str(vecnormalize_path) == "":
+            auto = vecnormalize_path_for(policy_path)
+            vecnormalize_path = auto if auto.exists() else "none"
+        if str(vecnormalize_path).lower() != "none":
+            vn = load_vecnormalize(vecnormalize_path, model)
+        return cls(model, vn, use_variance, deterministic)
+
+    def resolve_variance(self, latent_dim: int) -> bool:
+        """Whether to feed the log-variance, for a belief of size ``latent_dim`` (checks the policy's input)."""
+        D = int(latent_dim)
+        if self.use_variance is None:
+            if self.obs_dim == D:
+                self.use_variance = False
+            elif self.obs_dim == 2 * D:
+                self.use_variance = True
+            else:
+                raise PolicyError("wrong_length", f"the policy takes {self.obs_dim} inputs, but the belief has D = "
+                                                  f"{D} (expected D for the mean or 2 D for mean and logvar)")
+        want = 2 * D if self.use_variance else D
+        if self.obs_dim != want:
+            raise PolicyError("wrong_length", f"the policy takes {self.obs_dim} inputs; a belief of D = {D} gives "
+                                              f"{want} with use_variance={self.use_variance}")
+        return bool(self.use_variance)
+
+    def observation(self, mean: Any, variance: Any) -> np.ndarray:
+        """The policy input BEFORE VecNormalize, exactly as ``BeliefObservation`` builds it (float32).
+
+        Raises:
+            PolicyError: Wrong sizes, NaN/Inf, or non-positive variances (reason in ``.reason``).
+        """
+        m = np.asarray(mean, dtype=np.float64).reshape(-1)
+        if not np.isfinite(m).all():
+            raise PolicyError("non_finite", "belief mean has NaN/Inf")
+        use_var = self.resolve_variance(m.shape[0])
+        mean32 = m.astype(np.float32)
+        if not use_var:
+            return mean32
+        v = np.asarray(variance, dtype=np.float64).reshape(-1)
+        if v.shape != m.shape:
+            raise PolicyError("wrong_length", f"belief variance has {v.shape[0]} entries, the mean {m.shape[0]}")
+        if not (np.isfinite(v).all() and (v > 0).all()):
+            raise PolicyError("non_finite", "belief variance must be finite and > 0")
+        return np.concatenate([mean32, np.log(v).astype(np.float32)]).astype(np.float32)
+
+    def act(self, mean: Any, variance: Any = None) -> np.ndarray:
+        """The action (float32 [A], clipped to the action space) for one belief."""
+        obs = self.observation(mean, variance)
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(obs)
+        action, _ = self.model.predict(obs, deterministic=self.deterministic)
+        a = np.asarray(action, dtype=np.float32).reshape(self.action_dim)
+        return np.clip(a, self._low, self._high)
+
+
+def load_vecnormalize(path: str | Path, model: Any) -> Any:
+    """A frozen VecNormalize (no stat updates, no reward scaling) loaded for ``model``'s spaces."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"VecNormalize statistics not found: {path} (or pass -p vecnormalize:=none)")
+
+    class _Spaces(gym.Env):
+        """A stand-in env that only carries the policy's spaces (VecNormalize.load needs a venv)."""
+
+        observation_space = model.observation_space
+        action_space = model.action_space
+
+        def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+            return self.observation_space.sample(), {}
+
+        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+            return self.observation_space.sample(), 0.0, False, False, {}
+
+    vn = VecNormalize.load(str(path), DummyVecEnv([_Spaces]))
+    vn.training, vn.norm_reward = False, False
+    return vn
+
+
+def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
+    """``(name, default, description)`` of every ROS parameter of the policy node; defaults from ``scen``."""
+    return [
+        ("scenario", str(scen.path), SCENARIO_DOC),
+        ("policy", str(scen.policy or ""), "SB3 PPO zip of the latent policy"),
+        ("vecnormalize", "", "VecNormalize statistics: '' = <zip stem>_vecnormalize.pkl when it exists, 'none' = "
+                             "no normalisation, else a .pkl path"),
+        ("use_variance", "auto", "feed [mean, logvar] (true), the mean (false) or decide from the policy's input "
+                                 "size (auto)"),
+        ("deterministic", True, "deterministic actions (false: sample from the policy)"),
+        ("log_every_s", 5.0, "at most one log line per rejection reason per this many wall seconds"),
+        ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
+    ]
+
+
+def _parse_use_variance(value: str) -> bool | None:
+    v = str(value).strip().lower()
+    if v == "auto":
+        return None
+    if v in ("true", "1", "yes"):
+        return True
+    if v in ("false", "0", "no"):
+        return False
+    raise ValueError(f"parameter use_variance must be auto, true or false, got {value!r}")
+
+
+class PolicyNode(Node):
+    """Thin rclpy node around :class:`LatentPolicy`: belief subscription, action publisher.
+
+    Args:
+        node_name: ROS node name.
+        context: rclpy context (the default one when ``None``).
+    """
+
+    def __init__(self, node_name: str = "f2c_policy", context: Any = None) -> None:
+        super().__init__(node_name, context=context)
+        from sensor_msgs.msg import JointState
+
+        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
+        scen = load_scenario(path)
+        p = {name: declare(self, name, default, doc) for name, default, doc in parameter_table(scen)
+             if name != "scenario"}
+        self.scenario, self.params = scen, p
+        if not p["policy"]:
+            raise FileNotFoundError(f"no policy: pass -p policy:=<zip> (the scenario {scen.path} names none)")
+        import torch
+
+        torch.set_num_threads(1)
+        self.policy = LatentPolicy.load(p["policy"], p["vecnormalize"] or None,
+                                        _parse_use_variance(p["use_variance"]), bool(p["deterministic"]))
+        if self.policy.action_dim != len(adapters.ACTION_NAMES):
+            raise ValueError(f"{p['policy']}: the policy has {self.policy.action_dim} actions, the contract "
+                             f"{len(adapters.ACTION_NAMES)} ({' '.join(adapters.ACTION_NAMES)})")
+        self._names = list(adapters.ACTION_NAMES)
+        self._JointState = JointState
+        self.limit = RateLimitedLog(p["log_every_s"])
+        reliable = qos_profile("reliable")
+        self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
+        self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable)
+        self.answered = 0
+        self.rejected: dict[str, int] = {}
+        self.latency_us: deque[float] = deque(maxlen=1000)
+        vn = "none" if self.policy.vecnormalize is None else "VecNormalize"
+        self.get_logger().info(f"policy {p['policy']} ({self.policy.obs_dim} inputs, {vn}, "
+                               f"{'deterministic' if self.policy.deterministic else 'stochastic'}): "
+                               f"{scen.topics.belief} -> {scen.topics.action}")
+
+    def _on_belief(self, msg: Any) -> None:
+        start = time.perf_counter()
+        try:
+            if len(msg.effort) not in (0, len(msg.position)):
+                raise PolicyError("wrong_length", f"belief: {len(msg.position)} means, {len(msg.effort)} "
+                                                  "variances")
+            action = self.policy.act(np.asarray(msg.position), np.asarray(msg.effort))
+        except PolicyError as err:
+            self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1
+            if (more := self.limit(err.reason)) is not None:
+                self.get_logger().warning(f"no action for the belief stamped {msg.header.stamp.sec}."
+                                          f"{msg.header.stamp.nanosec:09d} ({err.reason}): {err}{more}")
+            return
+        out = self._JointState()
+        out.header.stamp = msg.header.stamp            # the tick this action answers
+        out.name = self._names
+        out.effort = action.astype(np.float64)
+        self.action_pub.publish(out)
+        self.answered += 1
+        self.latency_us.append((time.perf_counter() - start) * 1e6)
+
+    def run(self, executor: Any, stop: StopFlag) -> None:
+        """Spin until ``stop`` is set (or rclpy shuts down)."""
+        import rclpy
+
+        while not stop and rclpy.ok(context=self.context):
+            executor.spin_once(timeout_sec=0.05)
+
+    def summary(self) -> str:
+        """Counters and the belief -> action latency, for the log at exit."""
+        lat = np.fromiter(self.latency_us, float) if self.latency_us else None
+        timing = "" if lat is None else f"; belief -> action p50 {np.median(lat):.0f} us max {lat.max():.0f} us"
+        return f"f2c-policy: answered {self.answered} beliefs, rejected {self.rejected or 'none'}{timing}"
+
+
+# ---------------------------------------------------------------------------------------------- command line
+def _scenario_from_argv(argv: Sequence[str]) -> str:
+    for i, a in enumerate(argv):
+        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith("scenario:="):
+            return argv[i + 1].split(":=", 1)[1]
+    return str(DEFAULT_SCENARIO)
+
+
+def build_parser(scen_path: str) -> argparse.ArgumentParser:
+    """``--help``: what the node does and its ROS parameters with their defaults."""
+    try:
+        table = parameter_help(parameter_table(load_scenario(scen_path)))
+    except (OSError, ScenarioError) as err:
+        table = f"  (cannot read the scenario {scen_path}: {err})"
+    return argparse.ArgumentParser(
+        prog="f2c-policy",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="F2C latent policy node: answers every belief message with an action (SB3 PPO on the belief "
+                    "mean, or mean and log-variance), stamped with the belief's tick.",
+        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
+        + "\n\nexample: f2c-policy --ros-args -p policy:=models/bipedal_latent_ppo.zip -p deterministic:=false",
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``f2c-policy``; returns the exit status (2 on a configuration error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    build_parser(_scenario_from_argv(argv[ros_at:])).parse_args(argv[:ros_at])
+
+    from f2c_ros.ros_env import ensure_ros_env
+
+    ensure_ros_env()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopFlag()
+    stop.install()
+    node: PolicyNode | None = None
+    executor = None
+    try:
+        rclpy.init(args=["f2c-policy", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = PolicyNode()
+        except (ScenarioError, ValueError, FileNotFoundError) as err:
+            print(f"f2c-policy: error: {err}", file=sys.stderr)
+            return 2
+        executor = make_executor(str(node.params["executor"]))
+        executor.add_node(node)
+        stop.install()
+        print(f"f2c-policy: running with {type(executor).__name__}", flush=True)
+        node.run(executor, stop)
+        print(node.summary(), flush=True)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
