@@ -17,8 +17,10 @@ sim:                                 # sim_bridges: runs BipedalWalker-v3 and is
   max_episode_steps: 1600
 
 belief:                              # f2c_ros belief node
-  window_s: 0.03                     # a view is present at tick t if a message with stamp in (t - window, t]
-                                     # arrived (sim time); otherwise it is masked for that tick
+  window_s: 0.015                    # a view is present at tick t if a message with stamp in (t - window, t]
+                                     # arrived (sim time); otherwise it is masked for that tick. Below one tick
+                                     # (0.02 s) only the tick's own message counts; raise it to accept sensors
+                                     # with latency or a lower rate (their last message is then reused)
   wait_s: 0.05                       # lockstep: wall seconds to wait for missing views of tick t before fusing
   max_future_s: 0.005                # stamps further ahead of the sim clock are rejected as "from the future"
   diagnostics_hz: 1.0                # /diagnostics publication rate (wall time)

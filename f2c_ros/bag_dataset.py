@@ -85,8 +85,8 @@ def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | Non
         a, stamp = adapters.action_from_msg(_deserialize(raw, t))
         actions[stamp] = a
     events = [adapters.episode_from_msg(_deserialize(raw, t)) for _, raw, t in msgs[tp.episode]]
-    starts = {e.episode: e.stamp_ns for e in events if e.kind == "start"}
-    ends = {e.episode: e.stamp_ns for e in events if e.kind == "end"}
+    starts = {e.index: e.stamp_ns for e in events if e.kind == "start"}
+    ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
     # per view: sorted (stamp, values)
     per_view: dict[str, tuple[list[int], list[np.ndarray]]] = {}
     for v in sc.views:

@@ -1,0 +1,100 @@
+"""Bags -> trajectories for offline pretraining, on a bag written directly (no ROS graph needed)."""
+from collections import Counter
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+
+from f2c_ros import adapters
+from f2c_ros.bag_dataset import BagDatasetError, trajectories_from_bag
+from f2c_ros.bag_writer import BagWriter
+from f2c_ros.scenario import load_scenario
+
+SC = load_scenario()
+TICK = SC.stamp_ns(1)
+
+
+def write_bag(path, episodes=((0, 6), (1, 5)), drop=None, malformed=None):
+    """Each episode (index, n_ticks); views carry value = tick number; drop/malformed: {(view, tick)}."""
+    drop, malformed = drop or set(), malformed or set()
+    w = BagWriter(path).open()
+    tp = SC.topics
+    types = {tp.clock: "rosgraph_msgs/msg/Clock", tp.reward: "geometry_msgs/msg/Vector3Stamped",
+             tp.episode: "std_msgs/msg/Header", tp.action: "sensor_msgs/msg/JointState"}
+    for v in SC.views:
+        types[SC.sensor(v.name).topic] = SC.sensor(v.name).type
+    for topic, t in types.items():
+        w.add_topic(topic, t)
+    tick, log = 0, 10**9
+    truth = []
+    for ep, n in episodes:
+        ret = 0.0
+        for i in range(n):
+            stamp = SC.stamp_ns(tick)
+            log += 1000
+            w.write(tp.clock, log, serialize_message(adapters.clock_to_msg(stamp)))
+            if i == 0:
+                w.write(tp.episode, log, serialize_message(adapters.episode_to_msg(
+                    adapters.EpisodeEvent("start", ep, stamp))))
+            for v in SC.views:
+                if (v.name, tick) in drop:
+                    continue
+                spec = SC.sensor(v.name)
+                vals = np.full(v.size, float(tick), np.float32)
+                msg = adapters.to_msg(spec, vals, stamp)
+                if (v.name, tick) in malformed:
+                    msg.ranges = [float("nan")] * v.size
+                log += 10
+                w.write(spec.topic, log, serialize_message(msg))
+            r = 0.5 * tick
+            ret += r if i else 0.0
+            w.write(tp.reward, log, serialize_message(adapters.reward_to_msg(r if i else 0.0, ret, i == n - 1, stamp)))
+            if i == n - 1:
+                w.write(tp.episode, log, serialize_message(adapters.episode_to_msg(
+                    adapters.EpisodeEvent("end", ep, stamp, ret))))
+            else:
+                truth.append(tick)
+            w.write(tp.action, log + 5, serialize_message(adapters.action_to_msg(np.full(4, tick / 100, np.float32),
+                                                                                   stamp)))
+            tick += 1
+    w.close()
+    return truth
+
+
+def test_bag_rows_masks_actions_and_rewards(tmp_path):
+    truth = write_bag(tmp_path / "b", drop={("lidar", 2), ("contacts", 3)}, malformed={("lidar", 4)})
+    stats = Counter()
+    traj = trajectories_from_bag(tmp_path / "b", SC, stats)
+    assert [b - a for a, b in traj.episodes()] == [5, 4]          # terminal ticks are not rows
+    assert len(traj) == len(truth)
+    names = [v.name for v in SC.views]
+    li, ci = names.index("lidar"), names.index("contacts")
+    rows = {t: i for i, t in enumerate(truth)}
+    assert not traj.masks[rows[2], li] and not traj.masks[rows[3], ci] and not traj.masks[rows[4], li]
+    assert traj.masks.sum() == len(truth) * 5 - 3
+    assert stats["lidar/non_finite"] == 1
+    for t, i in rows.items():                                       # value = tick: aligned to the right tick
+        for v in SC.views:
+            if traj.masks[i, names.index(v.name)]:
+                assert np.all(traj.obs[v.name][i] == t), (v.name, t)
+        assert np.allclose(traj.actions[i], t / 100)                # a_t answers tick t
+        assert np.isclose(traj.rewards[i], 0.5 * (t + 1))           # r_t arrives with tick t+1
+    assert traj.dones[[b - 1 for _, b in traj.episodes()]].all()
+
+
+def test_bag_trains_with_the_f2c_command(tmp_path):
+    write_bag(tmp_path / "b", episodes=((0, 14), (1, 12), (2, 13)))
+    from f2c_ros.cli import main
+    assert main(["train", "--data", str(tmp_path / "b"), "--out", str(tmp_path / "run"), "--preset", "smoke",
+                 "--no-progress", "--set", "seq_len=4"]) == 0
+    assert (tmp_path / "run" / "best.pt").exists()
+
+
+def test_bag_errors_are_clear(tmp_path):
+    with pytest.raises(BagDatasetError, match="not a rosbag2"):
+        trajectories_from_bag(tmp_path, SC)
+    w = BagWriter(tmp_path / "empty").open()
+    w.add_topic(SC.topics.clock, "rosgraph_msgs/msg/Clock")
+    w.close()
+    with pytest.raises(BagDatasetError, match="reward topic"):
+        trajectories_from_bag(tmp_path / "empty", SC)
