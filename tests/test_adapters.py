@@ -33,7 +33,7 @@ def test_scenario_loads_the_contract():
     assert SCEN.views_path == (DEFAULT_SCENARIO.parent / "bipedal.yaml").resolve()
     assert SCEN.model == (DEFAULT_SCENARIO.parent / "../models/bipedal_f2c.pt").resolve()
     assert (SCEN.sim.mode, SCEN.sim.action_timeout_s, SCEN.sim.max_episode_steps) == ("lockstep", 0.5, 1600)
-    assert SCEN.sim.env_id == "BipedalWalker-v3" and SCEN.belief.window_s == 0.03
+    assert SCEN.sim.env_id == "BipedalWalker-v3" and SCEN.belief.window_s == 0.015
     assert SCEN.topics.observation == "/f2c/sim/observation" and SCEN.topics.action == "/f2c/action"
     lidar = SCEN.sensor("lidar")
     assert (lidar.type, lidar.field, lidar.rate_hz, lidar.qos, lidar.latency_s) == (A.LASER_SCAN, "ranges", 50.0,
