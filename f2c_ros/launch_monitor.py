@@ -51,7 +51,8 @@ class Monitor:
         for st in msg.status:
             for v in self.views:
                 if st.name.endswith(v) or st.name == v:
-                    self.present[v] = st.level == 0
+                    level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+                    self.present[v] = level == 0  # DiagnosticStatus.OK
 
     def status_line(self) -> str:
         views = " ".join(f"{v}:{'ok' if self.present.get(v) else '--'}" for v in self.views)
