@@ -4,8 +4,9 @@
 
 Processes (one each): the simulator, one sensor per view, the belief node, the policy node and, with
 ``--record``, the recorder (started first, so it discovers every topic). ``--drop VIEW@SECONDS`` stops
-that sensor process (SIGINT) that many wall seconds after the simulator started, ``--restore
-VIEW@SECONDS`` starts it again. The launcher's own small rclpy node prints a status line every second
+that sensor process (SIGINT) when the simulator's clock reaches SECONDS of sim time, ``--restore
+VIEW@SECONDS`` starts it again (with --no-monitor: wall seconds after the simulator started).
+The launcher's own small rclpy node prints a status line every second
 (sim time, episode, return so far, which views the belief node sees) and each finished episode's return.
 When the simulator has run its episodes everything is stopped cleanly (the recorder last), and with
 ``--record`` a plot of the run is written next to the bag (:mod:`f2c_ros.run_plot`).
@@ -184,16 +185,16 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
         events = sorted([(d.seconds, "drop", d.view) for d in drops] + [(r.seconds, "restore", r.view)
                                                                        for r in restores])
         while sim.poll() is None:
-            now = time.monotonic() - t0
+            now = mon.sim_time if mon is not None else time.monotonic() - t0
             while events and events[0][0] <= now:
                 _, what, view = events.pop(0)
                 if what == "drop":
-                    print(f"[launch] t={now:.1f}s: stopping sensor {view!r} (dropping its topic)", flush=True)
+                    print(f"[launch] t_sim={now:.1f}s: stopping sensor {view!r} (dropping its topic)", flush=True)
                     sup.stop(f"sensor:{view}")
                 else:
-                    print(f"[launch] t={now:.1f}s: restarting sensor {view!r}", flush=True)
+                    print(f"[launch] t_sim={now:.1f}s: restarting sensor {view!r}", flush=True)
                     sup.start(ProcessSpec(f"sensor:{view}", plan.sensor_argv(view)))
-            if max_seconds and now > max_seconds:
+            if max_seconds and time.monotonic() - t0 > max_seconds:
                 print(f"[launch] {max_seconds:.0f} s limit reached, stopping", flush=True)
                 sup.stop("sim")
                 break
@@ -224,9 +225,9 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
     p.add_argument("--policy", help="latent policy (default: the scenario's)")
     p.add_argument("--pattern", help="seeded missing-view pattern applied by the sensors, e.g. random_k:2")
     p.add_argument("--drop", action="append", default=[], metavar="VIEW@SECONDS",
-                   help="stop that sensor process SECONDS (wall) after the simulator starts")
+                   help="stop that sensor process when the sim clock reaches SECONDS")
     p.add_argument("--restore", action="append", default=[], metavar="VIEW@SECONDS",
-                   help="start that sensor again at SECONDS")
+                   help="start that sensor again when the sim clock reaches SECONDS")
     p.add_argument("--record", metavar="BAG_DIR", help="record every topic into this rosbag2 directory")
     p.add_argument("--max-seconds", type=float, default=0.0, help="stop after this many wall seconds (0 = no limit)")
     p.add_argument("--no-monitor", action="store_true", help="no live status lines")
