@@ -22,6 +22,7 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -53,9 +54,26 @@ def _deserialize(raw: bytes, msgtype: str):
     return deserialize_message(raw, adapters.get_message_class(msgtype))
 
 
-def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | None = None,
-                          stats: Counter | None = None) -> Trajectories:
-    """Convert one rosbag2 directory (see the module docstring). ``stats`` collects rejection counts."""
+@dataclass
+class TickTable:
+    """Every simulator tick of a bag, in sim time: what the belief node could have fused at each tick."""
+
+    scenario: Scenario
+    ticks: np.ndarray                       # [T] tick stamps (ns), sorted
+    masks: np.ndarray                       # [T, V] view present in (t - window, t]
+    values: dict[str, np.ndarray]           # view -> [T, *shape] (zeros where masked)
+    actions: np.ndarray                     # [T, A] action stamped with the tick (zeros if none)
+    has_action: np.ndarray                  # [T]
+    rewards: np.ndarray                     # [T] reward published at the tick (for the previous step)
+    returns: np.ndarray                     # [T] episode return so far
+    episodes: list[tuple[int, int, int | None]]  # (index, start stamp, end stamp or None)
+    belief_stamps: np.ndarray               # [N] stamps of belief messages
+    belief_var: np.ndarray                  # [N] mean belief variance
+
+
+def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
+               stats: Counter | None = None) -> TickTable:
+    """Read a scenario bag into a :class:`TickTable` (see the module docstring for the rules)."""
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario or DEFAULT_SCENARIO)
     bag = Path(bag)
     if not (bag / "metadata.yaml").exists() and bag.suffix != ".mcap":
@@ -63,38 +81,39 @@ def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | Non
     stats = stats if stats is not None else Counter()
     tp = sc.topics
     sensor_topics = {v.name: sc.sensor(v.name).topic for v in sc.views}
-    msgs = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, *sensor_topics.values()})
-    for name in ("reward", "episode", "action"):
+    msgs = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, tp.belief, *sensor_topics.values()})
+    for name in ("reward", "episode"):
         if not msgs[getattr(tp, name)]:
             raise BagDatasetError(f"{bag}: no messages on the {name} topic {getattr(tp, name)!r}; "
                                   "record the whole scenario (f2c launch --record, or f2c record --all)")
-    clock_log = [(log, adapters.clock_from_msg(_deserialize(raw, t))) for log, raw, t in msgs[tp.clock]]
-    clock_log.sort()
+    clock_log = sorted((log, adapters.clock_from_msg(_deserialize(raw, t))) for log, raw, t in msgs[tp.clock])
     clock_logs = [c[0] for c in clock_log]
 
     def sim_time_at(log_ns: int) -> int | None:
         i = bisect_right(clock_logs, log_ns)
         return clock_log[i - 1][1] if i else None
 
-    rewards = {}
+    rewards: dict[int, tuple[float, float]] = {}
     for _, raw, t in msgs[tp.reward]:
         m = _deserialize(raw, t)
-        rewards[adapters.stamp_to_ns(m.header.stamp)] = float(m.vector.x)
-    actions = {}
+        rewards[adapters.stamp_to_ns(m.header.stamp)] = (float(m.vector.x), float(m.vector.y))
+    actions: dict[int, np.ndarray] = {}
     for _, raw, t in msgs[tp.action]:
         a, stamp = adapters.action_from_msg(_deserialize(raw, t))
         actions[stamp] = a
     events = [adapters.episode_from_msg(_deserialize(raw, t)) for _, raw, t in msgs[tp.episode]]
-    starts = {e.index: e.stamp_ns for e in events if e.kind == "start"}
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
-    # per view: sorted (stamp, values)
-    per_view: dict[str, tuple[list[int], list[np.ndarray]]] = {}
-    for v in sc.views:
+    episodes = [(e.index, e.stamp_ns, ends.get(e.index)) for e in events if e.kind == "start"]
+    ticks = np.asarray(sorted(rewards), np.int64)
+    window = int(round(sc.belief.window_s * 1e9))
+    masks = np.zeros((len(ticks), len(sc.views)), bool)
+    values = {}
+    for k, v in enumerate(sc.views):
         spec = sc.sensor(v.name)
         items = []
         for log, raw, t in msgs[sensor_topics[v.name]]:
             try:
-                values, stamp = adapters.from_msg(spec, _deserialize(raw, t))
+                vals, stamp = adapters.from_msg(spec, _deserialize(raw, t))
             except adapters.AdapterError as e:
                 stats[f"{v.name}/{e.reason}"] += 1
                 continue
@@ -103,45 +122,59 @@ def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | Non
                 if stamp is None:
                     stats[f"{v.name}/before_clock"] += 1
                     continue
-            items.append((stamp, values))
+            items.append((stamp, vals))
         items.sort(key=lambda x: x[0])
-        per_view[v.name] = ([s for s, _ in items], [x for _, x in items])
-    window = int(round(sc.belief.window_s * 1e9))
-    ticks = sorted(rewards)
-    rows_obs: dict[str, list[np.ndarray]] = {v.name: [] for v in sc.views}
-    masks, acts, rews, ep_starts, dones = [], [], [], [], []
-    A = len(next(iter(actions.values())))
-    complete = 0
-    for ep in sorted(starts):
-        if ep not in ends:
+        stamps = np.asarray([st for st, _ in items], np.int64)
+        j = np.searchsorted(stamps, ticks, side="right") - 1
+        ok = (j >= 0) & (stamps[np.maximum(j, 0)] > ticks - window) if len(stamps) else np.zeros(len(ticks), bool)
+        masks[:, k] = ok
+        arr = np.zeros((len(ticks), *v.shape), np.float32)
+        for i in np.flatnonzero(ok):
+            arr[i] = items[j[i]][1]
+        values[v.name] = arr
+    A = len(next(iter(actions.values()))) if actions else 4
+    acts = np.zeros((len(ticks), A), np.float32)
+    has = np.zeros(len(ticks), bool)
+    for i, t in enumerate(ticks):
+        a = actions.get(int(t))
+        if a is not None:
+            acts[i], has[i] = a, True
+    bel = []
+    for _, raw, t in msgs[tp.belief]:
+        mean, var, stamp = adapters.belief_from_msg(_deserialize(raw, t))
+        bel.append((stamp, float(np.mean(var))))
+    bel.sort()
+    return TickTable(sc, ticks, masks, values, acts, has, np.asarray([rewards[int(t)][0] for t in ticks]),
+                     np.asarray([rewards[int(t)][1] for t in ticks]), episodes,
+                     np.asarray([b[0] for b in bel], np.int64), np.asarray([b[1] for b in bel]))
+
+
+def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | None = None,
+                          stats: Counter | None = None) -> Trajectories:
+    """Convert one rosbag2 directory (see the module docstring). ``stats`` collects rejection counts."""
+    stats = stats if stats is not None else Counter()
+    tt = read_ticks(bag, scenario, stats)
+    if not tt.has_action.any():
+        raise BagDatasetError(f"{bag}: no messages on the action topic {tt.scenario.topics.action!r}")
+    rows: list[int] = []
+    ep_starts, dones = [], []
+    for _, start, end in tt.episodes:
+        if end is None:
             stats["incomplete_episodes"] += 1
             continue
-        ep_ticks = [t for t in ticks if starts[ep] <= t <= ends[ep]]
-        if len(ep_ticks) < 2:
+        idx = np.flatnonzero((tt.ticks >= start) & (tt.ticks <= end))
+        if len(idx) < 2:
             continue
-        complete += 1
-        for i, t in enumerate(ep_ticks[:-1]):
-            m = []
-            for v in sc.views:
-                stamps, values = per_view[v.name]
-                j = bisect_right(stamps, t) - 1
-                ok = j >= 0 and stamps[j] > t - window
-                m.append(ok)
-                rows_obs[v.name].append(values[j] if ok else np.zeros(v.shape, np.float32))
-            masks.append(m)
-            a = actions.get(t)
-            if a is None:
-                stats["ticks_without_action"] += 1
-                a = np.zeros(A, np.float32)
-            acts.append(a)
-            rews.append(rewards.get(ep_ticks[i + 1], 0.0))
-            ep_starts.append(i == 0)
-            dones.append(i == len(ep_ticks) - 2)
-    if not complete:
+        rows.extend(idx[:-1].tolist())   # the terminal tick's observation is never acted on
+        ep_starts.extend([True] + [False] * (len(idx) - 2))
+        dones.extend([False] * (len(idx) - 2) + [True])
+    if not rows:
         raise BagDatasetError(f"{bag}: no complete episode (start and end events) in the bag")
-    return Trajectories(list(sc.views), {k: np.stack(v).astype(np.float32) for k, v in rows_obs.items()},
-                        np.stack(acts).astype(np.float32), np.asarray(rews, np.float32), np.asarray(ep_starts),
-                        np.asarray(dones), np.asarray(masks, bool))
+    r = np.asarray(rows)
+    stats["ticks_without_action"] += int((~tt.has_action[r]).sum())
+    return Trajectories(list(tt.scenario.views), {k: v[r] for k, v in tt.values.items()}, tt.actions[r],
+                        tt.rewards[r + 1].astype(np.float32), np.asarray(ep_starts), np.asarray(dones),
+                        tt.masks[r])
 
 
 def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
