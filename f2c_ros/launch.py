@@ -229,6 +229,8 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
     p.add_argument("--restore", action="append", default=[], metavar="VIEW@SECONDS",
                    help="start that sensor again when the sim clock reaches SECONDS")
     p.add_argument("--record", metavar="BAG_DIR", help="record every topic into this rosbag2 directory")
+    p.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra simulator parameter, e.g. max_episode_steps:=200 (see f2c-sim --help)")
     p.add_argument("--max-seconds", type=float, default=0.0, help="stop after this many wall seconds (0 = no limit)")
     p.add_argument("--no-monitor", action="store_true", help="no live status lines")
     return p
@@ -238,7 +240,8 @@ def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = No
     args = args or build_parser().parse_args(argv)
     plan = LaunchPlan.from_scenario(args.scenario, episodes=args.episodes, mode=args.mode, seed=args.seed,
                                     model=args.model, policy=args.policy, pattern=args.pattern,
-                                    record=Path(args.record) if args.record else None)
+                                    record=Path(args.record) if args.record else None,
+                                    extra_sim=[x for kv in args.sim_param for x in ("-p", kv)])
     if plan.record is not None and plan.record.exists():
         raise SystemExit(f"f2c launch: {plan.record} exists; choose a new bag directory")
     drops = parse_timed_views(args.drop, plan.views, "--drop")
