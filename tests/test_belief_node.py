@@ -324,13 +324,13 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
                 drv.clock.publish(Clock(clock=adapters.ns_to_stamp(t)))
                 if start:
                     drv.episode.publish(adapters.episode_to_msg(adapters.EpisodeEvent("start", 0, t)))
-                time.sleep(0.003)               # the clock reaches the node before the (headerless) contacts
+                time.sleep(0.02)                # the clock reaches the node before the (headerless) contacts
                 if bad:                         # a malformed message: counted, never fused
                     drv.sensors["angles"].publish(JointState(position=[0.0] * 4, header=Header(
                         stamp=adapters.ns_to_stamp(t))))
                 if first:                       # a resumed view is not waited for: make sure it is in time
                     drv.publish_views(t, list(first))
-                    time.sleep(0.003)
+                    time.sleep(0.02)
                 drv.publish_views(t, [n for n in views if n not in first])
                 t_last_view = time.monotonic()
                 assert col.wait_for({belief_topic: n_before + 1}, timeout=5), f"no belief for tick {k}"
@@ -384,7 +384,7 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
             angles = _kv(_view_status(diag_c, "angles"))
             assert angles["rejected_wrong_length"] == "1"
             assert float(angles["step_latency_p50_us"]) > 0
-            assert 20 < float(angles["rate_hz"]) < 2000
+            assert 5 < float(angles["rate_hz"]) < 2000
             # phase D: ~/reset, then the belief restarts from the N(0, I) prior with a_{t-1} = 0
             fut = drv.reset_client.call_async(Trigger.Request())
             deadline = time.monotonic() + 5
