@@ -116,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also subscribe to the belief topic to split the pipeline latency at the belief's publish "
                         "time (adds a second belief reader, so off by default)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    p.add_argument("--fused-policy", action="store_true",
+                   help="the policy runs inside the belief node (f2c launch --fused-policy): one DDS hop less")
     return p
 
 
@@ -502,10 +504,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in views:
             sensors[f"sensor_{name}"] = children.start(
                 f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *ex])
+        fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
         belief = children.start("belief", ["-m", "f2c_ros.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
-                                           *ex])
-        pol = children.start("policy", ["-m", "f2c_ros.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
-                                        "-p", "vecnormalize:=none", *ex])
+                                           *fused, *ex])
+        pol = None if args.fused_policy else children.start(
+            "policy", ["-m", "f2c_ros.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
+                       "-p", "vecnormalize:=none", *ex])
         common = str(Path(__file__).resolve().parent / "ros_bench_common.py")
         relay = children.start("relay", [common, "relay", "--src", CHAIN_A, "--dst", CHAIN_B, "--depth",
                                          str(args.chain_depth), "--executor", args.executor])
@@ -533,7 +537,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         chain_pub.expect("READY", timeout=args.discovery_timeout, idle=spin_a_little)
         print(f"graph up and matched after {time.monotonic() - t_disc:.1f} s", flush=True)
 
-        procs = {"belief": belief, "policy": pol, **sensors, "relay": relay, "chain_pub": chain_pub}
+        procs = {"belief": belief, **({"policy": pol} if pol is not None else {}), **sensors, "relay": relay,
+                 "chain_pub": chain_pub}
         cpu_pipe: dict[str, float] = defaultdict(float)
         cpu_bare: dict[str, float] = defaultdict(float)
         wall = {"pipeline": 0.0, "bare": 0.0}
@@ -572,7 +577,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             w = pipeline_latencies(harness.rec, warm, views)
             if not w["harness_receive"]:
                 raise RuntimeError("no complete tick (5 sensor messages + action) during warm-up; logs in "
-                                   f"{log_dir}\nbelief:\n{belief.tail()}\npolicy:\n{pol.tail()}")
+                                   f"{log_dir}\nbelief:\n{belief.tail()}\npolicy:\n"
+                                   f"{pol.tail() if pol else '(in the belief node)'}")
             run_block("bare", args.warmup, False)
         pipe_ticks: list[int] = []
         bare_stamps: list[int] = []
@@ -665,7 +671,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{harness.headerless} matched by sequence number ({harness.rec.contacts_disagree} disagreed with the "
           f"latest-tick rule); duplicates {harness.rec.duplicates}")
     print(f"load average: start {info_start['loadavg']}, end {info_end['loadavg']} ({info_start['cpus']} CPUs)")
-    summaries = [line.strip() for c in (belief, pol) for line in c.output().splitlines()
+    summaries = [line.strip() for c in (belief, pol) if c is not None for line in c.output().splitlines()
                  if line.startswith(("f2c-belief:", "f2c-policy:"))]
     for line in summaries:
         print(f"node summary: {line}")

@@ -74,6 +74,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("tick_hz", scen.tick_hz, "timer ticks per wall second (tick_source timer)"),
         ("action_clip", 1.0, "clip received actions to [-action_clip, action_clip] as the simulator applies them "
                              "(0 = no clipping)"),
+        ("policy", "", "host this latent policy (SB3 zip) in-process: publish the action right after each belief, "
+                       "one DDS hop less than a separate policy node ('' = no action from this node)"),
         ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
@@ -179,6 +181,14 @@ class BeliefNode(Node):
         self.subs.append(self.create_subscription(Header, t.episode, self._on_episode, reliable))
         self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
         self.belief_pub = self.create_publisher(JointState, t.belief, reliable)
+        self.policy = None
+        if p["policy"]:
+            from f2c_ros.policy_node import LatentPolicy  # (policy_node imports this module)
+
+            self.policy = LatentPolicy.load(p["policy"])
+            self.policy.resolve_variance(D)
+            self.action_pub = self.create_publisher(JointState, t.action, reliable)
+            self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
         self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
         self.get_logger().info(
@@ -280,8 +290,11 @@ class BeliefNode(Node):
 
     # ------------------------------------------------------------------ fusion and periodic work
     def fuse(self, t_ns: int) -> None:
-        """Fuse tick ``t_ns`` and publish the belief stamped ``t_ns``."""
+        """Fuse tick ``t_ns`` and publish the belief stamped ``t_ns`` (and, hosting a policy, the action)."""
         mean, var, _ = self.core.tick(t_ns)
+        if self.policy is not None:
+            # act first: the action is on the critical path of the loop, the belief message is not
+            self.action_pub.publish(adapters.action_to_msg(self.policy.act(mean.astype(np.float64), var), t_ns))
         msg = self._JointState()
         msg.header.stamp = adapters.ns_to_stamp(t_ns)
         msg.name = self._belief_names

@@ -77,6 +77,7 @@ class LaunchPlan:
     pattern: str | None = None
     record: Path | None = None
     extra_sim: list[str] = field(default_factory=list)
+    fused_policy: bool = False
 
     @classmethod
     def from_scenario(cls, scenario: str | Path, **kw) -> LaunchPlan:
@@ -96,11 +97,14 @@ class LaunchPlan:
         belief = py + ["f2c_ros.belief_node", "--ros-args"] + sc
         if self.model:
             belief += ["-p", f"model:={Path(self.model).resolve()}"]
+        if self.fused_policy:
+            belief += ["-p", f"policy:={Path(self.policy_path()).resolve()}"]
         procs.append(ProcessSpec("belief", belief))
-        policy = py + ["f2c_ros.policy_node", "--ros-args"] + sc
-        if self.policy:
-            policy += ["-p", f"policy:={Path(self.policy).resolve()}"]
-        procs.append(ProcessSpec("policy", policy))
+        if not self.fused_policy:
+            policy = py + ["f2c_ros.policy_node", "--ros-args"] + sc
+            if self.policy:
+                policy += ["-p", f"policy:={Path(self.policy).resolve()}"]
+            procs.append(ProcessSpec("policy", policy))
         for v in self.views:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
         sim = py + ["sim_bridges.bipedal_node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
@@ -110,6 +114,12 @@ class LaunchPlan:
             sim += ["-p", f"seed:={self.seed}"]
         procs.append(ProcessSpec("sim", sim + self.extra_sim))
         return procs
+
+    def policy_path(self) -> str:
+        if self.policy:
+            return self.policy
+        with open(self.scenario) as f:
+            return str((self.scenario.parent / yaml.safe_load(f)["policy"]).resolve())
 
     def sensor_argv(self, view: str) -> list[str]:
         argv = [sys.executable, "-m", "f2c_ros.sensor", "--ros-args", "-p", f"scenario:={self.scenario}",
@@ -228,6 +238,8 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
                    help="stop that sensor process when the sim clock reaches SECONDS")
     p.add_argument("--restore", action="append", default=[], metavar="VIEW@SECONDS",
                    help="start that sensor again when the sim clock reaches SECONDS")
+    p.add_argument("--fused-policy", action="store_true",
+                   help="run the policy inside the belief node (one DDS hop less) instead of its own process")
     p.add_argument("--record", metavar="BAG_DIR", help="record every topic into this rosbag2 directory")
     p.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra simulator parameter, e.g. max_episode_steps:=200 (see f2c-sim --help)")
@@ -241,7 +253,8 @@ def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = No
     plan = LaunchPlan.from_scenario(args.scenario, episodes=args.episodes, mode=args.mode, seed=args.seed,
                                     model=args.model, policy=args.policy, pattern=args.pattern,
                                     record=Path(args.record) if args.record else None,
-                                    extra_sim=[x for kv in args.sim_param for x in ("-p", kv)])
+                                    extra_sim=[x for kv in args.sim_param for x in ("-p", kv)],
+                                    fused_policy=args.fused_policy)
     if plan.record is not None and plan.record.exists():
         raise SystemExit(f"f2c launch: {plan.record} exists; choose a new bag directory")
     drops = parse_timed_views(args.drop, plan.views, "--drop")

@@ -526,3 +526,20 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
         if node is not None:
             node.destroy_node()
         stop_node(proc)
+
+
+def test_fast_policy_forward_equals_sb3_predict(tiny_policy):
+    from stable_baselines3 import PPO
+
+    from f2c_ros.policy_node import LatentPolicy
+    lp = LatentPolicy.load(tiny_policy)
+    model = PPO.load(str(tiny_policy), device="cpu")
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        mean = rng.normal(0, 2, lp.obs_dim)
+        obs = lp.observation(mean, None)
+        if lp.vecnormalize is not None:
+            obs = lp.vecnormalize.normalize_obs(obs)
+        ref = np.clip(model.predict(obs, deterministic=True)[0], -1, 1)
+        np.testing.assert_array_equal(lp.act(mean), ref)
+    assert lp._fast_forward()

@@ -72,9 +72,11 @@ def gym_return(models, pattern, seed):
     return total
 
 
-def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path):
+@pytest.mark.parametrize("policy_process", ["separate", "fused"])
+def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_process):
     seed, pattern = 7, "random_k:2"
-    out = launch(models, tmp_path, "--seed", str(seed), "--pattern", pattern)
+    extra = ["--fused-policy"] if policy_process == "fused" else []
+    out = launch(models, tmp_path, "--seed", str(seed), "--pattern", pattern, *extra)
     m = re.search(r"episode 0 finished: return (-?[\d.]+)", out)
     assert m, out[-2000:]
     tt = read_ticks(tmp_path / "bag")

@@ -30,3 +30,11 @@ def test_f2c_cli_lists_ros_commands(capsys):
         main(["--help"])
     out = capsys.readouterr().out
     assert "launch" in out and "record" in out and "train" in out
+
+
+def test_fused_policy_runs_in_the_belief_node():
+    plan = LaunchPlan.from_scenario(DEFAULT_SCENARIO, policy="models/x.zip", fused_policy=True)
+    names = [p.name for p in plan.processes()]
+    assert "policy" not in names
+    belief = next(p for p in plan.processes() if p.name == "belief").argv
+    assert any(a.startswith("policy:=") and a.endswith("models/x.zip") for a in belief)
