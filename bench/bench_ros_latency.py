@@ -219,6 +219,8 @@ class Harness:
     """The simulator stand-in and measuring end: publishers of the sim topics, raw MessageInfo subscriptions
     to the sensor topics, the action topic and both ends of the bare chain."""
 
+    fused_policy = False  # the policy runs inside the belief node (no belief subscriber needed)
+
     def __init__(self, rclpy: Any, scen: Any, rollout: Rollout, executor_kind: str, chain_depth: int,
                  rate: float, breakdown: bool = False) -> None:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -339,7 +341,7 @@ class Harness:
             if sub.get_publisher_count() < 1 or n.count_subscribers(spec.topic) < 2:
                 missing.append(f"sensor {name} (publisher {sub.get_publisher_count()}, subscribers "
                                f"{n.count_subscribers(spec.topic)}/2)")
-        if n.count_publishers(t.belief) < 1 or n.count_subscribers(t.belief) < 1:
+        if n.count_publishers(t.belief) < 1 or (n.count_subscribers(t.belief) < 1 and not self.fused_policy):
             missing.append("belief -> policy")
         if self.action_sub.get_publisher_count() < 1 or n.count_subscribers(t.action) < 2:
             missing.append("policy -> action (harness + belief)")
@@ -518,6 +520,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                  "--wait", str(args.discovery_timeout)], pipe=True)
         rclpy = init_rclpy()
         harness = Harness(rclpy, scen, rollout, args.executor, args.chain_depth, rate, args.breakdown)
+        harness.fused_policy = args.fused_policy
         t_disc = time.monotonic()
         deadline = t_disc + args.discovery_timeout
         ready, missing = harness.graph_ready()
