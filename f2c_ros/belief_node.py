@@ -38,15 +38,13 @@ from rclpy.node import Node
 
 from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
+from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     Scenario,
-    ScenarioError,
     StopFlag,
     declare,
     load_scenario,
-    make_executor,
-    parameter_help,
     qos_profile,
 )
 
@@ -403,66 +401,18 @@ def _load_mvssm(path: str, scen: Scenario) -> tuple[Any, dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------------------------------- command line
-def _scenario_from_argv(argv: Sequence[str]) -> str:
-    for i, a in enumerate(argv):
-        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith("scenario:="):
-            return argv[i + 1].split(":=", 1)[1]
-    return str(DEFAULT_SCENARIO)
-
-
-def build_parser(scen_path: str) -> argparse.ArgumentParser:
+def build_parser(ros_argv: Sequence[str]) -> argparse.ArgumentParser:
     """``--help``: what the node does and its ROS parameters with their defaults."""
-    try:
-        table = parameter_help(parameter_table(load_scenario(scen_path)))
-    except (OSError, ScenarioError) as err:
-        table = f"  (cannot read the scenario {scen_path}: {err})"
-    return argparse.ArgumentParser(
-        prog="f2c-belief",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="F2C belief node: fuses the sensor views that arrived within the window into the MV-SSM "
-                    "belief (Eq. 11), publishes it every tick with /diagnostics per view; ~/reset restarts it.",
-        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
-        + "\n\nexample: f2c-belief --ros-args -p model:=models/bipedal_f2c.pt -p wait_s:=0.02",
-    )
+    return node_parser(
+        "f2c-belief",
+        "F2C belief node: fuses the sensor views that arrived within the window into the MV-SSM belief (Eq. 11), "
+        "publishes it every tick with /diagnostics per view; ~/reset restarts it.",
+        "f2c-belief --ros-args -p model:=models/bipedal_f2c.pt -p wait_s:=0.02", parameter_table, ros_argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``f2c-belief``; returns the exit status (2 on a configuration error)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    build_parser(_scenario_from_argv(argv[ros_at:])).parse_args(argv[:ros_at])
-
-    from f2c_ros.ros_env import ensure_ros_env
-
-    ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    stop = StopFlag()
-    stop.install()
-    node: BeliefNode | None = None
-    executor = None
-    try:
-        rclpy.init(args=["f2c-belief", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = BeliefNode()
-        except (ScenarioError, ValueError, FileNotFoundError) as err:
-            print(f"f2c-belief: error: {err}", file=sys.stderr)
-            return 2
-        executor = make_executor(str(node.params["executor"]))
-        executor.add_node(node)
-        stop.install()  # again: the EventsExecutor may install handlers of its own
-        print(f"f2c-belief: running with {type(executor).__name__}", flush=True)
-        node.run(executor, stop)
-        print(node.summary(), flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("f2c-belief", lambda ros_argv: BeliefNode(), build_parser, argv)
 
 
 if __name__ == "__main__":

@@ -31,15 +31,13 @@ from rclpy.node import Node
 
 from f2c_ros import adapters
 from f2c_ros.belief_node import RateLimitedLog
+from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     Scenario,
-    ScenarioError,
     StopFlag,
     declare,
     load_scenario,
-    make_executor,
-    parameter_help,
     qos_profile,
 )
 
@@ -311,66 +309,19 @@ class PolicyNode(Node):
 
 
 # ---------------------------------------------------------------------------------------------- command line
-def _scenario_from_argv(argv: Sequence[str]) -> str:
-    for i, a in enumerate(argv):
-        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith("scenario:="):
-            return argv[i + 1].split(":=", 1)[1]
-    return str(DEFAULT_SCENARIO)
-
-
-def build_parser(scen_path: str) -> argparse.ArgumentParser:
+def build_parser(ros_argv: Sequence[str]) -> argparse.ArgumentParser:
     """``--help``: what the node does and its ROS parameters with their defaults."""
-    try:
-        table = parameter_help(parameter_table(load_scenario(scen_path)))
-    except (OSError, ScenarioError) as err:
-        table = f"  (cannot read the scenario {scen_path}: {err})"
-    return argparse.ArgumentParser(
-        prog="f2c-policy",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="F2C latent policy node: answers every belief message with an action (SB3 PPO on the belief "
-                    "mean, or mean and log-variance), stamped with the belief's tick.",
-        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
-        + "\n\nexample: f2c-policy --ros-args -p policy:=models/bipedal_latent_ppo.zip -p deterministic:=false",
-    )
+    return node_parser(
+        "f2c-policy",
+        "F2C latent policy node: answers every belief message with an action (SB3 PPO on the belief mean, or "
+        "mean and log-variance), stamped with the belief's tick.",
+        "f2c-policy --ros-args -p policy:=models/bipedal_latent_ppo.zip -p deterministic:=false",
+        parameter_table, ros_argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``f2c-policy``; returns the exit status (2 on a configuration error)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    build_parser(_scenario_from_argv(argv[ros_at:])).parse_args(argv[:ros_at])
-
-    from f2c_ros.ros_env import ensure_ros_env
-
-    ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    stop = StopFlag()
-    stop.install()
-    node: PolicyNode | None = None
-    executor = None
-    try:
-        rclpy.init(args=["f2c-policy", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = PolicyNode()
-        except (ScenarioError, ValueError, FileNotFoundError) as err:
-            print(f"f2c-policy: error: {err}", file=sys.stderr)
-            return 2
-        executor = make_executor(str(node.params["executor"]))
-        executor.add_node(node)
-        stop.install()
-        print(f"f2c-policy: running with {type(executor).__name__}", flush=True)
-        node.run(executor, stop)
-        print(node.summary(), flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("f2c-policy", lambda ros_argv: PolicyNode(), build_parser, argv)
 
 
 if __name__ == "__main__":

@@ -40,17 +40,15 @@ from rclpy.node import Node
 
 from f2c_core.missing import NoMissing, parse_pattern
 from f2c_ros import adapters
+from f2c_ros.node_main import node_parser, param_from_argv, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     Scenario,
     ScenarioError,
     SensorSpec,
-    StopFlag,
     declare,
     episode_qos,
     load_scenario,
-    make_executor,
-    parameter_help,
     qos_profile,
 )
 
@@ -352,73 +350,30 @@ class SensorNode(Node):
     def _on_clock(self, msg: Any) -> None:
         self._send(self.core.on_clock(adapters.clock_from_msg(msg)))
 
+    def summary(self) -> str:
+        return self.core.summary() + f", rejected {self.rejected}"
+
 
 # ---------------------------------------------------------------------------------------------- command line
-def _param_from_argv(argv: Sequence[str], name: str) -> str | None:
-    for i, a in enumerate(argv):
-        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith(f"{name}:="):
-            return argv[i + 1].split(":=", 1)[1]
-    return None
-
-
 def build_parser(ros_argv: Sequence[str]) -> argparse.ArgumentParser:
     """``--help`` text: what the node does and its ROS parameters with their defaults."""
-    path = _param_from_argv(ros_argv, "scenario") or str(DEFAULT_SCENARIO)
-    try:
-        scen = load_scenario(path)
-        view = _param_from_argv(ros_argv, "view")
-        table = parameter_help(parameter_table(scen, scen.sensor(view) if view else None))
-    except (OSError, ScenarioError) as err:
-        table = f"  (cannot read the scenario {path}: {err})"
-    return argparse.ArgumentParser(
-        prog="f2c-sensor",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="One simulated sensor: publishes one view of the simulator observation on its own topic "
-                    "(natural message type, QoS, rate, noise, dropout, latency and a seeded missing-view pattern "
-                    "from the scenario). Stop it (Ctrl-C / SIGTERM) to drop the topic.",
-        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
-        + "\n\nexample: f2c-sensor --ros-args -p view:=lidar -p pattern:=random_k:2 -p pattern_seed:=0",
-    )
+    view = param_from_argv(ros_argv, "view")
+    return node_parser(
+        "f2c-sensor",
+        "One simulated sensor: publishes one view of the simulator observation on its own topic (natural message "
+        "type, QoS, rate, noise, dropout, latency and a seeded missing-view pattern from the scenario). Stop it "
+        "(Ctrl-C / SIGTERM) to drop the topic.",
+        "f2c-sensor --ros-args -p view:=lidar -p pattern:=random_k:2 -p pattern_seed:=0",
+        lambda scen: parameter_table(scen, scen.sensor(view) if view else None), ros_argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``f2c-sensor``; returns the exit status (0 on SIGINT/SIGTERM, 2 on a configuration error)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    build_parser(argv[ros_at:]).parse_args(argv[:ros_at])
+    def make(ros_argv: list[str]) -> SensorNode:
+        view = re.sub(r"\W", "_", param_from_argv(ros_argv, "view") or "unset")
+        return SensorNode(node_name=f"f2c_sensor_{view}")
 
-    from f2c_ros.ros_env import ensure_ros_env
-
-    ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    stop = StopFlag()
-    stop.install()
-    node: SensorNode | None = None
-    executor = None
-    try:
-        rclpy.init(args=["f2c-sensor", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            view = re.sub(r"\W", "_", _param_from_argv(argv[ros_at:], "view") or "unset")
-            node = SensorNode(node_name=f"f2c_sensor_{view}")
-        except (ScenarioError, ValueError, FileNotFoundError) as err:
-            print(f"f2c-sensor: error: {err}", file=sys.stderr)
-            return 2
-        executor = make_executor(str(node.params["executor"]))
-        executor.add_node(node)
-        stop.install()  # again: the EventsExecutor may install handlers of its own
-        while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        print(node.core.summary() + f", rejected {node.rejected}", flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node("f2c-sensor", make, build_parser, argv)
 
 
 if __name__ == "__main__":

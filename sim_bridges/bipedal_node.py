@@ -44,16 +44,14 @@ import numpy as np
 from rclpy.node import Node
 
 from f2c_ros import adapters
+from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     Scenario,
-    ScenarioError,
     StopFlag,
     declare,
     episode_qos,
     load_scenario,
-    make_executor,
-    parameter_help,
     qos_profile,
     stamp_ns_of_tick,
 )
@@ -419,6 +417,10 @@ class BipedalSimNode(Node):
                     self.publish_tick(tick)
                 now = time.monotonic()
 
+    def close(self) -> None:
+        """Close the simulator (called by the node runner after spinning)."""
+        self.sim.close()
+
     def summary(self) -> str:
         """One line: episodes, returns, lockstep counters."""
         d, s = self.driver, self.sim
@@ -429,67 +431,18 @@ class BipedalSimNode(Node):
 
 
 # ---------------------------------------------------------------------------------------------- command line
-def _scenario_from_argv(argv: Sequence[str]) -> str:
-    for i, a in enumerate(argv):
-        if a in ("-p", "--param") and i + 1 < len(argv) and argv[i + 1].startswith("scenario:="):
-            return argv[i + 1].split(":=", 1)[1]
-    return str(DEFAULT_SCENARIO)
-
-
-def build_parser(scen_path: str) -> argparse.ArgumentParser:
+def build_parser(ros_argv: Sequence[str]) -> argparse.ArgumentParser:
     """``--help`` text: what the node does and its ROS parameters with their defaults."""
-    try:
-        table = parameter_help(parameter_table(load_scenario(scen_path)))
-    except (OSError, ScenarioError) as err:
-        table = f"  (cannot read the scenario {scen_path}: {err})"
-    return argparse.ArgumentParser(
-        prog="f2c-sim",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="BipedalWalker-v3 simulator node: publishes /clock, the observation, reward and episode "
-                    "events of the scenario contract and applies the actions it receives (lockstep or free).",
-        epilog="ROS parameters (--ros-args -p name:=value):\n" + table
-        + "\n\nexample: f2c-sim --ros-args -p episodes:=2 -p mode:=free",
-    )
+    return node_parser(
+        "f2c-sim",
+        "BipedalWalker-v3 simulator node: publishes /clock, the observation, reward and episode events of the "
+        "scenario contract and applies the actions it receives (lockstep or free).",
+        "f2c-sim --ros-args -p episodes:=2 -p mode:=free", parameter_table, ros_argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``f2c-sim``; returns the exit status (0 after the episodes or on SIGINT/SIGTERM)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
-    build_parser(_scenario_from_argv(argv[ros_at:])).parse_args(argv[:ros_at])
-
-    from f2c_ros.ros_env import ensure_ros_env
-
-    ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    stop = StopFlag()
-    stop.install()
-    node: BipedalSimNode | None = None
-    executor = None
-    rc = 0
-    try:
-        rclpy.init(args=["f2c-sim", *argv[ros_at:]], signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = BipedalSimNode()
-        except (ScenarioError, ValueError, FileNotFoundError) as err:
-            print(f"f2c-sim: error: {err}", file=sys.stderr)
-            return 2
-        executor = make_executor(str(node.params["executor"]))
-        executor.add_node(node)
-        stop.install()  # again: the EventsExecutor may install handlers of its own
-        node.run(executor, stop)
-        print(node.summary(), flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.sim.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return rc
+    return run_node("f2c-sim", lambda ros_argv: BipedalSimNode(), build_parser, argv)
 
 
 if __name__ == "__main__":

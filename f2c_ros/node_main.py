@@ -1,0 +1,95 @@
+"""The shared entry point of the project's nodes (f2c-sim, f2c-sensor, f2c-belief, f2c-policy).
+
+Every node executable parses ``--help`` itself (before ``--ros-args``: what the node does and its ROS
+parameters with their scenario defaults), then starts rclpy with its own signal handling (SIGINT/SIGTERM
+set a :class:`StopFlag`, so a node finishes its work and prints its summary), builds the node
+(configuration errors exit with status 2 and a one-line message), spins it on the chosen executor and
+shuts everything down in order.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, StopFlag, load_scenario, make_executor, parameter_help
+
+
+def param_from_argv(ros_argv: Sequence[str], name: str) -> str | None:
+    """The value of ``-p name:=value`` in a ``--ros-args`` list, if given."""
+    for i, a in enumerate(ros_argv):
+        if a in ("-p", "--param") and i + 1 < len(ros_argv) and ros_argv[i + 1].startswith(f"{name}:="):
+            return ros_argv[i + 1].split(":=", 1)[1]
+    return None
+
+
+def scenario_from_argv(ros_argv: Sequence[str]) -> str:
+    return param_from_argv(ros_argv, "scenario") or str(DEFAULT_SCENARIO)
+
+
+def node_parser(prog: str, description: str, example: str,
+                parameter_table: Callable[[Any], Iterable[tuple[str, Any, str]]],
+                ros_argv: Sequence[str]) -> argparse.ArgumentParser:
+    """``--help``: the node's description and its ROS parameters with their defaults from the scenario."""
+    scen_path = scenario_from_argv(ros_argv)
+    try:
+        table = parameter_help(parameter_table(load_scenario(scen_path)))
+    except (OSError, ScenarioError) as err:
+        table = f"  (cannot read the scenario {scen_path}: {err})"
+    return argparse.ArgumentParser(
+        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter, description=description,
+        epilog="ROS parameters (--ros-args -p name:=value):\n" + table + f"\n\nexample: {example}")
+
+
+def run_node(prog: str, make_node: Callable[[list[str]], Any],
+             make_parser: Callable[[list[str]], argparse.ArgumentParser],
+             argv: Sequence[str] | None = None) -> int:
+    """Run a node executable: parse, init rclpy, build, spin until stopped, summarise, shut down.
+
+    ``make_node(ros_argv)`` builds the node; a node with ``run(executor, stop)`` drives itself, otherwise it
+    is spun until stopped; ``summary()`` (if any) is printed at the end and ``close()`` (if any) called.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_at = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    ros_argv = argv[ros_at:]
+    make_parser(ros_argv).parse_args(argv[:ros_at])
+
+    from f2c_ros.ros_env import ensure_ros_env
+
+    ensure_ros_env()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopFlag()
+    stop.install()
+    node = None
+    executor = None
+    try:
+        rclpy.init(args=[prog, *ros_argv], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = make_node(ros_argv)
+        except (ScenarioError, ValueError, FileNotFoundError) as err:
+            print(f"{prog}: error: {err}", file=sys.stderr)
+            return 2
+        executor = make_executor(str(node.params["executor"]))
+        executor.add_node(node)
+        stop.install()  # again: the EventsExecutor may install handlers of its own
+        print(f"{prog}: running with {type(executor).__name__}", flush=True)
+        if hasattr(node, "run"):
+            node.run(executor, stop)
+        else:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        if hasattr(node, "summary"):
+            print(node.summary(), flush=True)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            if hasattr(node, "close"):
+                node.close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
