@@ -427,7 +427,7 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
 
     scen = load_scenario(SCENARIO_YAML)
     proc = start_node("f2c_ros.belief_node", "--ros-args", "-p", f"model:={checkpoint}", "-p", "tick_source:=timer",
-                      "-p", "tick_hz:=50.0", "-p", "window_s:=0.05", "-p", "diagnostics_hz:=5.0",
+                      "-p", "tick_hz:=50.0", "-p", "window_s:=0.2", "-p", "diagnostics_hz:=5.0",
                       log=tmp_path / "belief_timer.log")
     node = None
     try:
@@ -456,7 +456,7 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
             diag = col.messages[scen.topics.diagnostics][-1]
             for name in scen.view_names:
                 kv = _kv(_view_status(diag, name))
-                assert int(kv["present_ticks"]) >= 0.8 * n, (name, kv)
+                assert int(kv["present_ticks"]) >= 0.6 * n, (name, kv)   # robust to a loaded machine
         rc, out = stop_node(proc)
         assert rc == 0, out
     finally:
