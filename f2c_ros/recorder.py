@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -51,6 +50,7 @@ from f2c_ros.bag_writer import (
     recover_bag,
 )
 from f2c_ros.ros_env import ensure_ros_env, get_message_class
+from f2c_ros.scenario import StopFlag, make_executor
 
 __all__ = [
     "DEFAULT_QOS_DEPTH",
@@ -342,43 +342,6 @@ def _raw_writer(bag: BagWriter, handle: Any, now_ns: Callable[[], int]) -> Calla
         write(handle, now_ns(), data)
 
     return callback
-
-
-def make_executor(kind: str = "events", context: Any = None) -> Any:
-    """``rclpy.experimental.EventsExecutor`` when available (about 9x the raw capacity, see
-    FACTS.md), else ``SingleThreadedExecutor``. ``kind='single'`` forces the latter.
-
-    Bursts faster than the recorder drains (e.g. 20,000 messages at 25k+ msgs/s on this shared
-    2-core machine) overflow a keep-last queue of any executor: raise ``--qos-depth`` for those.
-    """
-    from rclpy.executors import SingleThreadedExecutor
-
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
-class StopFlag:
-    """Set by SIGINT/SIGTERM; the spin loop polls it (no rclpy work inside the signal handler)."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
-
-    def install(self, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
-        """Install the handler for ``signals``."""
-        for signum in signals:
-            signal.signal(signum, self._handle)
-
-    def _handle(self, signum: int, _frame: Any) -> None:
-        self.signum = signum
 
 
 def spin_until(executor: Any, stop: Callable[[], bool], period_s: float = 0.05,
