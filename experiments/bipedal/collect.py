@@ -173,9 +173,39 @@ def save_checkpoint(model: Any, ppo_dir: Path) -> Checkpoint:
     return ckpt
 
 
-def _callbacks(total: int, ppo_dir: Path, every: int, progress: bool) -> list[Any]:
+def tqdm_progress(total: int, progress: bool, desc: str) -> Any:
+    """An SB3 callback: a tqdm bar over ``total`` timesteps, postfix = mean return of the last 100 episodes."""
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
+
+    class TqdmProgress(BaseCallback):
+        """tqdm bar over all timesteps of the run (SB3's own bar needs rich); postfix = mean episode return."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.bar: Any = None
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
+                            dynamic_ncols=True, mininterval=1.0, desc=desc, disable=not progress, file=sys.stderr)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            buf = self.model.ep_info_buffer
+            if buf:
+                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return TqdmProgress()
+
+
+def _callbacks(total: int, ppo_dir: Path, every: int, progress: bool) -> list[Any]:
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class PeriodicCheckpoint(BaseCallback):
         """Checkpoint at the first rollout start (i.e. after a PPO update) at or past each multiple of ``every``."""
@@ -198,30 +228,7 @@ def _callbacks(total: int, ppo_dir: Path, every: int, progress: bool) -> list[An
         def _on_step(self) -> bool:
             return True
 
-    class TqdmProgress(BaseCallback):
-        """tqdm bar over all timesteps of the run (SB3's own bar needs rich); postfix = mean episode return."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.bar: Any = None
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
-                            dynamic_ncols=True, mininterval=1.0, desc="PPO", disable=not progress, file=sys.stderr)
-
-        def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_rollout_end(self) -> None:
-            buf = self.model.ep_info_buffer
-            if buf:
-                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    return [PeriodicCheckpoint(), TqdmProgress()]
+    return [PeriodicCheckpoint(), tqdm_progress(total, progress, "PPO")]
 
 
 def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str], None] = print) -> dict[str, Any]:

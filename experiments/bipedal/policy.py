@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -38,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint
+from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint, tqdm_progress
 from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 from f2c_core.missing import MissingPattern, RandomK
 
@@ -200,7 +199,6 @@ def env_seed(seed: int, steps: int) -> int:
 # ---------------------------------------------------------------------------------------------- callbacks
 def _callbacks(total: int, unit_dir: Path, every: int, progress: bool, desc: str) -> list[Any]:
     from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm import tqdm
 
     class PeriodicCheckpoint(BaseCallback):
         """Checkpoint at the first rollout start (after a PPO update) at or past each multiple of ``every``."""
@@ -233,30 +231,7 @@ def _callbacks(total: int, unit_dir: Path, every: int, progress: bool, desc: str
                     self.logger.record_mean("charts/episodic_length", float(ep["l"]))
             return True
 
-    class TqdmProgress(BaseCallback):
-        """tqdm bar over the unit's timesteps; postfix = mean return of the last 100 episodes."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.bar: Any = None
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
-                            dynamic_ncols=True, mininterval=1.0, desc=desc, disable=not progress, file=sys.stderr)
-
-        def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_rollout_end(self) -> None:
-            buf = self.model.ep_info_buffer
-            if buf:
-                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    return [PeriodicCheckpoint(), EpisodicReturn(), TqdmProgress()]
+    return [PeriodicCheckpoint(), EpisodicReturn(), tqdm_progress(total, progress, desc)]
 
 
 # ---------------------------------------------------------------------------------------------- training
