@@ -23,6 +23,7 @@ import torch
 from f2c_core.cmc import CMC
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.objectives import Coefficients, MVSSMObjective
+from f2c_core.train import compile_loss
 from f2c_core.views import ViewSpec
 
 BIPEDAL = [("angles", 5, "real"), ("angular_speeds", 5, "real"), ("hull_velocity", 2, "real"),
@@ -67,7 +68,7 @@ def time_method(method: str, views: list[ViewSpec], repeats: int, mode: str = "e
         if mode == "compiled-bf16":
             torch._dynamo.reset()  # a fresh compile per configuration (no recompile-limit fallback to eager)
             model.set_precision("bf16")
-            loss_fn = torch.compile(loss_fn, dynamic=False)
+            loss_fn = compile_loss(loss_fn, dynamic=False)
     opt = torch.optim.Adam(model.parameters(), 3e-4, fused=True)
     batch = make_batch(model, H, B, A)
     times = []

@@ -92,13 +92,15 @@ reduced:
   run_dir: runs/bipedal_reduced
   pretrain:
     seeds: [0, 1, 2]
+    presets: [fast]                # bf16 + torch.compile: ~2x faster steps, same validation loss (bench/README.md)
     overrides: ["epochs=10"]
-    workers: 1
+    workers: 2                     # one unit per core
   policy:
     ks: [random]
     seeds: [0, 1, 2]
     timesteps: 500000
     checkpoint_every: 50000
+    workers: 2
   evaluate:
     episodes: 5
     reconstruction: {held_out_episodes_per_checkpoint: 2, max_steps_per_episode: 500}

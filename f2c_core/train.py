@@ -14,7 +14,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -169,6 +169,16 @@ def prepare(cfg: TrainConfig, traj: Trajectories) -> tuple[nn.Module, SequenceDa
     return model, train_ds, val_ds
 
 
+def compile_loss(fn: Callable[..., Any], dynamic: bool | None = None) -> Callable[..., Any]:
+    """``torch.compile`` for a training loss, with inductor's random ops falling back to ATen's.
+
+    Inductor's own CPU ``randn`` (the reparameterisation noise of ``MVSSM.filter``, H x B x D normals) took
+    4.8 ms of a 46 ms F2C iteration here, ATen's takes about 0.2 ms (bench/README.md); and with ATen's
+    generator the compiled loss draws the same noise as eager under the same seed (tested).
+    """
+    return torch.compile(fn, dynamic=dynamic, options={"fallback_random": True})
+
+
 def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: bool = True,
           tensorboard: bool = True) -> dict[str, Any]:
     """Train, validate, checkpoint. Returns the history and the best validation loss."""
@@ -181,7 +191,7 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
         model.set_precision(cfg.precision)
     loss_fn = lambda batch: compute_terms(model, objective, batch)  # noqa: E731
     if cfg.compile:
-        loss_fn = torch.compile(loss_fn)
+        loss_fn = compile_loss(loss_fn)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, fused=True)
     rng = np.random.default_rng(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)

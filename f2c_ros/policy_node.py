@@ -147,8 +147,10 @@ class LatentPolicy:
         return np.concatenate([mean32, np.log(v).astype(np.float32)]).astype(np.float32)
 
     def _fast_forward(self) -> Any:
-        """For a deterministic MlpPolicy with Box actions: the same torch ops as ``predict`` minus its
-        preprocessing (about 40 us instead of 125 us here; bit-identical actions, tested)."""
+        """For a deterministic MlpPolicy with Box actions, the actor's forward pass without ``predict``'s
+        preprocessing: numpy float64 matmuls when the actor is plain Linear/Tanh/ReLU layers on flat inputs
+        (SB3's default; ~8 us here, equal to SB3's float32 actions within 1e-5, tested), else the same torch ops
+        as ``predict`` (~40 us instead of 125 us)."""
         if getattr(self, "_fast", None) is None:
             pol = getattr(self.model, "policy", None)
             ok = (self.deterministic and pol is not None and hasattr(pol, "mlp_extractor")
@@ -156,14 +158,7 @@ class LatentPolicy:
                   and getattr(pol, "squash_output", False) is False)
             self._fast = False
             if ok:
-                import torch
-
-                def forward(obs: np.ndarray) -> np.ndarray:
-                    with torch.no_grad():
-                        x = torch.as_tensor(np.asarray(obs, np.float32)).reshape(1, -1)
-                        latent = pol.mlp_extractor.forward_actor(pol.extract_features(x, pol.pi_features_extractor))
-                        return pol.action_net(latent)[0].numpy()
-                self._fast = forward
+                self._fast = _numpy_actor(pol) or _torch_actor(pol)
         return self._fast
 
     def act(self, mean: Any, variance: Any = None) -> np.ndarray:
@@ -178,6 +173,45 @@ class LatentPolicy:
         action, _ = self.model.predict(obs, deterministic=self.deterministic)
         a = np.asarray(action, dtype=np.float32).reshape(self.action_dim)
         return np.clip(a, self._low, self._high)
+
+
+def _numpy_actor(pol: Any) -> Any:
+    """``obs -> action mean`` in numpy float64 for an SB3 actor made of Linear/Tanh/ReLU layers after a
+    FlattenExtractor; ``None`` for any other architecture."""
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    if not isinstance(pol.pi_features_extractor, FlattenExtractor) or not isinstance(pol.action_net, torch.nn.Linear):
+        return None
+    acts = {torch.nn.Tanh: np.tanh, torch.nn.ReLU: lambda x: np.maximum(x, 0.0)}
+    layers: list[tuple[np.ndarray, np.ndarray] | Any] = []
+    for mod in list(pol.mlp_extractor.policy_net) + [pol.action_net]:
+        if isinstance(mod, torch.nn.Linear):
+            b = mod.bias if mod.bias is not None else torch.zeros(mod.out_features)
+            layers.append((mod.weight.detach().double().numpy().T.copy(), b.detach().double().numpy().copy()))
+        elif type(mod) in acts:
+            layers.append(acts[type(mod)])
+        else:
+            return None
+
+    def forward(obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, np.float64).reshape(-1)
+        for layer in layers:
+            x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
+        return x
+    return forward
+
+
+def _torch_actor(pol: Any) -> Any:
+    """``obs -> action mean`` with the torch ops of SB3's ``predict`` minus its preprocessing."""
+    import torch
+
+    def forward(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            x = torch.as_tensor(np.asarray(obs, np.float32)).reshape(1, -1)
+            latent = pol.mlp_extractor.forward_actor(pol.extract_features(x, pol.pi_features_extractor))
+            return pol.action_net(latent)[0].numpy()
+    return forward
 
 
 def load_vecnormalize(path: str | Path, model: Any) -> Any:

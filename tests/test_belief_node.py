@@ -541,5 +541,5 @@ def test_fast_policy_forward_equals_sb3_predict(tiny_policy):
         if lp.vecnormalize is not None:
             obs = lp.vecnormalize.normalize_obs(obs)
         ref = np.clip(model.predict(obs, deterministic=True)[0], -1, 1)
-        np.testing.assert_array_equal(lp.act(mean), ref)
-    assert lp._fast_forward()
+        np.testing.assert_allclose(lp.act(mean), ref, rtol=0, atol=1e-5)
+    assert lp._fast_forward().__qualname__.startswith("_numpy_actor")

@@ -6,7 +6,7 @@ import torch
 from f2c_core.dataset import SequenceDataset, Trajectories
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.objectives import Coefficients, MVSSMObjective
-from f2c_core.train import load_config, train
+from f2c_core.train import compile_loss, load_config, train
 from f2c_core.views import ViewSpec
 
 from .conftest import random_batch
@@ -181,6 +181,14 @@ def test_bf16_precision_stays_close_to_fp32_and_compiled_loss_matches(bipedal_vi
     model.set_precision("fp32")
     compiled = torch.compile(lambda b: obj(model, b, sample=False)["loss"])
     torch.testing.assert_close(compiled(batch), ref["loss"], atol=1e-4, rtol=1e-4)
+    # the trainer's compile: with sampling, the same seed draws the same noise as eager
+    sampled = compile_loss(lambda b: obj(model, b)["loss"])
+    torch.manual_seed(3)
+    eager = obj(model, batch)["loss"]
+    torch.manual_seed(3)
+    torch.testing.assert_close(sampled(batch), eager, atol=1e-4, rtol=1e-4)
+    torch.manual_seed(4)
+    assert abs(sampled(batch).item() - eager.item()) > 1e-6     # and another seed draws other noise
     with pytest.raises(ValueError, match="precision"):
         model.set_precision("fp8")
 

@@ -123,6 +123,25 @@ def test_fused_infonce_matches_log_softmax_and_its_gradient():
     assert (ours <= math.log(9) + 1e-12).all()
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.bfloat16])
+def test_compiled_info_nce_recompute_path_equals_eager(dtype):
+    """Under torch.compile the function saves the logits and recomputes the softmax in its backward."""
+    g = torch.Generator().manual_seed(1)
+    h = torch.randn(3, 16, 8, generator=g).to(dtype).requires_grad_()
+    f = torch.randn(3, 16, 8, generator=g).to(dtype).requires_grad_()
+    w = torch.randn(3, 16, generator=g)
+    eager = info_nce(h, f)
+    ge = torch.autograd.grad((eager * w).sum(), (h, f))
+    torch._dynamo.reset()
+    compiled = torch.compile(lambda a, b: info_nce(a, b), dynamic=False)(h, f)
+    gc = torch.autograd.grad((compiled * w).sum(), (h, f))
+    tol = {"atol": 1e-5, "rtol": 1e-5} if dtype == torch.float32 else {"atol": 2e-2, "rtol": 2e-2}
+    torch.testing.assert_close(compiled, eager, **tol)
+    for a, b in zip(gc, ge):
+        torch.testing.assert_close(a.float(), b.float(), **tol)
+    assert ge[0].abs().sum() > 0
+
+
 def test_cmc_loss_is_symmetric_pairwise_infonce(bipedal_views):
     from f2c_core.cmc import CMC
 
