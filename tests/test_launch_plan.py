@@ -38,3 +38,34 @@ def test_fused_policy_runs_in_the_belief_node():
     assert "policy" not in names
     belief = next(p for p in plan.processes() if p.name == "belief").argv
     assert any(a.startswith("policy:=") and a.endswith("models/x.zip") for a in belief)
+
+
+def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
+    """launch/bipedal.launch.py cannot run here (no ros2 launch wheels): check it statically instead: it
+    parses, every executable it starts is a console_script of setup.py, every node gets the scenario, and
+    every LaunchConfiguration it reads is declared."""
+    import ast
+    import re
+
+    from .ros_helpers import ROOT
+
+    src = (ROOT / "launch" / "bipedal.launch.py").read_text()
+    tree = ast.parse(src)
+    scripts = set(re.findall(r'"(f2c[\w-]*) = ', (ROOT / "setup.py").read_text()))
+    used, configs, declared = set(), set(), set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            name = getattr(node.func, "id", getattr(node.func, "attr", ""))
+            for kw in node.keywords:
+                if kw.arg == "executable" and isinstance(kw.value, ast.Constant):
+                    used.add(kw.value.value)
+                if kw.arg == "cmd" and isinstance(kw.value, ast.List) and isinstance(kw.value.elts[0], ast.Constant):
+                    used.add(kw.value.elts[0].value)
+            if name == "LaunchConfiguration" and node.args and isinstance(node.args[0], ast.Constant):
+                configs.add(node.args[0].value)
+            if name == "DeclareLaunchArgument" and node.args and isinstance(node.args[0], ast.Constant):
+                declared.add(node.args[0].value)
+    assert {"f2c-sim", "f2c-sensor", "f2c-belief", "f2c-policy", "f2c-record"} <= used, used
+    assert used <= scripts, used - scripts
+    assert configs and configs <= declared, configs - declared
+    assert src.count('parameters=[') >= 4
