@@ -47,6 +47,7 @@ __all__ = [
     "ACTION_NAMES",
     "REASONS",
     "SUPPORTED_TYPES",
+    "ActionMessage",
     "AdapterError",
     "EpisodeEvent",
     "RewardSample",
@@ -347,6 +348,34 @@ def action_to_msg(action: Any, stamp_ns: int) -> Any:
 
     x = _vector(action, len(ACTION_NAMES), "action")
     return JointState(header=_header(stamp_ns), name=list(ACTION_NAMES), effort=_f64(x))
+
+
+class ActionMessage:
+    """The action JointState of :func:`action_to_msg` as ONE reused message for a hot loop: names are set
+    once, :meth:`fill` rewrites only the stamp and ``effort`` (1 us instead of 11 us here). Publish the
+    returned message before the next :meth:`fill` (rclpy serialises it inside ``publish``)."""
+
+    def __init__(self) -> None:
+        from sensor_msgs.msg import JointState
+
+        self.msg = JointState(name=list(ACTION_NAMES))
+
+    def fill(self, action: Any, stamp_ns: int | None = None, stamp: Any = None) -> Any:
+        """The message carrying ``action`` (validated like :func:`action_to_msg`), stamped ``stamp_ns``
+        or with the ``builtin_interfaces/Time`` ``stamp``.
+
+        Raises:
+            AdapterError: wrong length or NaN/Inf.
+        """
+        x = _vector(action, len(ACTION_NAMES), "action")
+        msg = self.msg
+        if stamp is not None:
+            msg.header.stamp = stamp
+        else:
+            t = msg.header.stamp
+            t.sec, t.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        msg.effort = _f64(x)
+        return msg
 
 
 def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:

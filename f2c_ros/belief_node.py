@@ -186,6 +186,7 @@ class BeliefNode(Node):
             self.policy = LatentPolicy.load(p["policy"])
             self.policy.resolve_variance(D)
             self.action_pub = self.create_publisher(JointState, t.action, reliable)
+            self._action_msg = adapters.ActionMessage()
             self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
         self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
@@ -292,7 +293,7 @@ class BeliefNode(Node):
         mean, var, _ = self.core.tick(t_ns)
         if self.policy is not None:
             # act first: the action is on the critical path of the loop, the belief message is not
-            self.action_pub.publish(adapters.action_to_msg(self.policy.act(mean.astype(np.float64), var), t_ns))
+            self.action_pub.publish(self._action_msg.fill(self.policy.act(mean.astype(np.float64), var), t_ns))
         msg = self._JointState()
         msg.header.stamp = adapters.ns_to_stamp(t_ns)
         msg.name = self._belief_names

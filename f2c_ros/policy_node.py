@@ -293,11 +293,10 @@ class PolicyNode(Node):
         if self.policy.action_dim != len(adapters.ACTION_NAMES):
             raise ValueError(f"{p['policy']}: the policy has {self.policy.action_dim} actions, the contract "
                              f"{len(adapters.ACTION_NAMES)} ({' '.join(adapters.ACTION_NAMES)})")
-        self._names = list(adapters.ACTION_NAMES)
-        self._JointState = JointState
         self.limit = RateLimitedLog(p["log_every_s"])
         reliable = qos_profile("reliable")
         self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
+        self._action_msg = adapters.ActionMessage()
         self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable)
         self.answered = 0
         self.rejected: dict[str, int] = {}
@@ -320,11 +319,7 @@ class PolicyNode(Node):
                 self.get_logger().warning(f"no action for the belief stamped {msg.header.stamp.sec}."
                                           f"{msg.header.stamp.nanosec:09d} ({err.reason}): {err}{more}")
             return
-        out = self._JointState()
-        out.header.stamp = msg.header.stamp            # the tick this action answers
-        out.name = self._names
-        out.effort = action.astype(np.float64)
-        self.action_pub.publish(out)
+        self.action_pub.publish(self._action_msg.fill(action, stamp=msg.header.stamp))  # stamp: the tick answered
         self.answered += 1
         self.latency_us.append((time.perf_counter() - start) * 1e6)
 

@@ -243,6 +243,12 @@ def test_contract_topic_round_trips():
     msg.name = ["knee2", "hip2", "knee1", "hip1"]
     np.testing.assert_array_equal(A.action_from_msg(msg)[0], a[::-1])
     assert _reason(A.action_to_msg, [0.0, 0.0, 0.0], 0) == "wrong_length"
+    reused = A.ActionMessage()                         # the hot-loop form: one message refilled
+    first = reused.fill(a, 40_000_000)
+    assert first == A.action_to_msg(a, 40_000_000)
+    second = reused.fill(-a, stamp=A.ns_to_stamp(60_000_000))
+    assert second is first and second == A.action_to_msg(-a, 60_000_000)
+    assert _reason(reused.fill, [0.0, np.inf, 0.0, 0.0], 0) == "non_finite"
 
     mean, var = _vec(6), np.abs(_vec(6, 1)) + 0.1
     msg = A.belief_to_msg(mean, var, 60_000_000)

@@ -152,7 +152,7 @@ def test_policy_act_uses_vecnormalize_and_is_deterministic(tiny_policy):
         mean = rng.normal(size=24).astype(np.float32).astype(np.float64)
         a = policy.act(mean, np.ones(24))
         ref, _ = ppo.predict(vn.normalize_obs(mean.astype(np.float32)), deterministic=True)
-        np.testing.assert_array_equal(a, np.clip(ref, -1, 1).astype(np.float32))
+        np.testing.assert_allclose(a, np.clip(ref, -1, 1).astype(np.float32), rtol=0, atol=1e-5)  # numpy actor
         np.testing.assert_array_equal(a, policy.act(mean, np.ones(24)))
         assert a.shape == (4,) and np.all(np.abs(a) <= 1)
     assert LatentPolicy.load(tiny_policy, "none").vecnormalize is None
@@ -517,7 +517,7 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
                 assert _stamp_ns(a) == t
                 assert list(a.name) == ["hip1", "knee1", "hip2", "knee2"]
                 want, _ = ppo.predict(ref.vecnormalize.normalize_obs(mean), deterministic=True)
-                np.testing.assert_array_equal(np.asarray(a.effort, np.float32), np.clip(want, -1, 1))
+                np.testing.assert_allclose(np.asarray(a.effort, np.float32), np.clip(want, -1, 1), rtol=0, atol=1e-5)
         rc, out = stop_node(proc)
         assert rc == 0, out
         assert "answered 10 beliefs" in out and "wrong_length" in out
