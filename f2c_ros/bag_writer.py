@@ -40,6 +40,7 @@ from __future__ import annotations
 import io
 import os
 import re
+import struct
 import time
 from binascii import crc32
 from collections import defaultdict
@@ -176,6 +177,10 @@ class _TailBuffer(io.BytesIO):
         """Keep the buffer readable after ``McapWriter.close`` "closes" it."""
 
 
+_MESSAGE_HEADER = struct.Struct("<BQHIQQ")
+"""MCAP Message record header (what rosbags' ``write_record`` + ``write_uint*`` produce, in one pack)."""
+
+
 class _CheckpointMcapWriter(McapWriter):
     """rosbags MCAP storage that chunks on demand and can write its summary without closing."""
 
@@ -205,14 +210,11 @@ class _CheckpointMcapWriter(McapWriter):
         chunk = self.chunk
         chunk.message_start_time = min(timestamp, chunk.message_start_time)
         chunk.message_end_time = max(timestamp, chunk.message_end_time)
-        chunk.msgs[connection.id].append((timestamp, chunk.bio.tell()))
-        rec = io.BytesIO()
-        write_uint16(rec, connection.id)
-        write_uint32(rec, 0)
-        write_uint64(rec, timestamp)
-        write_uint64(rec, timestamp)
-        rec.write(data)
-        write_record(chunk.bio, 0x05, rec)
+        bio = chunk.bio
+        chunk.msgs[connection.id].append((timestamp, bio.tell()))
+        # Message record: opcode 0x05, u64 length, then channel id u16, sequence u32, log/publish time u64
+        bio.write(_MESSAGE_HEADER.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
+        bio.write(data)
 
     def close_chunk(self) -> None:
         """Write the open chunk, its message indexes, and remember its chunk index (with CRC)."""
