@@ -35,10 +35,12 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.node_main import node_parser, run_node
+from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     Scenario,
@@ -75,6 +77,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("policy", "", "host this latent policy (SB3 zip) in-process: publish the action right after each belief, "
                        "one DDS hop less than a separate policy node ('' = no action from this node)"),
         ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
+        ("raw_views", True, "subscribe to vector views as raw CDR and read canonical messages straight from the "
+                            "bytes (f2c_ros.raw_views; any other message is deserialised as usual)"),
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
@@ -170,9 +174,14 @@ class BeliefNode(Node):
         t = scen.topics
         reliable = qos_profile("reliable")
         self.subs = []
+        self.raw_decoders = {}
         for name, spec in scen.sensors.items():
+            decoder = RawViewDecoder.for_spec(spec) if p["raw_views"] else None
+            if decoder is not None:
+                self.raw_decoders[name] = decoder
             self.subs.append(self.create_subscription(adapters.message_class(spec), spec.topic,
-                                                      self._view_callback(name, spec), qos_profile(spec.qos)))
+                                                      self._view_callback(name, spec, decoder),
+                                                      qos_profile(spec.qos), raw=decoder is not None))
         # /clock best effort: matches reliable and best-effort clock publishers alike
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
@@ -196,14 +205,23 @@ class BeliefNode(Node):
             + (f", wait {self.wait_s} s" if p["tick_source"] == "clock" else f" at {p['tick_hz']} Hz"))
 
     # ------------------------------------------------------------------ callbacks
-    def _view_callback(self, name: str, spec: Any) -> Any:
+    def _view_callback(self, name: str, spec: Any, decoder: RawViewDecoder | None = None) -> Any:
+        """The subscription callback of one view: a message object, or raw CDR bytes when ``decoder`` is given
+        (canonical messages read by the decoder, any other deserialised and read by ``from_msg``)."""
         core, from_msg, AdapterError = self.core, adapters.from_msg, adapters.AdapterError
+        cls = adapters.message_class(spec)
+
+        def read(msg: Any) -> tuple[Any, int | None]:
+            if decoder is None:
+                return from_msg(spec, msg)
+            fast = decoder.decode(msg)
+            return fast if fast is not None else from_msg(spec, deserialize_message(msg, cls))
 
         def callback(msg: Any) -> None:
             receive = time.monotonic_ns()
             detail = ""
             try:
-                values, stamp = from_msg(spec, msg)
+                values, stamp = read(msg)
             except AdapterError as err:
                 values, stamp, detail = err.reason, None, str(err)
             except Exception as err:  # a message the adapter did not expect: count it, never crash
