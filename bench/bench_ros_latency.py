@@ -118,6 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.add_argument("--fused-policy", action="store_true",
                    help="the policy runs inside the belief node (f2c launch --fused-policy): one DDS hop less")
+    p.add_argument("--no-raw-views", action="store_true",
+                   help="belief node with -p raw_views:=false (deserialise every view message; for comparison)")
     return p
 
 
@@ -508,7 +510,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *ex])
         fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
         belief = children.start("belief", ["-m", "f2c_ros.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
-                                           *fused, *ex])
+                                           *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex])
         pol = None if args.fused_policy else children.start(
             "policy", ["-m", "f2c_ros.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
                        "-p", "vecnormalize:=none", *ex])
@@ -682,7 +684,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     result = {
         "benchmark": "ros_latency", "executor": args.executor, "rate_hz": rate, "warmup": args.warmup,
         "ticks_requested": args.ticks, "block": args.block, "obs": args.obs, "seed": args.seed,
-        "publish_time_method": method,
+        "publish_time_method": method, "fused_policy": bool(args.fused_policy), "raw_views": not args.no_raw_views,
         "pipeline": {**s_pipe, "check_other_method": s_pipe_alt, "sensor_hop": s_hop, "parts": s_parts,
                      "ticks": pipe["ticks"], "incomplete_ticks": pipe["incomplete_ticks"],
                      "ticks_without_action": pipe["ticks_without_action"]},
