@@ -26,6 +26,7 @@ the EventsExecutor's timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.rec
 from __future__ import annotations
 
 import argparse
+import array
 import sys
 import time
 from collections import deque
@@ -170,7 +171,7 @@ class BeliefNode(Node):
         from std_msgs.msg import Header
         from std_srvs.srv import Trigger
 
-        self._JointState = JointState
+        self._belief_msg = JointState(name=self._belief_names)
         t = scen.topics
         reliable = qos_profile("reliable")
         self.subs = []
@@ -312,11 +313,12 @@ class BeliefNode(Node):
         if self.policy is not None:
             # act first: the action is on the critical path of the loop, the belief message is not
             self.action_pub.publish(self._action_msg.fill(self.policy.act(mean.astype(np.float64), var), t_ns))
-        msg = self._JointState()
-        msg.header.stamp = adapters.ns_to_stamp(t_ns)
-        msg.name = self._belief_names
-        msg.position = mean.astype(np.float64)
-        msg.effort = var                         # float64: log(effort) gives back the float32 logvar exactly
+        msg = self._belief_msg                   # one message refilled per tick (names set once): 1.4 vs 13 us
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+        msg.position = array.array("d", mean.astype(np.float64).tobytes())
+        # float64: log(effort) gives back the float32 logvar exactly
+        msg.effort = array.array("d", np.ascontiguousarray(var, np.float64).tobytes())
         self.belief_pub.publish(msg)
         if self.pending_ns == t_ns:
             self.e2e_us.append((time.monotonic() - self.pending_since) * 1e6)
