@@ -395,7 +395,8 @@ def belief_to_msg(mean: Any, variance: Any, stamp_ns: int) -> Any:
     from sensor_msgs.msg import JointState
 
     m = np.asarray(mean, dtype=np.float32).reshape(-1)
-    v = _vector(variance, m.shape[0], "belief variance")
+    _vector(variance, m.shape[0], "belief variance")                 # length and finiteness
+    v = np.asarray(variance, dtype=np.float64).reshape(-1)             # kept float64, as the belief node sends it
     m = _vector(m, m.shape[0], "belief mean")
     return JointState(header=_header(stamp_ns), name=belief_names(m.shape[0]), position=_f64(m), effort=_f64(v))
 

@@ -257,6 +257,8 @@ def test_contract_topic_round_trips():
     np.testing.assert_array_equal(m, mean)
     np.testing.assert_array_equal(v, var)
     assert s == 60_000_000
+    var64 = np.exp(np.array([-3.3, 0.1, 2.7, -0.9, 1.234567, 0.5]))    # float64 variances stay float64
+    np.testing.assert_array_equal(np.asarray(A.belief_to_msg(mean, var64, 0).effort), var64)
 
     r = A.reward_from_msg(A.reward_to_msg(-0.25, -3.5, True, 80_000_000))
     assert (r.reward, r.episode_return, r.done, r.stamp_ns) == (-0.25, -3.5, True, 80_000_000)
