@@ -25,6 +25,10 @@ belief:                              # f2c_ros belief node
   max_future_s: 0.005                # stamps further ahead of the sim clock are rejected as "from the future"
   diagnostics_hz: 1.0                # /diagnostics publication rate (wall time)
 
+# QoS of these topics (fixed in code, f2c_ros/scenario.py qos_profile/episode_qos): observation, reward, belief,
+# action: reliable, keep-last 100, volatile; episode: the same + transient-local (a late joiner gets the current
+# episode); clock: published reliable keep-last 10, subscribed best-effort (matches either kind of publisher);
+# diagnostics: reliable keep-last 10. Sensor topics take their sensor's `qos` below.
 topics:
   clock: /clock                                  # rosgraph_msgs/Clock, published by the simulator
   observation: /f2c/sim/observation              # sensor_msgs/JointState, position = the full 24-float
