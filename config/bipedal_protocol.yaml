@@ -87,7 +87,7 @@ full:
 # Fits this 2-core machine: one policy per method trained with a random k per STEP, evaluated at every k,
 # 3 seeds, 500k PPO steps per policy, 10-epoch pretraining. Stage 1 settings equal the standalone
 # `python -m experiments.bipedal.collect --run-dir runs/bipedal --timesteps 3000000 --n-envs 4`, so
-# `--run-dir runs/bipedal` reuses that expert and its trajectories.
+# `--stage1-from runs/bipedal` reuses that expert and its trajectories (linked into run_dir).
 reduced:
   run_dir: runs/bipedal_reduced
   pretrain:

@@ -261,3 +261,26 @@ def test_protocol_dry_run_and_help():
     assert bad.returncode != 0 and "available" in bad.stderr
     for module in ("pretrain", "policy", "evaluate", "protocol"):
         assert "usage" in _run(module, "--help").stdout
+
+
+def test_stage1_from_links_another_run_and_refuses_to_mix(tmp_path):
+    from experiments.bipedal.protocol import reuse_stage1
+
+    src = tmp_path / "src"
+    (src / "ppo").mkdir(parents=True)
+    (src / "ppo" / "ppo_100_steps.zip").write_bytes(b"zip")
+    (src / "data").mkdir()
+    (src / "data" / "trajectories.npz").write_bytes(b"npz")
+    (src / "data" / "manifest.json").write_text('{"request": 1}')
+    with pytest.raises(FileNotFoundError, match="no finished stage 1"):
+        reuse_stage1(tmp_path / "nothing", tmp_path / "a")
+    run = tmp_path / "run"
+    reuse_stage1(src, run, log=lambda s: None)
+    assert (run / "ppo").is_symlink() and (run / "ppo" / "ppo_100_steps.zip").read_bytes() == b"zip"
+    assert os.stat(run / "data" / "trajectories.npz").st_ino == os.stat(src / "data" / "trajectories.npz").st_ino
+    reuse_stage1(src, run, log=lambda s: None)                      # again: nothing changes
+    other = tmp_path / "other"
+    (other / "data").mkdir(parents=True)
+    (other / "data" / "manifest.json").write_text('{"request": 2}')
+    with pytest.raises(ValueError, match="other trajectories"):
+        reuse_stage1(src, other, log=lambda s: None)

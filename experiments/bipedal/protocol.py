@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -186,6 +188,48 @@ def run_evaluate_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, lo
     return run_evaluation(run_dir, ecfg, units=units, log=log)
 
 
+def _link_or_copy(src: str, dst: str) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:                                      # another file system: copy
+        shutil.copy2(src, dst)
+
+
+def reuse_stage1(src: Path, run_dir: Path, log: Callable[[str], None] = print) -> None:
+    """Give ``run_dir`` the stage-1 outputs of another run directory (``--stage1-from``): ``ppo/`` as a symlink
+    to ``src/ppo`` (the expert checkpoints, also used for the held-out reconstruction data) and ``data/`` as
+    hard links (copies across file systems), so stage 1 finds its work done and skips it. Existing entries of
+    ``run_dir`` are kept when they already are these, else it stops rather than mix two experts.
+
+    Raises:
+        FileNotFoundError: ``src`` lacks ``ppo/`` or ``data/trajectories.npz`` + ``data/manifest.json``.
+        ValueError: ``run_dir`` already has other stage-1 outputs.
+    """
+    src, run_dir = Path(src).resolve(), Path(run_dir)
+    need = [src / "ppo", src / "data" / "trajectories.npz", src / "data" / "manifest.json"]
+    missing = [str(p) for p in need if not p.exists()]
+    if missing:
+        raise FileNotFoundError(f"--stage1-from {src}: no finished stage 1 there (missing {', '.join(missing)})")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    ppo = run_dir / "ppo"
+    if ppo.exists() or ppo.is_symlink():
+        if ppo.resolve() != (src / "ppo"):
+            raise ValueError(f"{ppo} exists and is not {src / 'ppo'}: use a fresh --run-dir")
+    else:
+        ppo.symlink_to(src / "ppo", target_is_directory=True)
+    data = run_dir / "data"
+    if data.exists():
+        same = (data / "manifest.json").exists() and (
+            (data / "manifest.json").read_bytes() == (src / "data" / "manifest.json").read_bytes())
+        if not same:
+            raise ValueError(f"{data} exists with other trajectories than {src / 'data'}: use a fresh --run-dir")
+    else:
+        shutil.copytree(src / "data", data, copy_function=_link_or_copy)
+    if (src / "collect_summary.json").exists() and not (run_dir / "collect_summary.json").exists():
+        shutil.copy2(src / "collect_summary.json", run_dir / "collect_summary.json")
+    log(f"[protocol] stage 1 outputs of {src} linked into {run_dir} (ppo/ -> {src / 'ppo'}, data/ hard links)")
+
+
 def run_protocol(cfg: Mapping[str, Any], stages: Sequence[str] = STAGES, progress: bool = True,
                  log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the selected stages in order; returns the evaluation's output paths (when stage 4 ran)."""
@@ -227,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"comma-separated subset of {','.join(STAGES)} (run in this order)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a setting, e.g. --set policy.timesteps=100000 --set pretrain.workers=2")
+    p.add_argument("--stage1-from", type=Path, default=None, metavar="RUN_DIR",
+                   help="reuse the expert and trajectories of another run directory (e.g. runs/bipedal from the "
+                        "standalone collect command): links them in, so stage 1 skips")
     p.add_argument("--dry-run", action="store_true", help="print the merged config and the unit counts, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no tqdm progress bars")
     return p
@@ -253,6 +300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"# {n_pre} pretraining units, {n_pol} policy units x {pol.get('timesteps')} timesteps")
         return 0
     try:
+        if args.stage1_from is not None:
+            reuse_stage1(args.stage1_from, Path(cfg["run_dir"]))
         run_protocol(cfg, stages, progress=not args.no_progress)
     except (FileNotFoundError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
