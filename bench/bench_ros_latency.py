@@ -13,18 +13,19 @@ In ONE run, with the same executor (``--executor``) for every node that spins:
     plausible observations, ``--obs random``). Separate processes: the 5 real sensor nodes
     (``python -m f2c_ros.sensor``, one per view), the belief node (``f2c_ros.belief_node``, a random MV-SSM
     checkpoint with the default Bipedal architecture, latent 24) and the policy node (``f2c_ros.policy_node``, an
-    untrained SB3 PPO on Box(24)). The harness subscribes to the action topic and to the 5 sensor topics.
-    Latency of tick t = time the harness receives the action for t minus the publish time of the LAST of the
-    5 sensor messages of t. Publish times are the DDS source timestamps that rclpy hands a callback as
-    MessageInfo (``info['source_timestamp']``, ns since the epoch, the same clock as ``time.time_ns``); the
-    harness receive time of the last sensor message is recorded as well and reported as the fallback/check.
-    Ticks whose 5 sensor messages or action did not all arrive are counted and left out of the statistics.
-    The headerless contacts view (Float32MultiArray) is matched to its tick by the publisher's sequence
-    number (one message per observation), calibrated on the first message.
+    untrained SB3 PPO on Box(24)). Latency of tick t = time the harness receives the action for t minus the
+    publish time of the LAST of the 5 sensor messages of t. Publish times (``--observe``):
+    ``log`` (default): each sensor runs with ``-p publish_log:=`` and writes (stamp, wall ns just before
+    ``publish``) per message, read after the run; every sensor topic then has exactly one reader (the belief
+    node), as in production, and the harness spends no CPU on the sensor messages while the belief works.
+    ``subscribe``: the harness also subscribes to the 5 sensor topics and takes the DDS source timestamps that
+    rclpy hands a callback as MessageInfo (``info['source_timestamp']``, the same clock as ``time.time_ns``;
+    the harness receive time is the check); headerless contacts are matched to their tick by the publisher's
+    sequence number. Ticks whose 5 sensor messages or action did not all arrive are left out and counted.
 (b) A bare two-hop chain: ``chain-pub`` (JointState at ``--rate`` Hz on its own clock, separate process) ->
     ``relay`` (separate process, republishes on receipt) -> this process. Latency = final receive time minus
-    the original publish time, measured the same way: the harness also subscribes to the first hop and takes
-    its source timestamp (its header stamp, the wall time just before ``publish``, is the check).
+    the original publish time: the header stamp, the wall time just before ``publish`` (``log``), or the first
+    hop's source timestamp from a second harness subscription (``subscribe``; the header stamp is the check).
 (c) CPU of the belief node while the pipeline runs at 50 Hz with 5 views: utime + stime from
     ``/proc/<pid>/stat`` over the measured pipeline blocks, as % of one core; the sensors', the policy's,
     the relay's and the harness's CPU for context.
@@ -36,7 +37,8 @@ writes ``bench/out/ros_latency.json`` and ``bench/out/ros_latency.png`` (histogr
 ``bench/out/logs_ros_latency/``.
 
 Note: the pipeline has three DDS hops after the sensors (sensor -> belief -> policy -> harness) plus the fusion
-and the policy forward pass; the bare chain has two hops and no work.
+and the policy forward pass (two with ``--fused-policy``: the policy inside the belief node); the bare chain has
+two hops and no work.
 """
 from __future__ import annotations
 
@@ -118,6 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     p.add_argument("--fused-policy", action="store_true",
                    help="the policy runs inside the belief node (f2c launch --fused-policy): one DDS hop less")
+    p.add_argument("--observe", choices=["log", "subscribe"], default="log",
+                   help="how the harness learns the publish times: log = the sensors (-p publish_log:=) and the "
+                        "chain publisher write them (wall time just before publish), so every sensor topic and the "
+                        "chain's first hop have exactly one reader, as in production (default); subscribe = the "
+                        "harness also subscribes to them and takes the DDS source timestamps (a second reader and "
+                        "its CPU on the measured path)")
     p.add_argument("--no-raw-views", action="store_true",
                    help="belief node with -p raw_views:=false (deserialise every view message; for comparison)")
     return p
@@ -224,7 +232,7 @@ class Harness:
     fused_policy = False  # the policy runs inside the belief node (no belief subscriber needed)
 
     def __init__(self, rclpy: Any, scen: Any, rollout: Rollout, executor_kind: str, chain_depth: int,
-                 rate: float, breakdown: bool = False) -> None:
+                 rate: float, breakdown: bool = False, observe: str = "subscribe") -> None:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
@@ -234,6 +242,7 @@ class Harness:
         from f2c_ros.scenario import episode_qos, qos_profile
 
         self.scen, self.rollout, self.adapters = scen, rollout, adapters
+        self.observe = observe
         self.rate = float(rate)
         self.sim_hz = float(scen.tick_hz)
         self.node = rclpy.create_node("bench_harness", start_parameter_services=False)
@@ -254,6 +263,8 @@ class Harness:
             has_header = next(iter(cls.get_fields_and_field_types()), "") == "header"
             if not has_header:
                 self.headerless.append(name)
+            if observe == "log":
+                continue
             self.subs.append(create_info_subscription(self.node, cls, spec.topic, self._sensor_cb(name, has_header),
                                                       qos_profile(spec.qos), raw=True))
         self.action_sub = create_info_subscription(self.node, JointState, t.action, self._on_action,
@@ -263,9 +274,11 @@ class Harness:
             self.belief_sub = create_info_subscription(self.node, JointState, t.belief, self._on_belief,
                                                        qos_profile("reliable"), raw=True)
         self.chain_subs = [
-            create_info_subscription(self.node, JointState, CHAIN_A, self._on_chain_a, reliable_qos(chain_depth), True),
             create_info_subscription(self.node, JointState, CHAIN_B, self._on_chain_b, reliable_qos(chain_depth), True),
         ]
+        if observe == "subscribe":
+            self.chain_subs.append(create_info_subscription(self.node, JointState, CHAIN_A, self._on_chain_a,
+                                                            reliable_qos(chain_depth), True))
         self.executor = make_executor(executor_kind)
         self.executor.add_node(self.node)
         install_stop_signals()  # again: the EventsExecutor sets up signal handling of its own
@@ -339,16 +352,17 @@ class Harness:
             missing.append(f"observation subscribers {self.obs_pub.get_subscription_count()}/{len(self.scen.sensors)}")
         if self.clock_pub.get_subscription_count() < 1 or self.episode_pub.get_subscription_count() < 1:
             missing.append("belief node on /clock and the episode topic")
-        for (name, spec), sub in zip(self.scen.sensors.items(), self.subs):
-            if sub.get_publisher_count() < 1 or n.count_subscribers(spec.topic) < 2:
-                missing.append(f"sensor {name} (publisher {sub.get_publisher_count()}, subscribers "
-                               f"{n.count_subscribers(spec.topic)}/2)")
+        readers = 1 if self.observe == "log" else 2
+        for name, spec in self.scen.sensors.items():
+            if n.count_publishers(spec.topic) < 1 or n.count_subscribers(spec.topic) < readers:
+                missing.append(f"sensor {name} (publisher {n.count_publishers(spec.topic)}, subscribers "
+                               f"{n.count_subscribers(spec.topic)}/{readers})")
         if n.count_publishers(t.belief) < 1 or (n.count_subscribers(t.belief) < 1 and not self.fused_policy):
             missing.append("belief -> policy")
         if self.action_sub.get_publisher_count() < 1 or n.count_subscribers(t.action) < 2:
             missing.append("policy -> action (harness + belief)")
-        if (self.chain_subs[0].get_publisher_count() < 1 or n.count_subscribers(CHAIN_A) < 2
-                or self.chain_subs[1].get_publisher_count() < 1):
+        if (n.count_publishers(CHAIN_A) < 1 or n.count_subscribers(CHAIN_A) < readers
+                or self.chain_subs[0].get_publisher_count() < 1):
             missing.append("bare chain (pub -> relay -> harness)")
         return not missing, ", ".join(missing)
 
@@ -384,6 +398,21 @@ class Harness:
             self.publish_tick(k)
         spin_for(self.executor, settle_s)
         return ticks
+
+
+def merge_publish_logs(rec: Records, logs: dict[str, Path], tick_of: Any) -> int:
+    """``--observe log``: the sensors' publish logs (stamp, wall ns) -> ``rec.sensor_src`` / ``sensor_recv`` (both
+    the publish time: there is no harness receipt). Returns the number of entries read."""
+    n = 0
+    for name, path in logs.items():
+        if not path.exists():
+            raise RuntimeError(f"sensor {name} wrote no publish log ({path}); see its log")
+        for stamp, wall in np.load(path).tolist():
+            k = tick_of(stamp)
+            rec.sensor_src[k].setdefault(name, wall)
+            rec.sensor_recv[k].setdefault(name, wall)
+            n += 1
+    return n
 
 
 def pipeline_latencies(rec: Records, ticks: Sequence[int], views: Sequence[str]) -> dict[str, Any]:
@@ -505,9 +534,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     harness: Harness | None = None
     try:
         sensors = {}
+        pub_logs: dict[str, Path] = {}
+        log_dir.mkdir(parents=True, exist_ok=True)
         for name in views:
+            plog = []
+            if args.observe == "log":
+                pub_logs[name] = log_dir / f"publish_log_{name}.npy"
+                pub_logs[name].unlink(missing_ok=True)
+                plog = ["-p", f"publish_log:={pub_logs[name]}"]
             sensors[f"sensor_{name}"] = children.start(
-                f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *ex])
+                f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex])
         fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
         belief = children.start("belief", ["-m", "f2c_ros.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
                                            *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex])
@@ -518,10 +554,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         relay = children.start("relay", [common, "relay", "--src", CHAIN_A, "--dst", CHAIN_B, "--depth",
                                          str(args.chain_depth), "--executor", args.executor])
         chain_pub = children.start("chain_pub", [common, "chain-pub", "--topic", CHAIN_A, "--rate", str(rate),
-                                                 "--depth", str(args.chain_depth), "--min-subs", "2",
+                                                 "--depth", str(args.chain_depth),
+                                                 "--min-subs", "1" if args.observe == "log" else "2",
                                                  "--wait", str(args.discovery_timeout)], pipe=True)
         rclpy = init_rclpy()
-        harness = Harness(rclpy, scen, rollout, args.executor, args.chain_depth, rate, args.breakdown)
+        harness = Harness(rclpy, scen, rollout, args.executor, args.chain_depth, rate, args.breakdown, args.observe)
         harness.fused_policy = args.fused_policy
         t_disc = time.monotonic()
         deadline = t_disc + args.discovery_timeout
@@ -575,12 +612,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                 wall[kind] += dt
             return ids
 
+        def complete(ticks: Sequence[int]) -> int:
+            """Ticks measured so far (log mode: with an action; the publish logs are read at the end)."""
+            if args.observe == "log":
+                return sum(1 for k in ticks if k in harness.rec.action_recv)
+            return len(pipeline_latencies(harness.rec, ticks, views)["harness_receive"])
+
         # warm-up
         print(f"warm-up: {args.warmup} pipeline ticks, {args.warmup} bare-chain messages", flush=True)
         if args.warmup:
             warm = run_block("pipeline", args.warmup, False)
-            w = pipeline_latencies(harness.rec, warm, views)
-            if not w["harness_receive"]:
+            if not complete(warm):
                 raise RuntimeError("no complete tick (5 sensor messages + action) during warm-up; logs in "
                                    f"{log_dir}\nbelief:\n{belief.tail()}\npolicy:\n"
                                    f"{pol.tail() if pol else '(in the belief node)'}")
@@ -589,7 +631,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bare_stamps: list[int] = []
         bare_sent = 0
         for block in range(1, 2 * (args.ticks // args.block + 2) + 1):  # extra blocks replace incomplete ticks
-            need_pipe = args.ticks - len(pipeline_latencies(harness.rec, pipe_ticks, views)["harness_receive"])
+            need_pipe = args.ticks - complete(pipe_ticks)
             need_bare = args.ticks - len(chain_latencies(harness.rec, bare_stamps)["header_stamp"])
             if need_pipe <= 0 and need_bare <= 0:
                 break
@@ -599,7 +641,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 n = min(args.block, need_bare)
                 bare_stamps += run_block("bare", n, True)
                 bare_sent += n
-            n_pipe = len(pipeline_latencies(harness.rec, pipe_ticks, views)["harness_receive"])
+            n_pipe = complete(pipe_ticks)
             n_bare = len(chain_latencies(harness.rec, bare_stamps)["header_stamp"])
             print(f"  block {block}: pipeline {n_pipe} complete ticks, bare chain {n_bare} messages", flush=True)
         info_end = machine_info()
@@ -612,6 +654,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             rclpy.try_shutdown()
         tmp.cleanup()
     print(f"children stopped: {codes}", flush=True)
+    if args.observe == "log":
+        n_logged = merge_publish_logs(harness.rec, pub_logs, harness._tick_of)
+        print(f"publish logs: {n_logged} sensor messages from {len(pub_logs)} sensors", flush=True)
 
     # ------------------------------------------------------------------ results
     pipe = pipeline_latencies(harness.rec, pipe_ticks, views)
@@ -620,7 +665,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     bare["messages"] = bare_sent
     use_src = bool(pipe["source_timestamp"]) and len(pipe["source_timestamp"]) == len(pipe["harness_receive"])
     method = "source_timestamp" if use_src else "harness_receive"
-    pipe_ms = pipe[method]
+    pipe_ms = pipe[method]          # log mode: both hold the logged publish times
+    if args.observe == "log":
+        method = "publish_log"
     bare_ms = bare["source_timestamp"] if use_src and bare["source_timestamp"] else bare["header_stamp"]
     s_pipe, s_bare = stats_ms(pipe_ms), stats_ms(bare_ms)
     s_pipe_alt = stats_ms(pipe["harness_receive" if use_src else "source_timestamp"])
@@ -631,20 +678,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     cpu_b = {name: 100.0 * sec / wall["bare"] for name, sec in cpu_bare.items()} if wall["bare"] else {}
 
     print()
-    print(f"End-to-end latency [ms], executor {args.executor}, {rate:g} Hz; pipeline publish time = "
-          + ("DDS source timestamp (MessageInfo)" if use_src else "harness receive time (no source timestamps)"))
+    print(f"End-to-end latency [ms], executor {args.executor}, {rate:g} Hz; publish time = "
+          + ("wall time just before publish, from the sensors' and the chain publisher's logs (one reader per "
+             "topic)" if args.observe == "log" else "DDS source timestamp (MessageInfo)" if use_src else
+             "harness receive time (no source timestamps)"))
+    log_mode = args.observe == "log"
     rows = [
         ["pipeline: last sensor pub -> action at harness", *(fmt(s_pipe[k]) for k in ("p50", "p90", "p99", "max")),
          s_pipe["n"]],
         ["bare 2-hop chain: pub -> relay -> harness", *(fmt(s_bare[k]) for k in ("p50", "p90", "p99", "max")),
          s_bare["n"]],
-        ["(check) pipeline from harness receive of last sensor" if use_src else "(check) pipeline, source timestamps",
-         *(fmt(s_pipe_alt[k]) for k in ("p50", "p90", "p99", "max")), s_pipe_alt["n"]],
-        ["(check) bare chain from header stamp", *(fmt(s_bare_alt[k]) for k in ("p50", "p90", "p99", "max")),
-         s_bare_alt["n"]],
-        ["(context) one hop: sensor -> harness", *(fmt(s_hop[k]) for k in ("p50", "p90", "p99", "max")), s_hop["n"]],
     ]
-    parts = {"last sensor pub -> action pub (belief + policy, 2 hops)": "to_action_pub",
+    if not log_mode:
+        rows += [
+            ["(check) pipeline from harness receive of last sensor" if use_src else
+             "(check) pipeline, source timestamps", *(fmt(s_pipe_alt[k]) for k in ("p50", "p90", "p99", "max")),
+             s_pipe_alt["n"]],
+            ["(check) bare chain from header stamp", *(fmt(s_bare_alt[k]) for k in ("p50", "p90", "p99", "max")),
+             s_bare_alt["n"]],
+            ["(context) one hop: sensor -> harness", *(fmt(s_hop[k]) for k in ("p50", "p90", "p99", "max")),
+             s_hop["n"]],
+        ]
+    parts = {("last sensor pub -> action pub (belief + policy in one node, 1 hop)" if args.fused_policy else
+              "last sensor pub -> action pub (belief + policy, 2 hops)"): "to_action_pub",
              "action pub -> harness callback (1 hop)": "action_hop",
              "last sensor pub -> belief pub (1 hop + fusion)": "to_belief_pub",
              "belief pub -> action pub (1 hop + policy)": "belief_to_action_pub"}
@@ -684,7 +740,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     result = {
         "benchmark": "ros_latency", "executor": args.executor, "rate_hz": rate, "warmup": args.warmup,
         "ticks_requested": args.ticks, "block": args.block, "obs": args.obs, "seed": args.seed,
-        "publish_time_method": method, "fused_policy": bool(args.fused_policy), "raw_views": not args.no_raw_views,
+        "publish_time_method": method, "observe": args.observe, "fused_policy": bool(args.fused_policy),
+        "raw_views": not args.no_raw_views,
         "pipeline": {**s_pipe, "check_other_method": s_pipe_alt, "sensor_hop": s_hop, "parts": s_parts,
                      "ticks": pipe["ticks"], "incomplete_ticks": pipe["incomplete_ticks"],
                      "ticks_without_action": pipe["ticks_without_action"]},

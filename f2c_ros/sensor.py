@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -276,6 +277,8 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("pattern_seed", scen.sim.seed, "episode k's mask = MissingViews' mask for reset(seed=pattern_seed + k)"),
         ("max_episode_steps", scen.sim.max_episode_steps, "T of the per-episode mask (the simulator's step limit)"),
         ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
+        ("publish_log", "", "benchmarks: at exit write every sent message's (stamp ns, wall ns just before "
+                            "publish) to this .npy file, int64 [N, 2] ('' = off)"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
 
@@ -308,6 +311,7 @@ class SensorNode(Node):
         self.core = SensorCore(spec, scen.tick_hz, scen.view_index(name), scen.view_names, values["pattern"],
                                values["pattern_seed"], values["max_episode_steps"], values["noise_seed"])
         self.rejected = 0
+        self.publish_log: list[tuple[int, int]] | None = [] if values["publish_log"] else None
         self.pub = self.create_publisher(adapters.message_class(spec), spec.topic, qos_profile(spec.qos))
         t = scen.topics
         joint_state = adapters.get_message_class(adapters.JOINT_STATE)
@@ -326,8 +330,12 @@ class SensorNode(Node):
             f"{values['pattern']} (seed {values['pattern_seed']})")
 
     def _send(self, readings: list[Reading]) -> None:
+        log = self.publish_log
         for r in readings:
-            self.pub.publish(adapters.to_msg(self.spec, r.values, r.stamp_ns))
+            msg = adapters.to_msg(self.spec, r.values, r.stamp_ns)
+            if log is not None:
+                log.append((r.stamp_ns, time.time_ns()))
+            self.pub.publish(msg)
 
     def _on_observation(self, msg: Any) -> None:
         try:
@@ -352,6 +360,13 @@ class SensorNode(Node):
 
     def summary(self) -> str:
         return self.core.summary() + f", rejected {self.rejected}"
+
+    def close(self) -> None:
+        """At exit: write the publish log (``publish_log`` parameter)."""
+        if self.publish_log is not None:
+            path = self.params["publish_log"]
+            np.save(path, np.asarray(self.publish_log, np.int64).reshape(-1, 2))
+            self.get_logger().info(f"publish log: {len(self.publish_log)} messages -> {path}")
 
 
 # ---------------------------------------------------------------------------------------------- command line
