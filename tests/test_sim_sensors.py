@@ -291,7 +291,8 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         t_start = time.monotonic()
         procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=hull_velocity"))
         procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=lidar", "-p", f"pattern:={pattern}",
-                                "-p", f"pattern_seed:={seed}", "-p", f"max_episode_steps:={T}"))
+                                "-p", f"pattern_seed:={seed}", "-p", f"max_episode_steps:={T}",
+                                "-p", f"publish_log:={tmp_path / 'lidar_publish_log.npy'}"))
         assert wait_until(lambda: all(s.get_publisher_count() >= 1 for s in col.subscriptions[:2]), 30), \
             "sensor publishers never appeared"
         sim = start_node("sim_bridges.bipedal_node", "--ros-args", "-p", "episodes:=1", "-p", f"seed:={seed}",
@@ -310,6 +311,11 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
             rc, sensor_out = stop_node(p)
             assert rc == 0 and f"received {n}," in sensor_out and f"sent {sent}," in sensor_out, sensor_out
         wall = time.monotonic() - t_start
+        # the benchmarks' publish log: one (stamp, wall ns) row per lidar message, in publish order
+        log = np.load(tmp_path / "lidar_publish_log.npy")
+        got = [A.stamp_to_ns(m.header.stamp) for m in col.messages[lidar.topic]]
+        assert log.shape == (int(mask.sum()), 2) and sorted(log[:, 0].tolist()) == sorted(got)
+        assert (np.diff(log[:, 1]) >= 0).all() and abs(log[-1, 1] - time.time_ns()) < 120e9
     finally:
         for p in procs:
             stop_node(p)
