@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .gaussian import EPS, LOGVAR_MAX, LOGVAR_MIN
+from .gaussian import EPS, LOGVAR_MAX, LOGVAR_MIN, MEAN_LIMIT
 
 if TYPE_CHECKING:
     from .mvssm import MVSSM
@@ -241,6 +241,7 @@ class NumpyBeliefFilter:
                                                                                           self.view_sizes))]
         self._started = False
         self._lo, self._hi = _F32(-LOGVAR_MAX), _F32(-LOGVAR_MIN)  # bounds on -logvar
+        self._mean_lo, self._mean_hi = _F32(-MEAN_LIMIT), _F32(MEAN_LIMIT)
         self._eps = _F32(EPS)
         self._zero = np.zeros((), _F32)
         self._half = np.full((), 0.5, _F32)
@@ -379,6 +380,7 @@ class NumpyBeliefFilter:
         prec = self._sum_prec
         np.add(prec, self._eps, out=prec)
         np.divide(self._sum_mu, prec, out=self._mean_buf)
+        _clip(self._mean_buf, self._mean_lo, self._mean_hi, out=self._mean_buf)   # +-MEAN_LIMIT (gaussian.py)
         lv = self._logvar_buf
         np.log(prec, out=lv)
         np.negative(lv, out=lv)

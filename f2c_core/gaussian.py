@@ -2,7 +2,10 @@
 
 Distributions are carried as (mean, log-variance) pairs. Log-variances are clamped to
 [``LOGVAR_MIN``, ``LOGVAR_MAX``] where they are produced, and ``EPS`` is added to every precision sum, so
-neither ``exp`` nor the division can overflow.
+neither ``exp`` nor the division can overflow. Fused means are clamped to +-``MEAN_LIMIT``: a learned
+transition that is expansive away from the data can otherwise feed its own output back through the filter
+until it overflows (seen with a SLAC model under 4 missing views of 5: inf after a few hundred steps of a
+falling walker). Beliefs of trained models stay orders of magnitude inside the limit.
 """
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ from torch import Tensor
 LOGVAR_MIN = -10.0
 LOGVAR_MAX = 8.0
 EPS = 1e-6
+MEAN_LIMIT = 1e3
 
 
 def clamp_logvar(logvar: Tensor) -> Tensor:
@@ -23,13 +27,14 @@ def fuse(prior_mu: Tensor, prior_logvar: Tensor, view_mu: Tensor, view_logvar: T
     """Eq. 11: inverse-variance weighted product of the prior expert and the AVAILABLE view experts.
 
     prior_*: [..., D]; view_*: [V, ..., D]; mask: [V, ...] in {0, 1} (0 = view missing, i.e. var = inf).
-    Returns the joint (mu, logvar), both [..., D]. With every view masked the result is the prior.
+    Returns the joint (mu clamped to +-MEAN_LIMIT, logvar), both [..., D]. With every view masked the result
+    is the prior.
     """
     prec_v = torch.exp(-view_logvar) * mask.unsqueeze(-1)
     prec_0 = torch.exp(-prior_logvar)
     prec = prec_0 + prec_v.sum(0) + eps
     mu = (prec_0 * prior_mu + (prec_v * view_mu).sum(0)) / prec
-    return mu, -torch.log(prec)
+    return mu.clamp(-MEAN_LIMIT, MEAN_LIMIT), -torch.log(prec)
 
 
 def view_evidence(view_mu: Tensor, view_logvar: Tensor, mask: Tensor) -> tuple[Tensor, Tensor]:
@@ -47,7 +52,7 @@ def fuse_with_evidence(prior_mu: Tensor, prior_logvar: Tensor, prec_views: Tenso
     prec_0 = torch.exp(-prior_logvar)
     prec = prec_0 + prec_views + eps
     mu = (prec_0 * prior_mu + weighted_mu_views) / prec
-    return mu, -torch.log(prec)
+    return mu.clamp(-MEAN_LIMIT, MEAN_LIMIT), -torch.log(prec)
 
 
 def kl_normal(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:

@@ -177,3 +177,25 @@ def test_non_default_depths(transition: str) -> None:
             belief = model.step(belief, actions[t], vec[t], mask=masks[t])
             np.testing.assert_allclose(mean, belief.mean[0].numpy(), rtol=0, atol=ATOL)
             np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=0, atol=ATOL)
+
+
+def test_an_expansive_transition_saturates_instead_of_overflowing() -> None:
+    """A prior that blows up its own input (weights x 30) with every view missing: the fused mean saturates at
+    +-MEAN_LIMIT in torch and numpy alike, never inf/NaN (it overflowed float32 after ~100 steps before)."""
+    from f2c_core.gaussian import MEAN_LIMIT
+
+    model = _model(VIEW_SETS["bipedal"], "mlp", seed=5)     # (a GRU prior is bounded by its tanh)
+    with torch.no_grad():
+        for p in model.transition_prior.parameters():
+            p.mul_(30.0)
+    filt = NumpyBeliefFilter.from_model(model)
+    vec, actions, _ = _episode(model, seed=4)
+    none = torch.zeros(1, len(model.views))
+    belief: Belief | None = None
+    filt.reset()
+    with torch.inference_mode(), np.errstate(over="raise", invalid="raise"):
+        for t in range(300):
+            mean, _ = filt.step(actions[t % STEPS, 0].numpy(), vec[t % STEPS, 0].numpy(), none[0].numpy())
+            belief = model.step(belief, actions[t % STEPS], vec[t % STEPS], mask=none if t else None)
+    assert np.isfinite(mean).all() and np.abs(mean).max() == pytest.approx(MEAN_LIMIT)
+    assert torch.isfinite(belief.mean).all() and belief.mean.abs().max().item() == pytest.approx(MEAN_LIMIT)

@@ -147,7 +147,7 @@ def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log:
 
     from tqdm import tqdm
 
-    from experiments.bipedal.policy import PolicyConfig, parse_k, representation_for, train_policy
+    from experiments.bipedal.policy import PolicyConfig, parse_k, representation_for, train_policy, unit_name
 
     p = cfg.get("policy", {})
     units = [(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in p.get("ks", ()) for s in p.get("seeds", ())]
@@ -163,13 +163,23 @@ def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log:
             train_policy(run_dir, m, k, s, pcfg, log=log)
         return
     bar = tqdm(total=len(units), desc="policy units", unit="unit", disable=not progress, file=sys.stderr)
+    failed: dict[str, str] = {}
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futs = [pool.submit(_policy_worker, (str(run_dir), m, k, s, dict(cfg))) for m, k, s in units]
+        futs = {pool.submit(_policy_worker, (str(run_dir), m, k, s, dict(cfg))): unit_name(m, k, s)
+                for m, k, s in units}
         for fut in as_completed(futs):
-            res = fut.result()
-            log(f"[protocol] policy {res['unit']}: {'skipped (done)' if res['skipped'] else 'trained'}")
+            try:
+                res = fut.result()
+            except Exception as err:  # one unit's failure must not hide behind the others' hours of work
+                failed[futs[fut]] = f"{type(err).__name__}: {err}"
+                log(f"[protocol] policy {futs[fut]}: FAILED ({failed[futs[fut]]}); the other units go on")
+            else:
+                log(f"[protocol] policy {res['unit']}: {'skipped (done)' if res['skipped'] else 'trained'}")
             bar.update(1)
     bar.close()
+    if failed:
+        raise RuntimeError(f"{len(failed)} policy unit(s) failed (rerun the command to retry them; finished units "
+                           f"are kept): " + "; ".join(f"{u}: {e}" for u, e in failed.items()))
 
 
 def run_evaluate_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]
@@ -303,7 +313,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.stage1_from is not None:
             reuse_stage1(args.stage1_from, Path(cfg["run_dir"]))
         run_protocol(cfg, stages, progress=not args.no_progress)
-    except (FileNotFoundError, ValueError) as e:
+    except (FileNotFoundError, ValueError, RuntimeError) as e:
         raise SystemExit(f"error: {e}") from None
     return 0
 
