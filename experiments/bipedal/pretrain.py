@@ -137,14 +137,26 @@ def run_pretrain(run_dir: str | Path, methods: Sequence[str] = DEFAULT_METHODS, 
                 f"best val loss {row['best_val_loss']:.4f}")
             bar.update(1)
     elif todo:
+        failed: dict[str, str] = {}
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             futures = {pool.submit(run_unit, spec): spec for spec in todo}
             for fut in as_completed(futures):
-                row = fut.result()
+                try:
+                    row = fut.result()
+                except Exception as err:  # report at once; the other units go on
+                    name = Path(futures[fut]["out"]).name
+                    failed[name] = f"{type(err).__name__}: {err}"
+                    log(f"[pretrain] {name}: FAILED ({failed[name]}); the other units go on")
+                    bar.update(1)
+                    continue
                 rows[row["unit"]] = row
                 log(f"[pretrain] {row['unit']}: {row['steps']} steps in {row['seconds']:.1f} s, "
                     f"best val loss {row['best_val_loss']:.4f}")
                 bar.update(1)
+        if failed:
+            bar.close()
+            raise RuntimeError(f"{len(failed)} pretraining unit(s) failed (rerun to retry them; finished units are "
+                               "kept): " + "; ".join(f"{u}: {e}" for u, e in failed.items()))
     bar.close()
     ordered = [rows[unit_name(m, s)] for m in methods for s in seeds]
     summary_path = out_root / "summary.json"
@@ -184,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         run_pretrain(args.run_dir, args.methods, args.seeds, args.preset, args.set, args.workers, args.threads,
                      args.data, args.config, progress=not args.no_progress)
-    except (FileNotFoundError, ValueError) as e:
+    except (FileNotFoundError, ValueError, RuntimeError) as e:
         raise SystemExit(f"error: {e}") from None
     return 0
 
