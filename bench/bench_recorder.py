@@ -45,6 +45,7 @@ from ros_bench_common import (  # noqa: E402
     machine_info,
     print_table,
     require_private_netns,
+    run_main,
     save_json,
 )
 
@@ -433,14 +434,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 1 if failed else 0
 
 
-def entry() -> int:
-    """``main()`` with Ctrl-C reported as exit status 130 (the children are stopped by then)."""
-    try:
-        return main()
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; every child process was stopped", file=sys.stderr)
-        return 130
-
-
 if __name__ == "__main__":
-    sys.exit(entry())
+    sys.exit(run_main(main, PROG))

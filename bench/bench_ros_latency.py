@@ -71,6 +71,7 @@ from ros_bench_common import (  # noqa: E402
     print_table,
     reliable_qos,
     require_private_netns,
+    run_main,
     save_json,
     spin_for,
     stats_ms,
@@ -770,14 +771,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0 if s_pipe["n"] and s_bare["n"] else 1
 
 
-def entry() -> int:
-    """``main()`` with Ctrl-C reported as exit status 130 (the children are stopped by then)."""
-    try:
-        return main()
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; every child process was stopped", file=sys.stderr)
-        return 130
-
-
 if __name__ == "__main__":
-    sys.exit(entry())
+    sys.exit(run_main(main, PROG))

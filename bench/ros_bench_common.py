@@ -48,6 +48,15 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
 # ---------------------------------------------------------------------------------------------- environment
+def run_main(main: Callable[[], int], prog: str) -> int:
+    """``main()`` with Ctrl-C reported as exit status 130 (a benchmark stops its children before that)."""
+    try:
+        return main()
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; every child process was stopped", file=sys.stderr)
+        return 130
+
+
 def in_private_netns() -> bool:
     """True when this process sees no network interface but loopback (inside ``scripts/netns.sh``)."""
     try:

@@ -43,17 +43,15 @@ from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
-    DEFAULT_SCENARIO,
+    SCENARIO_DOC,
     Scenario,
     StopFlag,
-    declare,
-    load_scenario,
+    declare_scenario_parameters,
     qos_profile,
 )
 
 __all__ = ["BeliefNode", "RateLimitedLog", "main", "parameter_table"]
 
-SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
 TICK_SOURCES = ("clock", "timer")
 _LEVELS = {"OK": b"\x00", "WARN": b"\x01", "ERROR": b"\x02", "STALE": b"\x03"}
 
@@ -123,10 +121,7 @@ class BeliefNode(Node):
 
     def __init__(self, node_name: str = "f2c_belief", context: Any = None) -> None:
         super().__init__(node_name, context=context)
-        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
-        scen = load_scenario(path)
-        p = {name: declare(self, name, default, doc) for name, default, doc in parameter_table(scen)
-             if name != "scenario"}
+        scen, p = declare_scenario_parameters(self, parameter_table)
         self.scenario, self.params = scen, p
         if p["tick_source"] not in TICK_SOURCES:
             raise ValueError(f"parameter tick_source must be one of {TICK_SOURCES}, got {p['tick_source']!r}")

@@ -33,17 +33,14 @@ from f2c_ros import adapters
 from f2c_ros.belief_node import RateLimitedLog
 from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.scenario import (
-    DEFAULT_SCENARIO,
+    SCENARIO_DOC,
     Scenario,
     StopFlag,
-    declare,
-    load_scenario,
+    declare_scenario_parameters,
     qos_profile,
 )
 
 __all__ = ["LatentPolicy", "PolicyError", "PolicyNode", "main", "parameter_table"]
-
-SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
 
 
 class PolicyError(ValueError):
@@ -278,10 +275,7 @@ class PolicyNode(Node):
         super().__init__(node_name, context=context)
         from sensor_msgs.msg import JointState
 
-        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
-        scen = load_scenario(path)
-        p = {name: declare(self, name, default, doc) for name, default, doc in parameter_table(scen)
-             if name != "scenario"}
+        scen, p = declare_scenario_parameters(self, parameter_table)
         self.scenario, self.params = scen, p
         if not p["policy"]:
             raise FileNotFoundError(f"no policy: pass -p policy:=<zip> (the scenario {scen.path} names none)")

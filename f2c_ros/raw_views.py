@@ -70,11 +70,11 @@ class RawViewDecoder:
         def ser(values: np.ndarray, stamp: int) -> bytes:
             return bytes(serialize_message(adapters.to_msg(spec, values, stamp)))
 
-        base = ser(base_values, t0)
-        stamp_offset: int | None = None
-        moved = _changed(base, ser(base_values, t1))
-        if len(ser(base_values, t1)) != len(base):
+        base, restamped = ser(base_values, t0), ser(base_values, t1)
+        if len(restamped) != len(base):
             return None
+        stamp_offset: int | None = None
+        moved = _changed(base, restamped)
         if moved:                                   # headered: the stamp must be the 8 bytes after the encapsulation
             if min(moved) < 4 or max(moved) >= 12:
                 return None

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import signal
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ from f2c_core.views import ViewSpec, ViewSpecError, load_views
 __all__ = [
     "DEFAULT_SCENARIO",
     "QOS_NAMES",
+    "SCENARIO_DOC",
     "BeliefSpec",
     "Scenario",
     "ScenarioError",
@@ -43,6 +44,7 @@ __all__ = [
     "StopFlag",
     "Topics",
     "declare",
+    "declare_scenario_parameters",
     "episode_qos",
     "load_scenario",
     "make_executor",
@@ -403,6 +405,10 @@ def episode_qos() -> Any:
 
 
 # ---------------------------------------------------------------------------------------------- node helpers
+SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
+"""Description of every node's ``scenario`` parameter."""
+
+
 def declare(node: Any, name: str, default: Any, description: str) -> Any:
     """Declare ROS parameter ``name`` with ``default`` and ``description``; return its value converted to
     the default's type (``-p rate_hz:=25`` gives 25.0 for a float parameter, not a type error).
@@ -435,6 +441,15 @@ def declare(node: Any, name: str, default: Any, description: str) -> Any:
         raise ScenarioError(f"parameter {name!r}: cannot use {value!r} as a {type(default).__name__}") from None
     return value
 
+
+
+def declare_scenario_parameters(node: Any, parameter_table: Callable[[Scenario], list[tuple[str, Any, str]]]
+                                ) -> tuple[Scenario, dict[str, Any]]:
+    """Declare the ``scenario`` parameter, load that scenario, then declare every other parameter of
+    ``parameter_table(scenario)`` (defaults from the scenario); returns (scenario, {name: value})."""
+    scen = load_scenario(declare(node, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC))
+    return scen, {name: declare(node, name, default, doc) for name, default, doc in parameter_table(scen)
+                  if name != "scenario"}
 
 def parameter_help(table: Iterable[tuple[str, Any, str]]) -> str:
     """Format ``(name, default, description)`` rows for ``--help``."""

@@ -44,6 +44,7 @@ from f2c_ros import adapters
 from f2c_ros.node_main import node_parser, param_from_argv, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
+    SCENARIO_DOC,
     Scenario,
     ScenarioError,
     SensorSpec,
@@ -258,8 +259,6 @@ class SensorCore:
 
 
 # ---------------------------------------------------------------------------------------------- parameters
-SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
-
 
 def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, Any, str]]:
     """``(name, default, description)`` of every ROS parameter (defaults from the view's sensor entry)."""

@@ -46,12 +46,11 @@ from rclpy.node import Node
 from f2c_ros import adapters
 from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.scenario import (
-    DEFAULT_SCENARIO,
+    SCENARIO_DOC,
     Scenario,
     StopFlag,
-    declare,
+    declare_scenario_parameters,
     episode_qos,
-    load_scenario,
     qos_profile,
     stamp_ns_of_tick,
 )
@@ -281,8 +280,6 @@ class SimDriver:
 
 
 # ---------------------------------------------------------------------------------------------- parameters
-SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
-
 
 def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
     """``(name, default, description)`` of every ROS parameter; defaults come from ``scen``."""
@@ -317,10 +314,7 @@ class BipedalSimNode(Node):
 
     def __init__(self, node_name: str = "f2c_sim", context: Any = None) -> None:
         super().__init__(node_name, context=context)
-        path = declare(self, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC)
-        scen = load_scenario(path)
-        values = {name: declare(self, name, default, doc)
-                  for name, default, doc in parameter_table(scen) if name != "scenario"}
+        scen, values = declare_scenario_parameters(self, parameter_table)
         replace(scen.sim, **{k: values[k] for k in ("mode", "real_time_factor", "action_timeout_s", "seed",
                                                      "episodes", "max_episode_steps")}).check("parameters")
         self.scenario = scen

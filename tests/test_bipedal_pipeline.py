@@ -284,3 +284,19 @@ def test_stage1_from_links_another_run_and_refuses_to_mix(tmp_path):
     (other / "data" / "manifest.json").write_text('{"request": 2}')
     with pytest.raises(ValueError, match="other trajectories"):
         reuse_stage1(src, other, log=lambda s: None)
+
+
+def _unit_or_fail(x: int) -> int:
+    if x == 2:
+        raise ValueError("unit two broke")
+    return 10 * x
+
+
+def test_run_units_reports_a_failure_at_once_and_finishes_the_others():
+    from experiments.bipedal.parallel import run_units
+
+    done, lines = {}, []
+    with pytest.raises(RuntimeError, match=r"1 demo unit\(s\) failed.*u2: ValueError: unit two broke"):
+        run_units(_unit_or_fail, {f"u{i}": i for i in range(4)}, 2, done.__setitem__, lines.append, "demo")
+    assert done == {"u0": 0, "u1": 10, "u2": None, "u3": 30}
+    assert lines == ["[demo] u2: FAILED (ValueError: unit two broke); the other units go on"]

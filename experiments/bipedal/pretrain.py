@@ -22,11 +22,10 @@ import json
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from experiments.bipedal.parallel import run_units
 from f2c_core.train import DEFAULT_CONFIG, load_config
 
 METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
@@ -129,35 +128,22 @@ def run_pretrain(run_dir: str | Path, methods: Sequence[str] = DEFAULT_METHODS, 
             + ", ".join(Path(s["out"]).name for s in todo))
     bar = tqdm(total=len(todo), desc="pretrain units", unit="unit", disable=not progress or len(todo) < 2,
                file=sys.stderr, dynamic_ncols=True)
-    if workers == 1:
-        for spec in todo:
-            row = run_unit(spec)
+
+    def done(name: str, row: dict[str, Any] | None) -> None:
+        bar.update(1)
+        if row is not None:
             rows[row["unit"]] = row
             log(f"[pretrain] {row['unit']}: {row['steps']} steps in {row['seconds']:.1f} s, "
                 f"best val loss {row['best_val_loss']:.4f}")
-            bar.update(1)
-    elif todo:
-        failed: dict[str, str] = {}
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_unit, spec): spec for spec in todo}
-            for fut in as_completed(futures):
-                try:
-                    row = fut.result()
-                except Exception as err:  # report at once; the other units go on
-                    name = Path(futures[fut]["out"]).name
-                    failed[name] = f"{type(err).__name__}: {err}"
-                    log(f"[pretrain] {name}: FAILED ({failed[name]}); the other units go on")
-                    bar.update(1)
-                    continue
-                rows[row["unit"]] = row
-                log(f"[pretrain] {row['unit']}: {row['steps']} steps in {row['seconds']:.1f} s, "
-                    f"best val loss {row['best_val_loss']:.4f}")
-                bar.update(1)
-        if failed:
-            bar.close()
-            raise RuntimeError(f"{len(failed)} pretraining unit(s) failed (rerun to retry them; finished units are "
-                               "kept): " + "; ".join(f"{u}: {e}" for u, e in failed.items()))
-    bar.close()
+
+    try:
+        if workers == 1:
+            for spec in todo:
+                done(Path(spec["out"]).name, run_unit(spec))
+        elif todo:
+            run_units(run_unit, {Path(spec["out"]).name: spec for spec in todo}, workers, done, log, "pretrain")
+    finally:
+        bar.close()
     ordered = [rows[unit_name(m, s)] for m in methods for s in seeds]
     summary_path = out_root / "summary.json"
     old = json.loads(summary_path.read_text()) if summary_path.exists() else {}

@@ -142,11 +142,9 @@ def _policy_worker(args: tuple[str, str, Any, int, dict[str, Any]]) -> dict[str,
 
 def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]) -> None:
     """Stage 3 (D.1 step 3): one PPO unit per (method, k, seed); ``policy.workers`` parallel processes."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from multiprocessing import get_context
-
     from tqdm import tqdm
 
+    from experiments.bipedal.parallel import run_units
     from experiments.bipedal.policy import PolicyConfig, parse_k, representation_for, train_policy, unit_name
 
     p = cfg.get("policy", {})
@@ -163,24 +161,17 @@ def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log:
             train_policy(run_dir, m, k, s, pcfg, log=log)
         return
     bar = tqdm(total=len(units), desc="policy units", unit="unit", disable=not progress, file=sys.stderr)
-    failed: dict[str, str] = {}
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futs = {pool.submit(_policy_worker, (str(run_dir), m, k, s, dict(cfg))): unit_name(m, k, s)
-                for m, k, s in units}
-        for fut in as_completed(futs):
-            try:
-                res = fut.result()
-            except Exception as err:  # one unit's failure must not hide behind the others' hours of work
-                failed[futs[fut]] = f"{type(err).__name__}: {err}"
-                log(f"[protocol] policy {futs[fut]}: FAILED ({failed[futs[fut]]}); the other units go on")
-            else:
-                log(f"[protocol] policy {res['unit']}: {'skipped (done)' if res['skipped'] else 'trained'}")
-            bar.update(1)
-    bar.close()
-    if failed:
-        raise RuntimeError(f"{len(failed)} policy unit(s) failed (rerun the command to retry them; finished units "
-                           f"are kept): " + "; ".join(f"{u}: {e}" for u, e in failed.items()))
 
+    def done(name: str, res: dict[str, Any] | None) -> None:
+        bar.update(1)
+        if res is not None:
+            log(f"[protocol] policy {name}: {'skipped (done)' if res['skipped'] else 'trained'}")
+
+    try:
+        run_units(_policy_worker, {unit_name(m, k, s): (str(run_dir), m, k, s, dict(cfg)) for m, k, s in units},
+                  workers, done, log, "policy")
+    finally:
+        bar.close()
 
 def run_evaluate_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log: Callable[[str], None]
                        ) -> dict[str, Any]:
