@@ -26,9 +26,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .gaussian import clamp_logvar, fuse, fuse_with_evidence, view_evidence
+from .gaussian import clamp_logvar, fuse, fuse_with_evidence, kl_normal
 from .infonce import info_nce
 from .nets import ImageDecoder, ImageEncoder, ViewMLP, mlp
+from .view_experts import CVIBStats, cvib_from_stats, split_raw, view_evidence_from_raw, view_sums_from_raw
 from .views import ViewSpec
 
 
@@ -130,6 +131,7 @@ class FilterOutput:
     view_mu: Tensor       # [V, H, B, D] r^v, in the views' spec order
     view_logvar: Tensor   # [V, H, B, D]
     samples: Tensor       # [H, B, D] s_t (reparameterised samples, or the means when sample=False)
+    cvib_stats: CVIBStats | None = None  # the per-step view sums of the CVIB term, when filter() got target_mask
 
 
 class MVSSM(nn.Module):
@@ -225,21 +227,25 @@ class MVSSM(nn.Module):
         return x if self._identity_order else x.index_select(0, self.inverse_order)
 
     # ------------------------------------------------------------------ r^v
-    def encode_views(self, vec: Tensor, images: Sequence[Tensor] = ()) -> tuple[Tensor, Tensor]:
-        """Per-view encoders r^v(s | o^v). vec [..., V_vec, d_max] raw -> (mu, logvar) [V, ..., D] (internal order)."""
+    def encode_views_raw(self, vec: Tensor, images: Sequence[Tensor] = ()) -> Tensor:
+        """Per-view encoders r^v(s | o^v), raw: vec [..., V_vec, d_max] raw -> [V, ..., 2D] = (mu, logvar before
+        the clamp) in internal order; bfloat16 under ``set_precision('bf16')`` with vector views only, else float32."""
         lead = vec.shape[:-2]
-        D = self.cfg.latent_dim
         outs = []
         if self.vector_views:
             x = self.normalize(vec).reshape(-1, len(self.vector_views), self.d_max).transpose(0, 1)
-            outs.append(self.view_encoder(x, self.compute_dtype).float())
+            outs.append(self.view_encoder(x, self.compute_dtype))
         for enc, img in zip(self.image_encoders, images):
             x = self.image_to_float(img).reshape(-1, *img.shape[len(lead):])
             outs.append(enc(x).unsqueeze(0))
-        out = torch.cat(outs, 0) if len(outs) > 1 else outs[0]
-        out = out.view(out.shape[0], *lead, 2 * D)
-        mu, logvar = out.split(D, dim=-1)
-        return mu, clamp_logvar(logvar)
+        out = torch.cat([o.float() for o in outs], 0) if len(outs) > 1 else outs[0]   # with images: float32
+        return out.view(out.shape[0], *lead, 2 * self.cfg.latent_dim)
+
+    def encode_views(self, vec: Tensor, images: Sequence[Tensor] = ()) -> tuple[Tensor, Tensor]:
+        """Per-view encoders r^v(s | o^v). vec [..., V_vec, d_max] raw -> (mu, logvar) [V, ..., D] (internal order),
+        float32, logvar clamped."""
+        mu, logvar, _ = split_raw(self.encode_views_raw(vec, images))
+        return mu, logvar
 
     # ------------------------------------------------------------------ r^0
     def transition(self, s_prev: Tensor, a_prev: Tensor, hidden: Tensor | None = None
@@ -278,17 +284,24 @@ class MVSSM(nn.Module):
 
     # ------------------------------------------------------------------ unrolled filter (training)
     def filter(self, vec: Tensor, images: Sequence[Tensor], prev_action: Tensor, mask: Tensor,
-               sample: bool = True, noise: Tensor | None = None) -> FilterOutput:
+               sample: bool = True, noise: Tensor | None = None, target_mask: Tensor | None = None) -> FilterOutput:
         """Filter a window of H steps from N(0, I) at its first step.
 
         vec [H, B, V_vec, d_max] raw; images: [H, B, C, Hi, Wi] each; prev_action [H, B, A] with
         prev_action[t] = a_{t-1}; mask [H, B, V] (spec order). The per-view encoders and their Eq. 11
         evidence run for all H*B steps in one batch; only the prior and the fusion are sequential.
+        target_mask [H, B, V] (the views present in the data): also sum, in the same passes over the views, what
+        the CVIB term needs (``out.cvib_stats``, read by :meth:`cvib`; f2c_core/view_experts.py).
         """
         H, B = prev_action.shape[:2]
         D = self.cfg.latent_dim
-        mu_v, lv_v = self.encode_views(vec, images)                   # [V, H, B, D]
-        prec_views, weighted_views = view_evidence(mu_v, lv_v, self._internal_mask(mask))
+        raw = self.encode_views_raw(vec, images)                      # [V, H, B, 2D]
+        stats = None
+        if target_mask is None:
+            prec_views, weighted_views = view_evidence_from_raw(raw, self._internal_mask(mask))
+        else:
+            prec_views, weighted_views, stats = view_sums_from_raw(raw, self._internal_mask(mask),
+                                                                   self._internal_mask(target_mask))
         if sample and noise is None:
             noise = torch.randn(H, B, D, device=prev_action.device)
         zeros = prev_action.new_zeros(B, D)
@@ -308,9 +321,21 @@ class MVSSM(nn.Module):
             prior_lv.append(p_lv)
             samples.append(s)
             s_prev = s
+        mu_v, lv_v, _ = split_raw(raw)
         return FilterOutput(torch.stack(post_mu), torch.stack(post_lv), torch.stack(prior_mu),
                             torch.stack(prior_lv), self._to_spec_order(mu_v), self._to_spec_order(lv_v),
-                            torch.stack(samples))
+                            torch.stack(samples), stats)
+
+    @staticmethod
+    def cvib(out: FilterOutput, target_mask: Tensor) -> Tensor:
+        """The CVIB sum of Eq. 10 per step: sum_v tm_v KL(p(s_t | o_t, s_{t-1}, a_{t-1}) || r^v(s_t | o_t^v)) over
+        the views present in the data (target_mask [H, B, V], spec order) -> [H, B]. From ``out.cvib_stats``
+        when the filter computed them (it must have been given the same target_mask), else from the experts."""
+        if out.cvib_stats is not None:
+            return cvib_from_stats(out.cvib_stats, out.post_mu, out.post_logvar)
+        tm = target_mask.to(torch.float32).movedim(-1, 0)
+        return (kl_normal(out.post_mu.unsqueeze(0), out.post_logvar.unsqueeze(0), out.view_mu, out.view_logvar)
+                * tm).sum(0)
 
     # ------------------------------------------------------------------ q^v
     def decode(self, s: Tensor) -> tuple[Tensor | None, list[Tensor]]:

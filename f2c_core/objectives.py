@@ -72,8 +72,7 @@ class MVSSMObjective(nn.Module):
         kl_prior = kl_normal(out.post_mu, out.post_logvar, out.prior_mu, out.prior_logvar)  # [H, B]
         zero = out.samples.new_zeros(())
         if self.c.cvib:
-            cvib = (kl_normal(out.post_mu.unsqueeze(0), out.post_logvar.unsqueeze(0), out.view_mu,
-                              out.view_logvar) * tm).sum(0)
+            cvib = model.cvib(out, target_mask)
         else:
             cvib = out.samples.new_zeros(H, B)
         if self.c.nce and H > 1:
@@ -91,5 +90,6 @@ class MVSSMObjective(nn.Module):
 
     def forward(self, model: MVSSM, batch: dict[str, Tensor | list[Tensor]], sample: bool = True
                 ) -> dict[str, Tensor]:
-        out = model.filter(batch["vec"], batch["images"], batch["prev_action"], batch["mask"], sample=sample)
+        out = model.filter(batch["vec"], batch["images"], batch["prev_action"], batch["mask"], sample=sample,
+                           target_mask=batch["target_mask"] if self.c.cvib else None)
         return self.terms(model, out, batch["vec"], batch["images"], batch["prev_action"], batch["target_mask"])
