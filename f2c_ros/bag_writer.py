@@ -37,10 +37,14 @@ per channel for every chunk, i.e. ~200 kB for an hour of 1 s checkpoints.
 
 from __future__ import annotations
 
+import array
+import contextlib
 import io
+import itertools
 import os
 import re
 import struct
+import sys
 import time
 from binascii import crc32
 from collections import defaultdict
@@ -242,9 +246,7 @@ class _CheckpointMcapWriter(McapWriter):
             rec = io.BytesIO()
             write_uint16(rec, cid)
             write_uint32(rec, len(msgs) * 16)
-            for ts, offset in msgs:
-                write_uint64(rec, ts)
-                write_uint64(rec, offset)
+            rec.write(array.array("Q", itertools.chain.from_iterable(msgs)).tobytes())  # (u64 time, u64 offset)*
             write_record(self.bio, 0x07, rec)
 
         rec = io.BytesIO()
@@ -318,9 +320,57 @@ class _CheckpointWriter(Writer):
         assert isinstance(storage, _CheckpointMcapWriter)
         storage.begin_checkpoint()
         try:
-            self.close()  # tail (chunk, summary, footer) to disk, then metadata.yaml
+            with _libyaml_dumps():
+                self.close()  # tail (chunk, summary, footer) to disk, then metadata.yaml
         finally:
             self.storage = storage
+
+    def write_fast(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        """``Writer.write`` for a connection known to be registered here, without per-message compression
+        (this writer never compresses messages): the same storage call and counters, no list search."""
+        self.storage.write(connection, timestamp, data)  # type: ignore[union-attr]
+        self.counts[connection.id] += 1
+        if timestamp < self.min_timestamp:
+            self.min_timestamp = timestamp
+        if timestamp > self.max_timestamp:
+            self.max_timestamp = timestamp
+
+
+class _LibyamlSafeYAML:
+    """What ``rosbags.rosbag2.writer`` uses of ``ruamel.yaml.YAML(typ='safe')`` (``default_flow_style`` and
+    ``dump(data, stream)``), dumped by PyYAML's libyaml ``CSafeDumper`` in insertion order: the same YAML
+    document, written ~10x faster. A checkpoint dumps metadata twice; with ruamel that was ~10 ms of the
+    recorder's callback thread every checkpoint, long enough to overflow a reliable reader's queue at
+    30,000 msgs/s (bench/README.md)."""
+
+    def __init__(self, typ: str = "safe", **_: Any) -> None:
+        self.default_flow_style: bool | None = False
+
+    def dump(self, data: Any, stream: Any) -> None:
+        import yaml
+
+        yaml.dump(data, stream, Dumper=yaml.CSafeDumper, default_flow_style=self.default_flow_style,
+                  sort_keys=False, allow_unicode=True)
+
+
+@contextlib.contextmanager
+def _libyaml_dumps() -> Any:
+    """Within: ``rosbags.rosbag2.writer`` dumps YAML with :class:`_LibyamlSafeYAML` (when libyaml exists)."""
+    module = sys.modules[Writer.__module__]
+    try:
+        import yaml
+        fast = getattr(yaml, "__with_libyaml__", False)
+    except ImportError:
+        fast = False
+    if not fast:
+        yield
+        return
+    saved = module.YAML
+    module.YAML = _LibyamlSafeYAML
+    try:
+        yield
+    finally:
+        module.YAML = saved
 
 
 @dataclass
@@ -536,7 +586,7 @@ class BagWriter:
         handle = topic if isinstance(topic, TopicHandle) else self._topics.get(topic)
         if handle is None:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (call add_topic first)")
-        writer.write(handle.connection, log_time_ns, data)
+        writer.write_fast(handle.connection, log_time_ns, data)
         handle.count += 1
         self._dirty = True
         if self._first_pending_at is None:
