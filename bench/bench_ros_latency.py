@@ -360,8 +360,10 @@ class Harness:
                                f"{n.count_subscribers(spec.topic)}/{readers})")
         if n.count_publishers(t.belief) < 1 or (n.count_subscribers(t.belief) < 1 and not self.fused_policy):
             missing.append("belief -> policy")
-        if self.action_sub.get_publisher_count() < 1 or n.count_subscribers(t.action) < 2:
-            missing.append("policy -> action (harness + belief)")
+        # the belief node reads the action topic unless it hosts the policy (then it keeps its own actions)
+        action_readers = 1 if self.fused_policy else 2
+        if self.action_sub.get_publisher_count() < 1 or n.count_subscribers(t.action) < action_readers:
+            missing.append("policy -> action (harness" + ("" if self.fused_policy else " + belief") + ")")
         if (n.count_publishers(CHAIN_A) < 1 or n.count_subscribers(CHAIN_A) < readers
                 or self.chain_subs[0].get_publisher_count() < 1):
             missing.append("bare chain (pub -> relay -> harness)")

@@ -123,8 +123,9 @@ class NumpyBeliefFilter:
         self._obs_mean = np.ascontiguousarray(obs_mean, dtype=_F32).reshape(V, d_max)
         self._obs_std = np.ascontiguousarray(obs_std, dtype=_F32).reshape(V, d_max)
 
-        # ---- experts: rows 0..V-1 are the views r^v, row V the prior r^0; columns [mu | -logvar], which
-        # the fusion turns in place into [prec * mu | prec].
+        # ---- experts: rows 0..V-1 are the views r^v, row V the prior r^0. The networks write [mu | -logvar]
+        # into _raw; _transform turns a row into [prec * mu | prec] in _experts, which the fusion sums.
+        self._raw = np.zeros((V + 1, 2 * D), _F32)
         self._experts = np.zeros((V + 1, 2 * D), _F32)
         self._mask = np.ones(V + 1, _F32)            # row V (the prior) always 1
         self._sums = np.zeros(2 * D, _F32)           # [sum prec * mu | sum prec]
@@ -148,7 +149,7 @@ class NumpyBeliefFilter:
             self._enc_in.append(buf)
             if i > 0:
                 self._enc_out.append(buf[..., :-1])
-        self._enc_out.append(self._experts[:V].reshape(V, 1, 2 * D))
+        self._enc_out.append(self._raw[:V].reshape(V, 1, 2 * D))
         self._x_norm = self._enc_in[0][:, 0, :d_max]        # [V, d_max] view, normalised observation
 
         # ---- transition prior
@@ -211,17 +212,27 @@ class NumpyBeliefFilter:
                 self._prior_in.append(buf)
                 if i > 0:
                     self._prior_out.append(buf[:-1])
-            self._prior_out.append(self._experts[V])
+            self._prior_out.append(self._raw[V])
 
         self._logvar_buf = np.zeros(D, _F32)
         # precomputed views and per-layer programs (x, W, out, relu buffer or None) for the hot path
-        E = self._experts
-        self._e_mu, self._e_nlv, self._prior_row = E[:, :D], E[:, D:], E[V]
+        E, R = self._experts, self._raw
+        self._e_mu, self._e_nlv, self._prior_row = E[:, :D], E[:, D:], R[V]
+        self._r_mu, self._r_nlv = R[:, :D], R[:, D:]
+        # per-row views for encode_view / the prior: (raw mu, raw -logvar, expert mu, expert prec)
+        self._rows = [(R[i, :D], R[i, D:], E[i, :D], E[i, D:]) for i in range(V + 1)]
         self._sum_mu, self._sum_prec = self._sums[:D], self._sums[D:]
         self._view_mask = self._mask[:V]
         self._enc_prog = [(self._enc_in[i], w, self._enc_out[i],
                            self._enc_in[i + 1] if i + 1 < len(self._enc_w) else None)
                           for i, w in enumerate(self._enc_w)]
+        # the same layers for ONE view v (2-D slices of the stacked buffers), for encode_view
+        self._enc_view_prog = [[(x[v], w[v], out[v], None if act is None else act[v])
+                                for x, w, out, act in self._enc_prog] for v in range(V)]
+        # (normalised slot, mean, std, padding slot, what the padding normalises to: (0 - mean) / std)
+        self._view_norm = [(self._x_norm[v, :d], self._obs_mean[v, :d], self._obs_std[v, :d], self._x_norm[v, d:],
+                            -self._obs_mean[v, d:] / self._obs_std[v, d:]) for v, d in enumerate(self.view_sizes)]
+        self._prior_ready = False                      # the prior row holds r^0(. | current belief, _action)
         self._prior_prog = [(self._prior_in[i], w, self._prior_out[i],
                              self._prior_in[i + 1] if i + 1 < len(self._prior_w) else None)
                             for i, w in enumerate(self._prior_w)]
@@ -282,6 +293,7 @@ class NumpyBeliefFilter:
     def reset(self) -> None:
         """Start a new episode: the next :meth:`step` uses the N(0, I) prior; mean/logvar read 0 until then."""
         self._started = False
+        self._prior_ready = False
         self._mean_buf[:] = 0.0
         self._logvar_buf[:] = 0.0
         if self._h is not None:
@@ -359,11 +371,23 @@ class NumpyBeliefFilter:
                 relu(act, zero, out=act)
 
         # r^0 -> [mu_0 | -logvar_0]; N(0, I) at an episode start and for transition='none'
+        self._run_prior(prev_action)
+
+        # Eq. 11 over the prior and the available views
+        nlv = self._e_nlv
+        _clip(self._r_nlv, self._lo, self._hi, out=nlv)    # -clamp_logvar(logvar)
+        np.exp(nlv, out=nlv)                               # precisions 1 / sigma^2
+        np.multiply(self._r_mu, nlv, out=self._e_mu)       # mu / sigma^2
+        return self._fuse()
+
+    def _run_prior(self, prev_action: np.ndarray) -> None:
+        """The prior's raw row r^0(. | s_{t-1}, a_{t-1}) (zeros = N(0, I) before the first step / without one)."""
+        self._prior_ready = False
         if self._started and self._prior_prog:
             self._action[:] = prev_action
             if self._gru_w is not None:
                 self._gru_cell()
-            dot = np.dot
+            dot, relu, zero = np.dot, np.maximum, self._zero
             for x, w, out, act in self._prior_prog:
                 dot(x, w, out)
                 if act is not None:
@@ -371,11 +395,14 @@ class NumpyBeliefFilter:
         else:
             self._prior_row.fill(0.0)
 
-        # Eq. 11 over the prior and the available views
-        nlv, mu = self._e_nlv, self._e_mu
-        _clip(nlv, self._lo, self._hi, out=nlv)            # -clamp_logvar(logvar)
-        np.exp(nlv, out=nlv)                               # precisions 1 / sigma^2
-        np.multiply(mu, nlv, out=mu)                       # mu / sigma^2
+    def _transform(self, i: int) -> None:
+        """Expert row i from its raw row: [mu | -logvar] -> [mu / sigma^2 | 1 / sigma^2] (clamped logvar)."""
+        r_mu, r_nlv, e_mu, e_prec = self._rows[i]
+        _clip(r_nlv, self._lo, self._hi, out=e_prec)
+        np.exp(e_prec, out=e_prec)
+        np.multiply(r_mu, e_prec, out=e_mu)
+
+    def _fuse(self) -> tuple[np.ndarray, np.ndarray]:
         np.dot(self._mask, self._experts, self._sums)      # masked sums [sum mu / sigma^2 | sum 1 / sigma^2]
         prec = self._sum_prec
         np.add(prec, self._eps, out=prec)
@@ -386,6 +413,49 @@ class NumpyBeliefFilter:
         np.negative(lv, out=lv)
         self._started = True
         return self._mean_ro, self._logvar_ro
+
+    # ------------------------------------------------------------------ the same tick, spread over arrivals
+    def encode_view(self, i: int, x: np.ndarray) -> None:
+        """Run view ``i``'s encoder r^v on its raw values ``x`` [size] now, ahead of the tick: a node calls this
+        as each message arrives, so that the tick itself (:meth:`step_encoded`) has only the fusion left. The
+        encoding stays until the next ``encode_view(i, ...)`` or :meth:`step` (it does not depend on the
+        belief, so :meth:`reset` keeps it)."""
+        row, mean, std, pad, pad_value = self._view_norm[i]
+        np.subtract(x, mean, out=row)
+        np.divide(row, std, out=row)
+        if pad.size:
+            pad[:] = pad_value
+        mm, relu, zero = np.matmul, np.maximum, self._zero
+        for xin, w, out, act in self._enc_view_prog[i]:
+            mm(xin, w, out)
+            if act is not None:
+                relu(act, zero, out=act)
+        self._transform(i)
+
+    def prepare_prior(self, prev_action: np.ndarray) -> None:
+        """Compute the NEXT step's prior r^0(. | s_{t-1}, a_{t-1}) now, from the current belief and
+        ``prev_action`` (a node calls this once the action answering the last tick is known). Only for the MLP
+        prior after a step: the GRU prior advances its hidden state, so it runs in the step itself."""
+        if self._gru_w is not None or not self._prior_prog or not self._started:
+            return
+        self._run_prior(prev_action)
+        self._transform(self.n_views)
+        self._prior_ready = True
+
+    def step_encoded(self, prev_action: np.ndarray, mask: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` for views already encoded with :meth:`encode_view` (their latest values): equals
+        ``step(prev_action, vec, mask)`` with ``vec`` holding those values. Uses the prior of
+        :meth:`prepare_prior` when it was computed for this belief and this ``prev_action``."""
+        if mask is None:
+            self._view_mask.fill(1.0)
+        else:
+            self._view_mask[:] = mask
+        if not (self._prior_ready and (self._action == prev_action).all()):
+            self._run_prior(prev_action)
+            self._transform(self.n_views)
+        self._prior_ready = False
+        return self._fuse()
 
     def _gru_cell(self) -> None:
         """h <- GRUCell([s_{t-1}, a_{t-1}], h) in place (PyTorch gate order r, z, n)."""

@@ -40,7 +40,6 @@ from __future__ import annotations
 import array
 import contextlib
 import io
-import itertools
 import os
 import re
 import struct
@@ -185,11 +184,28 @@ _MESSAGE_HEADER = struct.Struct("<BQHIQQ")
 """MCAP Message record header (what rosbags' ``write_record`` + ``write_uint*`` produce, in one pack)."""
 
 
+def _new_chunk() -> PendingChunk:
+    """An empty open chunk whose message index per channel is ONE flat ``array('Q')`` of (log time, offset)
+    pairs instead of rosbags' list of tuples: a recorder at tens of thousands of msgs/s otherwise keeps that
+    many GC-tracked tuples alive per chunk, and the garbage collector's passes over them stalled its
+    callback thread long enough to overflow a reliable reader's queue (bench/README.md)."""
+    return PendingChunk(2**63 - 1, 0, io.BytesIO(), defaultdict(lambda: array.array("Q")))
+
+
+def _little_endian(values: array.array) -> bytes:
+    if sys.byteorder == "little":
+        return values.tobytes()
+    swapped = array.array("Q", values)
+    swapped.byteswap()
+    return swapped.tobytes()
+
+
 class _CheckpointMcapWriter(McapWriter):
     """rosbags MCAP storage that chunks on demand and can write its summary without closing."""
 
     def __init__(self, path: Path, compression: Any) -> None:
         super().__init__(path, compression)
+        self.chunk = _new_chunk()
         self.file: Any = self.bio
         self.data_end = self.file.tell()
         self.fsync = False
@@ -204,7 +220,7 @@ class _CheckpointMcapWriter(McapWriter):
     @property
     def pending_messages(self) -> int:
         """Messages in the open chunk (not yet on disk)."""
-        return sum(len(v) for v in self.chunk.msgs.values())
+        return sum(len(v) for v in self.chunk.msgs.values()) // 2
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
         """Append one message record to the open chunk (never closes the chunk by itself)."""
@@ -215,7 +231,9 @@ class _CheckpointMcapWriter(McapWriter):
         chunk.message_start_time = min(timestamp, chunk.message_start_time)
         chunk.message_end_time = max(timestamp, chunk.message_end_time)
         bio = chunk.bio
-        chunk.msgs[connection.id].append((timestamp, bio.tell()))
+        index = chunk.msgs[connection.id]
+        index.append(timestamp)
+        index.append(bio.tell())
         # Message record: opcode 0x05, u64 length, then channel id u16, sequence u32, log/publish time u64
         bio.write(_MESSAGE_HEADER.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
         bio.write(data)
@@ -245,8 +263,8 @@ class _CheckpointMcapWriter(McapWriter):
             offsets.append((cid, self.bio.tell()))
             rec = io.BytesIO()
             write_uint16(rec, cid)
-            write_uint32(rec, len(msgs) * 16)
-            rec.write(array.array("Q", itertools.chain.from_iterable(msgs)).tobytes())  # (u64 time, u64 offset)*
+            write_uint32(rec, len(msgs) * 8)
+            rec.write(_little_endian(msgs))
             write_record(self.bio, 0x07, rec)
 
         rec = io.BytesIO()
@@ -263,7 +281,7 @@ class _CheckpointMcapWriter(McapWriter):
         write_uint64(rec, len(compressed))
         write_uint64(rec, len(raw))
         self.chunks.append(rec)
-        self.chunk = PendingChunk(2**63 - 1, 0, io.BytesIO(), defaultdict(list))
+        self.chunk = _new_chunk()
 
     # -- checkpoints --------------------------------------------------------------------------
     def begin_checkpoint(self) -> None:
@@ -429,6 +447,8 @@ class BagWriter:
         self._first_pending_at: float | None = None
         self._dirty = False
         self.checkpoints = 0
+        self.checkpoint_max_s = 0.0
+        """Longest checkpoint so far (wall seconds): the longest the caller's thread was held by the bag."""
         self.warnings: list[str] = []
 
     # -- life cycle ---------------------------------------------------------------------------
@@ -626,7 +646,9 @@ class BagWriter:
 
     def _checkpoint(self) -> None:
         writer = self._require_open()
+        start = time.perf_counter()
         writer.checkpoint()
+        self.checkpoint_max_s = max(self.checkpoint_max_s, time.perf_counter() - start)
         self._first_pending_at = None
         self._dirty = False
         self.checkpoints += 1

@@ -88,23 +88,47 @@ class BeliefFilter(Protocol):
 
 
 class NumpyFilterAdapter:
-    """:class:`f2c_core.fast_step.NumpyBeliefFilter` behind the :class:`BeliefFilter` interface (pack + step)."""
+    """:class:`f2c_core.fast_step.NumpyBeliefFilter` behind the :class:`BeliefFilter` interface.
+
+    Work is spread over the tick so that little is left when its last message arrives (the latency that
+    counts in a control loop): :meth:`view_arrived` runs a view's encoder r^v as its message is buffered,
+    :meth:`action_known` computes the next tick's prior r^0 once a_{t-1} is known, and :meth:`step_views`
+    only encodes the present views that were not announced, then fuses (Eq. 11). Results equal one
+    ``NumpyBeliefFilter.step`` exactly (tests/test_fast_step.py).
+    """
 
     def __init__(self, filt: Any) -> None:
         self.filter = filt
         self.view_names = list(filt.view_names)
         self.latent_dim = int(filt.latent_dim)
         self.action_dim = int(filt.action_dim)
+        self._encoded: list[Any] = [None] * len(self.view_names)  # the buffer each view's encoding was made from
 
     def reset(self) -> None:
-        """Restart the filter (N(0, I) prior at the next step)."""
+        """Restart the filter (N(0, I) prior at the next step); view encodings stay (they hold no belief)."""
         self.filter.reset()
+
+    def view_arrived(self, i: int, values: np.ndarray) -> None:
+        """View ``i``'s buffer now holds ``values`` (the caller updates it in place only together with this
+        call): encode it now."""
+        self.filter.encode_view(i, values)
+        self._encoded[i] = values
+
+    def action_known(self, action: np.ndarray) -> None:
+        """a_{t-1} of the next tick is ``action``: compute that tick's prior now."""
+        self.filter.prepare_prior(action)
 
     def step_views(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
                    mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``NumpyBeliefFilter.pack`` then ``step`` with the given mask (read-only views of its buffers)."""
-        vec, _ = self.filter.pack(views)
-        return self.filter.step(prev_action, vec, mask)
+        """Fuse the present views (encoding those not announced with :meth:`view_arrived`) with the prior;
+        returns read-only views of the filter's buffers."""
+        encoded = self._encoded
+        for i, name in enumerate(self.view_names):
+            if mask[i]:
+                x = views[name]
+                if encoded[i] is not x:
+                    self.view_arrived(i, x)
+        return self.filter.step_encoded(prev_action, mask)
 
 
 class TorchBeliefFilter:
@@ -233,6 +257,9 @@ class BeliefCore:
                  clock_ns: Callable[[], int] = time.perf_counter_ns) -> None:
         self.views = list(views)
         self.filter = as_belief_filter(filter)
+        # optional early work of the filter (NumpyFilterAdapter): encode a view on arrival, prepare the prior
+        self._view_arrived = getattr(self.filter, "view_arrived", None) or (lambda i, values: None)
+        self._action_known = getattr(self.filter, "action_known", None) or (lambda action: None)
         names = [v.name for v in self.views]
         if names != list(self.filter.view_names):
             raise ValueError(f"the filter's views {list(self.filter.view_names)} differ from the core's views {names}")
@@ -316,6 +343,7 @@ class BeliefCore:
             self._buf[i] = arr.copy()
         else:
             buf[...] = arr
+        self._view_arrived(i, self._buf[i])
         self._stamp[i] = self._last_stamp[i] = stamp
         self._fresh[i] = True
         self._expected[i] = self._waitable[i]
@@ -414,6 +442,8 @@ class BeliefCore:
         self._action_stamp = int(stamp)
         self._action_fresh = True
         self._action_expected = True
+        if self.last_tick_ns is not None and stamp >= self.last_tick_ns:
+            self._action_known(self._action)   # the answer to the last fused tick: its successor's prior
         return None
 
     # ------------------------------------------------------------------ episode / time

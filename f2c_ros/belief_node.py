@@ -4,7 +4,8 @@
 
 Per the scenario contract (``config/bipedal_ros.yaml``) it subscribes to every sensor topic (QoS: the
 sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic (``start <n>``
-resets the belief at that tick) and the action topic (a_{t-1} for the next tick), and publishes
+resets the belief at that tick) and the action topic (a_{t-1} for the next tick; a node hosting the policy,
+``-p policy:=``, publishes there instead and keeps its own actions without reading them back), and publishes
 
 * the belief (``sensor_msgs/JointState``: names ``s0..s{D-1}``, position = mean, effort = variance as
   float64, header.stamp = the tick) once per tick, every tick, whatever is missing;
@@ -75,6 +76,9 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                              "(0 = no clipping)"),
         ("policy", "", "host this latent policy (SB3 zip) in-process: publish the action right after each belief, "
                        "one DDS hop less than a separate policy node ('' = no action from this node)"),
+        ("warm_policy", True, "with a hosted policy: when a new /clock tick appears, run the policy once on the last "
+                              "belief (result unused), so that its code and weights are in the CPU caches when the "
+                              "tick's last view arrives (act p50 58 -> 40 us here, bench/README.md)"),
         ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
         ("raw_views", True, "subscribe to vector views as raw CDR and read canonical messages straight from the "
                             "bytes (f2c_ros.raw_views; any other message is deserialised as usual)"),
@@ -153,6 +157,7 @@ class BeliefNode(Node):
         self.preempted = 0                      # ticks fused because the next /clock tick arrived first
         self.late_starts = 0                    # episode starts that arrived after their tick was fused
         self.e2e_us: deque[float] = deque(maxlen=1000)   # clock receipt -> belief published, wall us
+        self.act_us: deque[tuple[float, float]] = deque(maxlen=1000)  # hosted policy: (act, action publish) us
         period = 1.0 / p["tick_hz"]
         self.timer_period = period
         self.next_timer = time.monotonic() + period
@@ -182,9 +187,12 @@ class BeliefNode(Node):
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
         self.subs.append(self.create_subscription(Header, t.episode, self._on_episode, reliable))
-        self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
+        if not p["policy"]:
+            # a hosted policy's actions go to the core directly, never on a DDS round trip back to this node
+            self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
         self.belief_pub = self.create_publisher(JointState, t.belief, reliable)
         self.policy = None
+        self._warm = None
         if p["policy"]:
             from f2c_ros.policy_node import LatentPolicy  # (policy_node imports this module)
 
@@ -259,6 +267,8 @@ class BeliefNode(Node):
         self.pending_ns, self.pending_since, self.deadline = t, now, now + self.wait_s
         if self.core.ready(t):
             self.fuse(t)
+        elif self._warm is not None:
+            self.policy.act(*self._warm)           # warm-up only (parameter warm_policy)
 
     def _on_episode(self, msg: Any) -> None:
         try:
@@ -307,7 +317,14 @@ class BeliefNode(Node):
         mean, var, _ = self.core.tick(t_ns)
         if self.policy is not None:
             # act first: the action is on the critical path of the loop, the belief message is not
-            self.action_pub.publish(self._action_msg.fill(self.policy.act(mean.astype(np.float64), var), t_ns))
+            start = time.perf_counter_ns()
+            action = self.policy.act(mean, var)
+            acted = time.perf_counter_ns()
+            self.action_pub.publish(self._action_msg.fill(action, t_ns))
+            self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
+            self.core.on_action(action, t_ns)    # a_t of the next tick (also prepares its prior)
+            if self.params["warm_policy"]:
+                self._warm = (mean, var)
         msg = self._belief_msg                   # one message refilled per tick (names set once): 1.4 vs 13 us
         stamp = msg.header.stamp
         stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
@@ -381,6 +398,9 @@ class BeliefNode(Node):
                  f"{_us(p50)} max {_us(pmax)}"
                  + ("" if e2e is None else f"; clock -> belief p50 {_us(float(np.median(e2e)))} "
                                            f"max {_us(float(e2e.max()))}")]
+        if self.act_us:
+            act, pub = np.median(np.array(self.act_us), axis=0)
+            lines.append(f"  hosted policy: act p50 {_us(float(act))}, action publish p50 {_us(float(pub))}")
         for name, h in c.health.items():
             rej = ", ".join(f"{k} {v}" for k, v in sorted(h.rejected.items())) or "none"
             lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "

@@ -253,7 +253,8 @@ class RecorderCore:
     def summary(self) -> str:
         """Human-readable per-topic counts."""
         counts = self.bag.counts
-        lines = [f"recorded {sum(counts.values())} messages on {len(counts)} topics into {self.bag.path}"]
+        lines = [f"recorded {sum(counts.values())} messages on {len(counts)} topics into {self.bag.path} "
+                 f"({self.bag.checkpoints} checkpoints, longest {self.bag.checkpoint_max_s * 1e3:.1f} ms)"]
         lines += [f"  {name}: {n}" for name, n in sorted(counts.items())]
         lines += [f"  not recorded {name}: {why}" for name, why in sorted(self.skipped.items())]
         lines += [f"  never seen: {t}" for t in self.missing_topics()]

@@ -199,3 +199,34 @@ def test_an_expansive_transition_saturates_instead_of_overflowing() -> None:
             belief = model.step(belief, actions[t % STEPS], vec[t % STEPS], mask=none if t else None)
     assert np.isfinite(mean).all() and np.abs(mean).max() == pytest.approx(MEAN_LIMIT)
     assert torch.isfinite(belief.mean).all() and belief.mean.abs().max().item() == pytest.approx(MEAN_LIMIT)
+
+
+@pytest.mark.parametrize("views", ["bipedal", "fifty"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+def test_encode_view_then_step_encoded_equals_step(views: str, transition: str) -> None:
+    """The tick spread over message arrivals (encode_view per view, prepare_prior once the action is known,
+    step_encoded at the tick) gives exactly what one step gives: views arriving in a shuffled order, some
+    arriving twice (the latest counts), missing ones stale from an earlier tick, a prior prepared for a
+    different action than the one used (recomputed), resets."""
+    model = _model(VIEW_SETS[views], transition, seed=11)
+    one, spread = NumpyBeliefFilter.from_model(model), NumpyBeliefFilter.from_model(model)
+    vec, actions, masks = _episode(model, seed=5)
+    g = np.random.default_rng(0)
+    sizes = [v.size for v in model.vector_views]
+    for t in range(STEPS):
+        if t == RESET_AT:
+            one.reset()
+            spread.reset()
+        x, a, m = vec[t, 0].numpy(), actions[t, 0].numpy(), masks[t, 0].numpy()
+        present = [i for i in range(len(sizes)) if m[i]]
+        for i in g.permutation(present):
+            if g.random() < 0.2:       # an earlier message of the same view, overwritten by the latest
+                spread.encode_view(i, g.normal(size=sizes[i]).astype(np.float32))
+            spread.encode_view(i, x[i, :sizes[i]])
+        expected = [b.copy() for b in one.step(a, x, m)]
+        got = spread.step_encoded(a, m)
+        np.testing.assert_array_equal(got[0], expected[0], err_msg=f"mean, t={t}")
+        np.testing.assert_array_equal(got[1], expected[1], err_msg=f"logvar, t={t}")
+        # the next tick's prior, prepared from this belief: for the right action (used) or a wrong one (redone)
+        next_a = actions[t + 1, 0].numpy() if t + 1 < STEPS else a
+        spread.prepare_prior(next_a if t % 3 else next_a + 1.0)
