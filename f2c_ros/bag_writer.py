@@ -611,9 +611,7 @@ class BagWriter:
         self._dirty = True
         if self._first_pending_at is None:
             self._first_pending_at = self._clock()
-        storage = writer.storage
-        assert isinstance(storage, _CheckpointMcapWriter)
-        if storage.pending_bytes >= self.chunk_size or self.flush_interval_s == 0:
+        if writer.storage.chunk.bio.tell() >= self.chunk_size or self.flush_interval_s == 0:  # type: ignore[union-attr]
             self._checkpoint()
 
     def maybe_flush(self) -> bool:

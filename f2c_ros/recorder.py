@@ -346,19 +346,27 @@ def _raw_writer(bag: BagWriter, handle: Any, now_ns: Callable[[], int]) -> Calla
 
 
 def spin_until(executor: Any, stop: Callable[[], bool], period_s: float = 0.05,
-               tick: Callable[[], None] | None = None) -> None:
-    """Spin ``executor`` until ``stop()`` is true; ``tick()`` runs between spins (at least every
-    ``period_s``).
+               tick: Callable[[], None] | None = None, check_every_s: float = 0.01) -> None:
+    """Spin ``executor`` until ``stop()`` is true; ``stop()`` and ``tick()`` run between spins, at most every
+    ``check_every_s`` (each ``spin_once`` handles one message: checking after every one cost the recorder
+    ~0.8 us per message, bench/README.md) and at least every ``period_s``.
 
     ``spin_once`` in a loop, not ``spin()``: the EventsExecutor of the rclpy 7.1.6 wheels has no
     timeout on ``spin()``, and a plain ``spin()`` was seen here to busy-loop and starve timers.
     Measured here (Fast DDS, loopback): EventsExecutor + this loop recorded 30,000 of 30,000
     messages published at ~15k msgs/s; SingleThreadedExecutor 16,579 of 30,000.
     """
-    while not stop():
+    monotonic = time.monotonic
+    next_check = 0.0
+    while True:
+        now = monotonic()
+        if now >= next_check:
+            if stop():
+                return
+            if tick is not None:
+                tick()
+            next_check = now + check_every_s
         executor.spin_once(timeout_sec=period_s)
-        if tick is not None:
-            tick()
 
 
 def drain(executor: Any, counter: Callable[[], int], quiet_s: float = 0.2, limit_s: float = 2.0) -> None:
