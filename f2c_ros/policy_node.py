@@ -143,6 +143,23 @@ class LatentPolicy:
             raise PolicyError("non_finite", "belief variance must be finite and > 0")
         return np.concatenate([mean32, np.log(v).astype(np.float32)]).astype(np.float32)
 
+    def _lean_act(self, latent_dim: int) -> _LeanAct | None:
+        """The in-place act of :class:`_LeanAct` for a belief of ``latent_dim`` (built at the first call), or
+        None when the actor is not the numpy one or the sizes do not fit (the general path handles those)."""
+        lean = getattr(self, "_lean", None)
+        if lean is None or lean.D != latent_dim:
+            self._lean = lean = False
+            fast = self._fast_forward()
+            layers = getattr(fast, "layers", None) if fast else None
+            try:
+                use_var = self.resolve_variance(latent_dim)
+            except PolicyError:
+                return None
+            vn = self.vecnormalize
+            if layers is not None and (vn is None or type(getattr(vn, "obs_rms", None)).__name__ == "RunningMeanStd"):
+                self._lean = lean = _LeanAct(layers, self.obs_dim, latent_dim, use_var, vn, self._low, self._high)
+        return lean or None
+
     def _fast_forward(self) -> Any:
         """For a deterministic MlpPolicy with Box actions, the actor's forward pass without ``predict``'s
         preprocessing: numpy float64 matmuls when the actor is plain Linear/Tanh/ReLU layers on flat inputs
@@ -160,6 +177,11 @@ class LatentPolicy:
 
     def act(self, mean: Any, variance: Any = None) -> np.ndarray:
         """The action (float32 [A], clipped to the action space) for one belief."""
+        lean = self._lean_act(np.shape(mean)[-1] if np.ndim(mean) else 0)
+        if lean is not None:
+            action = lean(mean, variance)
+            if action is not None:
+                return action
         obs = self.observation(mean, variance)
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
@@ -196,7 +218,71 @@ def _numpy_actor(pol: Any) -> Any:
         for layer in layers:
             x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
         return x
+    forward.layers = [(layer if not callable(layer) else (np.tanh if layer is np.tanh else "relu"))  # type: ignore
+                      for layer in layers]
     return forward
+
+
+class _LeanAct:
+    """:meth:`LatentPolicy.act` for the numpy actor with preallocated buffers and in-place ops: the same
+    arithmetic (float32 observation, VecNormalize's ``clip((obs - mean) / sqrt(var + eps))`` cast to float32,
+    float64 layers, float32 action clipped), about a third of the numpy calls (equal outputs, tested).
+    ``__call__`` returns None for an input it does not take (bad sizes, NaN/Inf, variance <= 0): the general
+    path then raises the precise error."""
+
+    def __init__(self, layers: list[Any], n_in: int, latent_dim: int, use_variance: bool, vecnormalize: Any,
+                 low: np.ndarray, high: np.ndarray) -> None:
+        self.D, self.use_variance = latent_dim, use_variance
+        self.obs32 = np.zeros(n_in, np.float32)
+        self.x64 = np.zeros(n_in, np.float64)
+        self.log64 = np.zeros(latent_dim, np.float64)
+        self.norm = None
+        if vecnormalize is not None and vecnormalize.norm_obs:
+            rms = vecnormalize.obs_rms
+            self.norm = (np.asarray(rms.mean, np.float64), np.sqrt(rms.var + vecnormalize.epsilon),
+                         float(vecnormalize.clip_obs))
+        self.prog = []
+        width = n_in
+        for layer in layers:
+            if isinstance(layer, tuple):
+                w, b = layer
+                width = w.shape[1]
+                self.prog.append((w, b, np.zeros(width, np.float64)))
+            else:
+                self.prog.append(layer)
+        self.low, self.high = low, high
+
+    def __call__(self, mean: Any, variance: Any) -> np.ndarray | None:
+        D, obs = self.D, self.obs32
+        try:
+            np.copyto(obs[:D], mean, casting="same_kind")
+            if self.use_variance:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    np.log(variance, out=self.log64)
+                np.copyto(obs[D:], self.log64, casting="same_kind")
+        except (TypeError, ValueError):
+            return None
+        if not np.isfinite(obs).all():
+            return None
+        x = self.x64
+        if self.norm is not None:
+            mu, std, clip = self.norm
+            np.subtract(obs, mu, out=x)
+            np.divide(x, std, out=x)
+            np.clip(x, -clip, clip, out=x)
+            np.copyto(obs, x, casting="same_kind")        # VecNormalize returns float32
+        np.copyto(x, obs)
+        for step in self.prog:
+            if isinstance(step, tuple):
+                w, b, out = step
+                np.dot(x, w, out=out)
+                np.add(out, b, out=out)
+                x = out
+            elif step == "relu":
+                np.maximum(x, 0.0, out=x)
+            else:
+                np.tanh(x, out=x)
+        return np.clip(x.astype(np.float32), self.low, self.high)
 
 
 def _torch_actor(pol: Any) -> Any:

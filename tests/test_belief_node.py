@@ -543,3 +543,26 @@ def test_fast_policy_forward_equals_sb3_predict(tiny_policy):
         ref = np.clip(model.predict(obs, deterministic=True)[0], -1, 1)
         np.testing.assert_allclose(lp.act(mean), ref, rtol=0, atol=1e-5)
     assert lp._fast_forward().__qualname__.startswith("_numpy_actor")
+
+
+@pytest.mark.parametrize("use_variance", [False, True])
+def test_lean_act_equals_the_general_path(tmp_path, use_variance):
+    """LatentPolicy.act's in-place path (_LeanAct) gives exactly the general path's actions (observation,
+    VecNormalize, numpy actor, clip), and leaves bad beliefs to the general path's errors."""
+    from f2c_ros.policy_node import LatentPolicy, PolicyError
+    path = _tiny_ppo(tmp_path / "p.zip", obs_dim=48 if use_variance else 24)
+    lean, general = LatentPolicy.load(path), LatentPolicy.load(path)
+    general._lean_act = lambda latent_dim: None
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        mean = rng.normal(0, 3, 24).astype(np.float32)
+        var = np.exp(rng.normal(0, 2, 24))
+        np.testing.assert_array_equal(lean.act(mean, var), general.act(mean, var))
+    assert lean._lean is not False and lean._lean is not None
+    bad = np.ones(24)
+    bad[3] = np.nan
+    with pytest.raises(PolicyError, match="NaN"):
+        lean.act(bad, np.ones(24))
+    if use_variance:
+        with pytest.raises(PolicyError, match="> 0"):
+            lean.act(np.zeros(24), -np.ones(24))
