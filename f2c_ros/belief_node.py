@@ -320,7 +320,7 @@ class BeliefNode(Node):
             start = time.perf_counter_ns()
             action = self.policy.act(mean, var)
             acted = time.perf_counter_ns()
-            self.action_pub.publish(self._action_msg.fill(action, t_ns))
+            self.action_pub.publish(self._action_msg.cdr(action, t_ns))   # serialised bytes: no conversion
             self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
             self.core.on_action(action, t_ns)    # a_t of the next tick (also prepares its prior)
             if self.params["warm_policy"]:
