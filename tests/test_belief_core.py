@@ -607,3 +607,23 @@ def test_real_latency_is_small(model):
         core.tick(T0 + k * TICK)
     p50, pmax = core.latency_us()
     assert p50 is not None and 0 < p50 < 2000 and pmax >= p50
+
+
+def test_numpy_adapter_encodes_unannounced_views_at_the_tick(model):
+    """NumpyFilterAdapter.step_views: views announced with view_arrived are not encoded again, views that were
+    not (or whose buffer object changed) are encoded at the tick; both give one NumpyBeliefFilter.step."""
+    ref, adapter = NumpyBeliefFilter.from_model(model), NumpyFilterAdapter(NumpyBeliefFilter.from_model(model))
+    rng = np.random.default_rng(4)
+    for t in range(12):
+        views = {v.name: rng.normal(size=v.size).astype(np.float32) for v in VIEWS}
+        mask = rng.random(len(VIEWS)) > 0.3
+        for i, v in enumerate(VIEWS):
+            if t % 2 and i % 2:                       # some announced as they "arrive", the rest at the tick
+                adapter.view_arrived(i, views[v.name])
+        a = rng.normal(size=model.action_dim).astype(np.float32)
+        vec, _ = ref.pack(views)
+        expected = [x.copy() for x in ref.step(a, vec, mask)]
+        got = adapter.step_views(a, views, mask)
+        np.testing.assert_array_equal(got[0], expected[0])
+        np.testing.assert_array_equal(got[1], expected[1])
+        adapter.action_known(rng.normal(size=model.action_dim).astype(np.float32))   # a prior for another action
