@@ -41,6 +41,7 @@ from rclpy.node import Node
 
 from f2c_core.missing import NoMissing, parse_pattern
 from f2c_ros import adapters
+from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, param_from_argv, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
@@ -276,6 +277,8 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("pattern_seed", scen.sim.seed, "episode k's mask = MissingViews' mask for reset(seed=pattern_seed + k)"),
         ("max_episode_steps", scen.sim.max_episode_steps, "T of the per-episode mask (the simulator's step limit)"),
         ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
+        ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.cdr_template: "
+                              "2-2.5 us, and rclpy converts nothing inside publish) instead of message objects"),
         ("publish_log", "", "benchmarks: at exit write every sent message's (stamp ns, wall ns just before "
                             "publish) to this .npy file, int64 [N, 2] ('' = off)"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
@@ -312,6 +315,7 @@ class SensorNode(Node):
         self.rejected = 0
         self.publish_log: list[tuple[int, int]] | None = [] if values["publish_log"] else None
         self.pub = self.create_publisher(adapters.message_class(spec), spec.topic, qos_profile(spec.qos))
+        self.cdr = CdrTemplate.for_spec(spec) if values["publish_cdr"] else None
         t = scen.topics
         joint_state = adapters.get_message_class(adapters.JOINT_STATE)
         self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"))
@@ -326,12 +330,14 @@ class SensorNode(Node):
         self.get_logger().info(
             f"view {name!r} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate {spec.rate_hz:g} Hz, noise "
             f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
-            f"{values['pattern']} (seed {values['pattern_seed']})")
+            f"{values['pattern']} (seed {values['pattern_seed']})" + (", as CDR bytes" if self.cdr else ""))
 
     def _send(self, readings: list[Reading]) -> None:
         log = self.publish_log
+        cdr = self.cdr
         for r in readings:
-            msg = adapters.to_msg(self.spec, r.values, r.stamp_ns)
+            msg = cdr.encode(r.values, r.stamp_ns) if cdr is not None else adapters.to_msg(self.spec, r.values,
+                                                                                            r.stamp_ns)
             if log is not None:
                 log.append((r.stamp_ns, time.time_ns()))
             self.pub.publish(msg)
