@@ -359,7 +359,6 @@ class ActionMessage:
         from sensor_msgs.msg import JointState
 
         self.msg = JointState(name=list(ACTION_NAMES))
-        self._template: bytearray | None = None
 
     def fill(self, action: Any, stamp_ns: int | None = None, stamp: Any = None) -> Any:
         """The message carrying ``action`` (validated like :func:`action_to_msg`), stamped ``stamp_ns``
@@ -377,32 +376,6 @@ class ActionMessage:
             t.sec, t.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         msg.effort = _f64(x)
         return msg
-
-    def cdr(self, action: Any, stamp_ns: int) -> bytes:
-        """The same message already serialised (CDR, little endian), patched into a byte template: rclpy
-        publishes bytes as they are, without converting a Python message (measured: bench/README.md).
-
-        Raises:
-            AdapterError: wrong length or NaN/Inf.
-        """
-        x = _vector(action, len(ACTION_NAMES), "action")
-        if self._template is None:
-            import struct
-
-            from rclpy.serialization import serialize_message
-
-            marker = np.array([1.5, -2.25, 3.125, -4.0625])
-            raw = serialize_message(self.fill(marker, 0))
-            off = raw.find(marker.tobytes())
-            if raw[:2] != b"\x00\x01" or off < 0:   # CDR little endian, effort last
-                raise AdapterError("malformed", "unexpected serialised action layout")
-            self._template = bytearray(raw[:off + 8 * len(ACTION_NAMES)])
-            self._stamp_at, self._effort_at = 4, off
-            self._pack_stamp, self._pack_effort = struct.Struct("<iI").pack_into, struct.Struct("<4d").pack_into
-        buf = self._template
-        self._pack_stamp(buf, self._stamp_at, *divmod(int(stamp_ns), 1_000_000_000))
-        self._pack_effort(buf, self._effort_at, *x.astype(np.float64).tolist())
-        return bytes(buf)
 
 
 def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:

@@ -371,18 +371,24 @@ class _LibyamlSafeYAML:
                   sort_keys=False, allow_unicode=True)
 
 
+def _have_libyaml() -> bool:
+    try:
+        import yaml
+    except ImportError:
+        return False
+    return bool(getattr(yaml, "__with_libyaml__", False))
+
+
+_HAVE_LIBYAML = _have_libyaml()
+
+
 @contextlib.contextmanager
 def _libyaml_dumps() -> Any:
     """Within: ``rosbags.rosbag2.writer`` dumps YAML with :class:`_LibyamlSafeYAML` (when libyaml exists)."""
-    module = sys.modules[Writer.__module__]
-    try:
-        import yaml
-        fast = getattr(yaml, "__with_libyaml__", False)
-    except ImportError:
-        fast = False
-    if not fast:
+    if not _HAVE_LIBYAML:
         yield
         return
+    module = sys.modules[Writer.__module__]
     saved = module.YAML
     module.YAML = _LibyamlSafeYAML
     try:

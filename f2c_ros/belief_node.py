@@ -41,6 +41,7 @@ from rclpy.serialization import deserialize_message
 
 from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
+from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, run_node
 from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
@@ -192,7 +193,8 @@ class BeliefNode(Node):
             self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
         self.belief_pub = self.create_publisher(JointState, t.belief, reliable)
         self.policy = None
-        self._warm = None
+        self._warm = None                       # (mean, var) the policy is warmed up on (parameter warm_policy)
+        self._warm_policy = bool(p["warm_policy"])
         if p["policy"]:
             from f2c_ros.policy_node import LatentPolicy  # (policy_node imports this module)
 
@@ -200,6 +202,7 @@ class BeliefNode(Node):
             self.policy.resolve_variance(D)
             self.action_pub = self.create_publisher(JointState, t.action, reliable)
             self._action_msg = adapters.ActionMessage()
+            self._action_cdr = CdrTemplate.for_action()
             self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
         self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
@@ -320,10 +323,12 @@ class BeliefNode(Node):
             start = time.perf_counter_ns()
             action = self.policy.act(mean, var)
             acted = time.perf_counter_ns()
-            self.action_pub.publish(self._action_msg.cdr(action, t_ns))   # serialised bytes: no conversion
+            cdr = self._action_cdr                # serialised bytes (f2c_ros.cdr_template): no conversion
+            self.action_pub.publish(cdr.encode(action, t_ns) if cdr is not None
+                                    else self._action_msg.fill(action, t_ns))
             self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
             self.core.on_action(action, t_ns)    # a_t of the next tick (also prepares its prior)
-            if self.params["warm_policy"]:
+            if self._warm_policy:
                 self._warm = (mean, var)
         msg = self._belief_msg                   # one message refilled per tick (names set once): 1.4 vs 13 us
         stamp = msg.header.stamp

@@ -1,19 +1,21 @@
-"""View messages as serialised CDR bytes, patched into a template: what a sensor node publishes.
+"""Messages as serialised CDR bytes, patched into a template: what the sensor nodes and a belief node
+hosting the policy publish.
 
 rclpy's ``Publisher.publish`` converts a Python message into its C form before DDS serialises it; given
-``bytes`` it publishes them as they are. A view message of a sensor only ever changes in its stamp and its
-values (names, frame id, layout, LaserScan geometry are fixed by the scenario), so :class:`CdrTemplate`
+``bytes`` it publishes them as they are. A sensor's view message and the action message only ever change
+in their stamp and values (names, frame id, layout, LaserScan geometry are fixed), so :class:`CdrTemplate`
 serialises the message once and afterwards writes only those bytes. The conversion it saves happens inside
-``publish``, on the path from a sensor's reading to the belief node.
+``publish``, on the control loop's critical path.
 
-The layout is found, not assumed: the template serialises ``adapters.to_msg`` with marker values and
-locates each value (and the header stamp) in the bytes, then checks that its bytes for random readings
-deserialise to exactly what rclpy's serialisation of ``to_msg`` deserialises to; a type or layout it
-cannot pin down gives ``None`` (publish messages then).
+The layout is found, not assumed: the template serialises the message with marker values and locates
+each value (and the header stamp) in the bytes, then checks that its bytes for random values deserialise
+to exactly what rclpy's own serialisation deserialises to; a type or layout it cannot pin down gives
+``None`` (publish messages then).
 """
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,19 +31,21 @@ _FLOAT = {adapters.JOINT_STATE: "<f8", adapters.TWIST_STAMPED: "<f8", adapters.L
           adapters.FLOAT32_MULTI_ARRAY: "<f4"}
 
 
-def _serialise(spec: SensorSpec, values: np.ndarray, stamp_ns: int) -> bytes:
+def _serialise(build: Callable[[np.ndarray, int], Any], values: np.ndarray, stamp_ns: int) -> bytes:
     from rclpy.serialization import serialize_message
 
-    return bytes(serialize_message(adapters.to_msg(spec, values, stamp_ns)))
+    return bytes(serialize_message(build(values, stamp_ns)))
 
 
 class CdrTemplate:
-    """``encode(values, stamp_ns) -> bytes`` equal to serialising ``adapters.to_msg(spec, values, stamp_ns)``.
+    """``encode(values, stamp_ns) -> bytes`` equal to serialising the message ``build(values, stamp_ns)`` makes.
 
-    Build with :meth:`for_spec` (None for types it does not handle: images, unknown layouts).
+    Build with :meth:`for_spec` (a sensor's view message) or :meth:`for_action` (the action message); both
+    give None for what they do not handle (images, unknown layouts).
     """
 
-    def __init__(self, template: bytes, stamp_at: int | None, value_at: list[int], dtype: str, size: int) -> None:
+    def __init__(self, template: bytes, stamp_at: int | None, value_at: list[int], dtype: str, size: int,
+                 what: str) -> None:
         self._buf = bytearray(template)
         self._stamp = struct.Struct("<iI").pack_into if stamp_at is not None else None
         self._stamp_at = stamp_at
@@ -53,17 +57,35 @@ class CdrTemplate:
         self._value_at = value_at
         self._pack_one = struct.Struct(dtype.replace("f8", "d").replace("f4", "f")).pack_into
         self.size = size
+        self.end = max(value_at) + item
+        """Offset just past the last value."""
+        self.what = what
 
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> CdrTemplate | None:
-        """Locate the stamp and the values of ``spec``'s message in its CDR bytes; None when that fails."""
-        t, n = spec.type, spec.view.size
-        dtype = _FLOAT.get(t)
-        if dtype is None or n < 1:
+        """The template of ``adapters.to_msg(spec, ...)``; None when its layout cannot be pinned down."""
+        dtype = _FLOAT.get(spec.type)
+        if dtype is None:
+            return None
+        return cls.locate(lambda x, t: adapters.to_msg(spec, x, t), adapters.message_class(spec), dtype,
+                          spec.view.size, stamped=spec.type in _STAMPED, what=f"view {spec.view.name!r}")
+
+    @classmethod
+    def for_action(cls) -> CdrTemplate | None:
+        """The template of :func:`f2c_ros.adapters.action_to_msg` (JointState, ``effort`` float64)."""
+        return cls.locate(adapters.action_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
+                          len(adapters.ACTION_NAMES), stamped=True, what="action")
+
+    @classmethod
+    def locate(cls, build: Callable[[np.ndarray, int], Any], msg_cls: Any, dtype: str, n: int, *, stamped: bool,
+               what: str) -> CdrTemplate | None:
+        """Find where the ``n`` values (``dtype``) and, when ``stamped``, the header stamp of ``build(values,
+        stamp_ns)`` lie in its CDR bytes, and check the result; None when that fails."""
+        if n < 1:
             return None
         try:
             marker = 1000.0 + 1.25 * np.arange(n, dtype=np.float64) + 0.0625     # exact in float32 as well
-            base = _serialise(spec, marker, 0)
+            base = _serialise(build, marker, 0)
             if base[:2] != b"\x00\x01":                                          # CDR little endian only
                 return None
             value_at = []
@@ -74,23 +96,21 @@ class CdrTemplate:
                     return None
                 value_at.append(at)
             stamp_at = None
-            if t in _STAMPED:
-                stamped = _serialise(spec, marker, 12345 * _NS + 678)
-                if struct.unpack_from("<iI", stamped, 4) != (12345, 678):
+            if stamped:
+                if struct.unpack_from("<iI", _serialise(build, marker, 12345 * _NS + 678), 4) != (12345, 678):
                     return None
                 stamp_at = 4
             # the whole serialisation is the template (rclpy leaves alignment padding and a few trailing bytes
-            # uninitialised, which readers skip); checked: the bytes read back as the very message to_msg builds
-            tpl = cls(base, stamp_at, value_at, dtype, n)
+            # uninitialised, which readers skip); checked: the bytes read back as rclpy's own serialisation
+            tpl = cls(base, stamp_at, value_at, dtype, n, what)
             from rclpy.serialization import deserialize_message
 
-            msg_cls = adapters.message_class(spec)
             rng = np.random.default_rng(0)
             for _ in range(3):
                 x = rng.normal(size=n).astype(np.float32)
                 stamp = int(rng.integers(0, 2**31 - 1)) * _NS + int(rng.integers(0, _NS))
                 if deserialize_message(tpl.encode(x, stamp), msg_cls) != deserialize_message(
-                        _serialise(spec, x, stamp), msg_cls):
+                        _serialise(build, x, stamp), msg_cls):
                     return None
             return tpl
         except Exception:  # noqa: BLE001 - any surprise means: publish messages instead
@@ -102,7 +122,7 @@ class CdrTemplate:
         Raises:
             AdapterError: wrong length or NaN/Inf.
         """
-        x = adapters._vector(values, self.size, "view")
+        x = adapters._vector(values, self.size, self.what)
         buf = self._buf
         if self._stamp is not None:
             self._stamp(buf, self._stamp_at, *divmod(int(stamp_ns), _NS))

@@ -144,21 +144,22 @@ class LatentPolicy:
         return np.concatenate([mean32, np.log(v).astype(np.float32)]).astype(np.float32)
 
     def _lean_act(self, latent_dim: int) -> _LeanAct | None:
-        """The in-place act of :class:`_LeanAct` for a belief of ``latent_dim`` (built at the first call), or
+        """The in-place act of :class:`_LeanAct` for a belief of ``latent_dim`` (decided once per size), or
         None when the actor is not the numpy one or the sizes do not fit (the general path handles those)."""
-        lean = getattr(self, "_lean", None)
-        if lean is None or lean.D != latent_dim:
-            self._lean = lean = False
-            fast = self._fast_forward()
-            layers = getattr(fast, "layers", None) if fast else None
-            try:
-                use_var = self.resolve_variance(latent_dim)
-            except PolicyError:
-                return None
-            vn = self.vecnormalize
-            if layers is not None and (vn is None or type(getattr(vn, "obs_rms", None)).__name__ == "RunningMeanStd"):
-                self._lean = lean = _LeanAct(layers, self.obs_dim, latent_dim, use_var, vn, self._low, self._high)
-        return lean or None
+        if getattr(self, "_lean_dim", None) == latent_dim:
+            return self._lean
+        try:
+            use_var = self.resolve_variance(latent_dim)
+        except PolicyError:
+            return None                          # not kept: the general path raises the error
+        fast = self._fast_forward()
+        layers = getattr(fast, "layers", None) if fast else None
+        vn = self.vecnormalize
+        lean = None
+        if layers is not None and (vn is None or type(getattr(vn, "obs_rms", None)).__name__ == "RunningMeanStd"):
+            lean = _LeanAct(layers, self.obs_dim, latent_dim, use_var, vn, self._low, self._high)
+        self._lean_dim, self._lean = latent_dim, lean
+        return lean
 
     def _fast_forward(self) -> Any:
         """For a deterministic MlpPolicy with Box actions, the actor's forward pass without ``predict``'s

@@ -275,22 +275,3 @@ def test_contract_topic_round_trips():
     stamp = A.ns_to_stamp(3_000_000_007)
     assert (stamp.sec, stamp.nanosec) == (3, 7) and A.stamp_to_ns(stamp) == 3_000_000_007
 
-
-def test_action_message_cdr_bytes_deserialise_to_the_same_action():
-    """ActionMessage.cdr (a patched byte template) equals serialising the filled message."""
-    from rclpy.serialization import deserialize_message, serialize_message
-    from sensor_msgs.msg import JointState
-
-    am = A.ActionMessage()
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        a = rng.normal(size=4).astype(np.float32)
-        t = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
-        data = am.cdr(a, t)
-        msg = deserialize_message(data, JointState)
-        got, stamp = A.action_from_msg(msg)
-        np.testing.assert_array_equal(got, a)
-        assert stamp == t and list(msg.name) == list(A.ACTION_NAMES)
-        assert data == serialize_message(am.fill(a, t))[:len(data)]
-    with pytest.raises(A.AdapterError):
-        am.cdr([0.0, np.nan, 0.0, 0.0], 0)

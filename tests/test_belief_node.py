@@ -566,3 +566,14 @@ def test_lean_act_equals_the_general_path(tmp_path, use_variance):
     if use_variance:
         with pytest.raises(PolicyError, match="> 0"):
             lean.act(np.zeros(24), -np.ones(24))
+
+
+def test_policy_without_the_numpy_actor_acts_repeatedly(tiny_policy):
+    """A policy whose actor is not the numpy one has no lean path and keeps acting through the general one."""
+    from f2c_ros.policy_node import LatentPolicy, _torch_actor
+    lp, ref = LatentPolicy.load(tiny_policy), LatentPolicy.load(tiny_policy)
+    lp._fast = _torch_actor(lp.model.policy)
+    mean = np.random.default_rng(2).normal(0, 2, lp.obs_dim).astype(np.float32)
+    for _ in range(3):
+        np.testing.assert_allclose(lp.act(mean), ref.act(mean), rtol=0, atol=1e-5)
+    assert lp._lean is None

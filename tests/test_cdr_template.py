@@ -34,3 +34,22 @@ def test_template_bytes_read_back_as_the_message(view):
         tpl.encode(np.full(spec.view.size, np.nan), 0)
     with pytest.raises(adapters.AdapterError):
         tpl.encode(np.zeros(spec.view.size + 1), 0)
+
+
+def test_action_template_bytes_deserialise_to_the_same_action():
+    """CdrTemplate.for_action (a patched byte template) equals serialising action_to_msg."""
+    tpl = CdrTemplate.for_action()
+    assert tpl is not None
+    cls = adapters.get_message_class(adapters.JOINT_STATE)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.normal(size=4).astype(np.float32)
+        t = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
+        data = tpl.encode(a, t)
+        msg = deserialize_message(data, cls)
+        got, stamp = adapters.action_from_msg(msg)
+        np.testing.assert_array_equal(got, a)
+        assert stamp == t and list(msg.name) == list(adapters.ACTION_NAMES)
+        assert data[:tpl.end] == bytes(serialize_message(adapters.action_to_msg(a, t)))[:tpl.end]
+    with pytest.raises(adapters.AdapterError):
+        tpl.encode([0.0, np.nan, 0.0, 0.0], 0)
