@@ -456,7 +456,8 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
             diag = col.messages[scen.topics.diagnostics][-1]
             for name in scen.view_names:
                 kv = _kv(_view_status(diag, name))
-                assert int(kv["present_ticks"]) >= 0.6 * n, (name, kv)   # robust to a loaded machine
+                # a broken window gives ~0; a loaded 2-core CI machine was seen at 0.597 n (publisher stalls)
+                assert int(kv["present_ticks"]) >= 0.5 * n, (name, kv)
         rc, out = stop_node(proc)
         assert rc == 0, out
     finally:
