@@ -129,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "its CPU on the measured path)")
     p.add_argument("--no-raw-views", action="store_true",
                    help="belief node with -p raw_views:=false (deserialise every view message; for comparison)")
+    p.add_argument("--sensor-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra ROS parameter for every sensor process, e.g. raw_observation:=false (repeatable; "
+                        "for A/B comparisons)")
     return p
 
 
@@ -546,7 +549,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pub_logs[name].unlink(missing_ok=True)
                 plog = ["-p", f"publish_log:={pub_logs[name]}"]
             sensors[f"sensor_{name}"] = children.start(
-                f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex])
+                f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex,
+                                   *[a for kv in args.sensor_param for a in ("-p", kv)]])
         fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
         belief = children.start("belief", ["-m", "f2c_ros.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
                                            *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex])

@@ -292,6 +292,8 @@ class BeliefCore:
         self._waitable = [n in waited for n in names]
         self._expected = list(self._waitable)               # lockstep: wait for these at the next tick
         self._mask = np.zeros(V, bool)
+        self._values: dict[str, np.ndarray | None] = dict.fromkeys(names)   # what fuse_tick hands the filter
+        self._unsettled: np.ndarray | None = None           # mask of a fused tick whose settle() is pending
         self.health = {n: ViewHealth() for n in names}
         self.unknown_views: dict[str, int] = {}
 
@@ -315,15 +317,19 @@ class BeliefCore:
 
     # ------------------------------------------------------------------ inputs
     def on_view(self, view: str, values: Any, stamp_ns: int | None, receive_ns: int,
-                now_sim_ns: int | None = None) -> str | None:
+                now_sim_ns: int | None = None, checked: bool = False) -> str | None:
         """Validate and buffer one message of ``view``; returns None when accepted, else the rejection reason.
 
         values: the view's floats (any array-like), an image [C, H, W], or a string: the reason the caller's
         message adapter already refused it with. stamp_ns: the message's stamp (sim ns), None for a
         headerless message (stamped ``now_sim_ns``). receive_ns: the caller's wall clock at receipt (rates,
         staleness). now_sim_ns: the current sim time (the latest ``/clock``), None when unknown (no
-        ``future`` check then). Never raises.
+        ``future`` check then). checked: ``values`` is already a float32 array of the view's size with finite
+        entries (what :meth:`f2c_ros.raw_views.RawViewDecoder.decode` returns): only the stamp is checked.
+        Never raises.
         """
+        if self._unsettled is not None:
+            self.settle()
         i = self.index.get(view)
         if i is None:
             self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
@@ -331,7 +337,11 @@ class BeliefCore:
         h = self.health[view]
         h.received += 1
         try:
-            reason, arr, stamp = self._validate(i, values, stamp_ns, now_sim_ns)
+            if checked:
+                arr = values
+                reason, stamp = self._check_stamp(i, stamp_ns, now_sim_ns)
+            else:
+                reason, arr, stamp = self._validate(i, values, stamp_ns, now_sim_ns)
         except Exception:  # malformed input must never take the node down
             reason, arr, stamp = "malformed", None, None
         if reason is not None:
@@ -382,24 +392,29 @@ class BeliefCore:
             arr = arr.reshape(-1)
             if not np.isfinite(arr).all():
                 return "non_finite", None, None
+        reason, stamp = self._check_stamp(i, stamp_ns, now_sim_ns)
+        return reason, (None if reason else arr), stamp
+
+    def _check_stamp(self, i: int, stamp_ns: int | None, now_sim_ns: int | None) -> tuple[str | None, int | None]:
+        """(rejection reason or None, the message's stamp) for view ``i``."""
         if stamp_ns is None:
             if now_sim_ns is None:
-                return "no_clock", None, None
+                return "no_clock", None
             stamp = int(now_sim_ns)
         else:
             stamp = int(stamp_ns)
             if stamp < 0:
-                return "bad_stamp", None, None
+                return "bad_stamp", None
             if now_sim_ns is not None and stamp > now_sim_ns + self.max_future_ns:
-                return "future", None, None
+                return "future", None
         last = self._last_stamp[i]
         if last is not None and stamp == last:
-            return "duplicate", None, None
+            return "duplicate", None
         if self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
-            return "late", None, None
+            return "late", None
         if last is not None and stamp < last:
-            return "out_of_order", None, None
-        return None, arr, stamp
+            return "out_of_order", None
+        return None, stamp
 
     def on_action(self, action: Any, stamp_ns: int | None) -> str | None:
         """Keep ``action`` (the policy's answer to tick ``stamp_ns``) as a_{t-1} of the next tick.
@@ -455,6 +470,7 @@ class BeliefCore:
         (a ``~/reset`` call) the buffers are kept and actions up to the last tick are ignored. A start
         before the last tick means sim time went back: see :meth:`time_jump`. Counters are kept.
         """
+        self.settle()
         if start_ns is not None and self.last_tick_ns is not None and start_ns < self.last_tick_ns:
             self.time_jump()
         self.filter.reset()
@@ -475,6 +491,7 @@ class BeliefCore:
     def time_jump(self) -> None:
         """Sim time went backwards (a restarted simulator or bag): forget every buffered message, stamp and
         the last tick, so the new time line is not rejected as late or out of order. The filter is kept."""
+        self.settle()
         V = len(self.names)
         self._buf, self._stamp, self._last_stamp = [None] * V, [None] * V, [None] * V
         self._fresh = [False] * V
@@ -521,35 +538,32 @@ class BeliefCore:
         """Fuse tick ``t_ns`` (sim ns) -> (mean [D] float32, variance [D] float64, mask [V] bool), all copies.
 
         prev_action: a_{t-1}; None = the last action given to :meth:`on_action` (zeros after :meth:`reset`).
-        A tick before the last one is a :meth:`time_jump`.
+        A tick before the last one is a :meth:`time_jump`. Equals :meth:`fuse_tick` then :meth:`settle`.
         """
+        mean, var, mask = self.fuse_tick(t_ns, prev_action)
+        self.settle()
+        return mean, var, mask
+
+    def fuse_tick(self, t_ns: int, prev_action: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The part of :meth:`tick` a control loop waits for: the mask and the fused belief (Eq. 11), with
+        the view bookkeeping (presence counts, ages, which views the next tick waits for) left to
+        :meth:`settle`, which must follow before the next message (the node publishes the action between
+        the two). Returns what :meth:`tick` returns."""
         start = self.clock_ns()
+        if self._unsettled is not None:
+            self.settle()
         t_ns = int(t_ns)
         if self.last_tick_ns is not None and t_ns < self.last_tick_ns:
             self.time_jump()
         mask = self.present(t_ns)
-        values: dict[str, np.ndarray | None] = {}
-        for i, name in enumerate(self.names):
-            h = self.health[name]
-            s = self._stamp[i]
-            h.age_s = None if s is None else (t_ns - s) / _NS
-            if mask[i]:
-                values[name] = self._buf[i]
-                h.present_ticks += 1
-                h.present = True
-            else:
-                values[name] = None
-                h.missing_ticks += 1
-                h.present = False
-                if self._expected[i]:
-                    self._expected[i] = False  # its sensor missed a tick: do not wait for it until it is back
-            if mask[i] and self._expected[i] and not self._fresh[i]:
-                self._expected[i] = False      # only a stale message inside the window
-            self._fresh[i] = False
         if self._action_needed() and not self._action_answered():
             self._action_expected = False      # the policy did not answer the last tick: stop waiting for it
         self._action_fresh = False
         a = self._action if prev_action is None else np.asarray(prev_action, _F32).reshape(self.action_dim)
+        values = self._values
+        for i, name in enumerate(self.names):
+            values[name] = self._buf[i] if mask[i] else None
         mean, logvar = self.filter.step_views(a, values, mask)
         mean = np.array(mean, dtype=_F32)
         var = np.exp(np.asarray(logvar, np.float64))
@@ -557,7 +571,32 @@ class BeliefCore:
         self.ticks += 1
         self.ticks_in_episode += 1
         self._latency_us.append((self.clock_ns() - start) / 1000.0)
+        self._unsettled = mask
         return mean, var, mask
+
+    def settle(self) -> None:
+        """The view bookkeeping of the last :meth:`fuse_tick` (a no-op when done): presence and missing counts,
+        ages, and which views the next tick waits for (a view that missed this tick, or only had a stale
+        message inside the window, is not waited for until it is back)."""
+        mask, self._unsettled = self._unsettled, None
+        if mask is None:
+            return
+        t_ns = self.last_tick_ns
+        for i, name in enumerate(self.names):
+            h = self.health[name]
+            s = self._stamp[i]
+            h.age_s = None if s is None else (t_ns - s) / _NS
+            if mask[i]:
+                h.present_ticks += 1
+                h.present = True
+            else:
+                h.missing_ticks += 1
+                h.present = False
+                if self._expected[i]:
+                    self._expected[i] = False  # its sensor missed a tick: do not wait for it until it is back
+            if mask[i] and self._expected[i] and not self._fresh[i]:
+                self._expected[i] = False      # only a stale message inside the window
+            self._fresh[i] = False
 
     # ------------------------------------------------------------------ diagnostics
     @property
@@ -590,6 +629,7 @@ class BeliefCore:
         WARN covers the time since the previous call (missing ticks or rejections since then), so call it
         once per report.
         """
+        self.settle()
         p50, pmax = self.latency_us()
         out = []
         for name in self.names:

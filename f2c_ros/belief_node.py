@@ -173,6 +173,7 @@ class BeliefNode(Node):
         from std_srvs.srv import Trigger
 
         self._belief_msg = JointState(name=self._belief_names)
+        self._belief_cdr = CdrTemplate.for_belief(D)
         t = scen.topics
         reliable = qos_profile("reliable")
         self.subs = []
@@ -218,22 +219,26 @@ class BeliefNode(Node):
         core, from_msg, AdapterError = self.core, adapters.from_msg, adapters.AdapterError
         cls = adapters.message_class(spec)
 
-        def read(msg: Any) -> tuple[Any, int | None]:
+        def read(msg: Any) -> tuple[Any, int | None, bool]:
+            """(values, stamp, checked): checked when the raw decoder read a canonical message."""
             if decoder is None:
-                return from_msg(spec, msg)
+                return (*from_msg(spec, msg), False)
             fast = decoder.decode(msg)
-            return fast if fast is not None else from_msg(spec, deserialize_message(msg, cls))
+            if fast is not None:
+                return (*fast, True)
+            return (*from_msg(spec, deserialize_message(msg, cls)), False)
 
         def callback(msg: Any) -> None:
             receive = time.monotonic_ns()
             detail = ""
+            checked = False
             try:
-                values, stamp = read(msg)
+                values, stamp, checked = read(msg)
             except AdapterError as err:
                 values, stamp, detail = err.reason, None, str(err)
             except Exception as err:  # a message the adapter did not expect: count it, never crash
                 values, stamp, detail = "malformed", None, f"{type(err).__name__}: {err}"
-            reason = core.on_view(name, values, stamp, receive, self._now_sim())
+            reason = core.on_view(name, values, stamp, receive, self._now_sim(), checked)
             if reason is not None:
                 if (more := self.limit((name, reason))) is not None:
                     self.get_logger().warning(
@@ -317,7 +322,7 @@ class BeliefNode(Node):
     # ------------------------------------------------------------------ fusion and periodic work
     def fuse(self, t_ns: int) -> None:
         """Fuse tick ``t_ns`` and publish the belief stamped ``t_ns`` (and, hosting a policy, the action)."""
-        mean, var, _ = self.core.tick(t_ns)
+        mean, var, _ = self.core.fuse_tick(t_ns)  # its bookkeeping (settle) waits until the action is out
         if self.policy is not None:
             # act first: the action is on the critical path of the loop, the belief message is not
             start = time.perf_counter_ns()
@@ -330,13 +335,17 @@ class BeliefNode(Node):
             self.core.on_action(action, t_ns)    # a_t of the next tick (also prepares its prior)
             if self._warm_policy:
                 self._warm = (mean, var)
-        msg = self._belief_msg                   # one message refilled per tick (names set once): 1.4 vs 13 us
-        stamp = msg.header.stamp
-        stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
-        msg.position = array.array("d", mean.astype(np.float64).tobytes())
-        # float64: log(effort) gives back the float32 logvar exactly
-        msg.effort = array.array("d", np.ascontiguousarray(var, np.float64).tobytes())
-        self.belief_pub.publish(msg)
+        self.core.settle()
+        # float64 variance: log(effort) gives back the float32 logvar exactly
+        if self._belief_cdr is not None:          # serialised bytes (f2c_ros.cdr_template): no conversion
+            self.belief_pub.publish(self._belief_cdr.encode(np.concatenate([mean, var]), t_ns))
+        else:
+            msg = self._belief_msg               # one message refilled per tick (names set once): 1.4 vs 13 us
+            stamp = msg.header.stamp
+            stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
+            msg.position = array.array("d", mean.astype(np.float64).tobytes())
+            msg.effort = array.array("d", np.ascontiguousarray(var, np.float64).tobytes())
+            self.belief_pub.publish(msg)
         if self.pending_ns == t_ns:
             self.e2e_us.append((time.monotonic() - self.pending_since) * 1e6)
             self.pending_ns = None

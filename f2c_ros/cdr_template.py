@@ -1,5 +1,5 @@
-"""Messages as serialised CDR bytes, patched into a template: what the sensor nodes and a belief node
-hosting the policy publish.
+"""Messages as serialised CDR bytes, patched into a template: what the sensor nodes and the belief node
+publish (views; belief and action).
 
 rclpy's ``Publisher.publish`` converts a Python message into its C form before DDS serialises it; given
 ``bytes`` it publishes them as they are. A sensor's view message and the action message only ever change
@@ -40,22 +40,26 @@ def _serialise(build: Callable[[np.ndarray, int], Any], values: np.ndarray, stam
 class CdrTemplate:
     """``encode(values, stamp_ns) -> bytes`` equal to serialising the message ``build(values, stamp_ns)`` makes.
 
-    Build with :meth:`for_spec` (a sensor's view message) or :meth:`for_action` (the action message); both
-    give None for what they do not handle (images, unknown layouts).
+    Build with :meth:`for_spec` (a sensor's view message), :meth:`for_action` (the action message) or
+    :meth:`for_belief` (the belief message); they give None for what they do not handle (images, unknown
+    layouts).
     """
 
     def __init__(self, template: bytes, stamp_at: int | None, value_at: list[int], dtype: str, size: int,
-                 what: str) -> None:
+                 what: str, float64: bool = False) -> None:
         self._buf = bytearray(template)
         self._stamp = struct.Struct("<iI").pack_into if stamp_at is not None else None
         self._stamp_at = stamp_at
         self._dtype = np.dtype(dtype)
         item = self._dtype.itemsize
-        start = value_at[0]
-        self._slice = (slice(start, start + item * size)
-                       if value_at == [start + item * k for k in range(size)] else None)
-        self._value_at = value_at
-        self._pack_one = struct.Struct(dtype.replace("f8", "d").replace("f4", "f")).pack_into
+        # maximal runs of consecutive values: (byte slice, first value, end value); one run per array field
+        self._runs: list[tuple[slice, int, int]] = []
+        k0 = 0
+        for k in range(1, size + 1):
+            if k == size or value_at[k] != value_at[k - 1] + item:
+                self._runs.append((slice(value_at[k0], value_at[k - 1] + item), k0, k))
+                k0 = k
+        self._float64 = float64
         self.size = size
         self.end = max(value_at) + item
         """Offset just past the last value."""
@@ -77,8 +81,18 @@ class CdrTemplate:
                           len(adapters.ACTION_NAMES), stamped=True, what="action")
 
     @classmethod
+    def for_belief(cls, dim: int) -> CdrTemplate | None:
+        """The template of :func:`f2c_ros.adapters.belief_to_msg` for a belief of size ``dim``: ``encode`` takes
+        ``[mean, variance]`` (2 dim values) and keeps them float64 (the mean as float32 values, like
+        ``belief_to_msg``; the variance exactly, so ``log`` of it gives the float32 log-variance back)."""
+        D = int(dim)
+        return cls.locate(lambda x, t: adapters.belief_to_msg(x[:D], x[D:], t),
+                          adapters.get_message_class(adapters.JOINT_STATE), "<f8", 2 * D, stamped=True,
+                          what="belief", float64=True)
+
+    @classmethod
     def locate(cls, build: Callable[[np.ndarray, int], Any], msg_cls: Any, dtype: str, n: int, *, stamped: bool,
-               what: str) -> CdrTemplate | None:
+               what: str, float64: bool = False) -> CdrTemplate | None:
         """Find where the ``n`` values (``dtype``) and, when ``stamped``, the header stamp of ``build(values,
         stamp_ns)`` lie in its CDR bytes, and check the result; None when that fails."""
         if n < 1:
@@ -102,7 +116,7 @@ class CdrTemplate:
                 stamp_at = 4
             # the whole serialisation is the template (rclpy leaves alignment padding and a few trailing bytes
             # uninitialised, which readers skip); checked: the bytes read back as rclpy's own serialisation
-            tpl = cls(base, stamp_at, value_at, dtype, n, what)
+            tpl = cls(base, stamp_at, value_at, dtype, n, what, float64)
             from rclpy.serialization import deserialize_message
 
             rng = np.random.default_rng(0)
@@ -117,18 +131,25 @@ class CdrTemplate:
             return None
 
     def encode(self, values: Any, stamp_ns: int) -> bytes:
-        """The serialised message for ``values`` (validated like ``adapters.to_msg``) stamped ``stamp_ns``.
+        """The serialised message for ``values`` (validated like ``adapters.to_msg``: float32, unless the template
+        was built with ``float64``) stamped ``stamp_ns``.
 
         Raises:
             AdapterError: wrong length or NaN/Inf.
         """
-        x = adapters._vector(values, self.size, self.what)
+        if self._float64:
+            x = np.asarray(values, dtype=np.float64).reshape(-1)
+            if x.shape[0] != self.size:
+                raise adapters.AdapterError("wrong_length", f"{self.what}: {x.shape[0]} values, expected {self.size}")
+            if not np.isfinite(x).all():
+                raise adapters.AdapterError("non_finite", f"{self.what}: NaN/Inf at index "
+                                                          f"{np.flatnonzero(~np.isfinite(x)).tolist()}")
+        else:
+            x = adapters._vector(values, self.size, self.what)
         buf = self._buf
         if self._stamp is not None:
             self._stamp(buf, self._stamp_at, *divmod(int(stamp_ns), _NS))
-        if self._slice is not None:
-            buf[self._slice] = x.astype(self._dtype).tobytes()
-        else:
-            for at, v in zip(self._value_at, x.tolist()):
-                self._pack_one(buf, at, v)
+        dtype = self._dtype
+        for where, k0, k1 in self._runs:
+            buf[where] = x[k0:k1].astype(dtype).tobytes()
         return bytes(buf)

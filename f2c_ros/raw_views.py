@@ -1,15 +1,19 @@
-"""Fast path for view messages that arrive as raw CDR bytes (``create_subscription(..., raw=True)``).
+"""Fast path for messages that arrive as raw CDR bytes (``create_subscription(..., raw=True)``).
 
-The belief node receives five small view messages per tick. Deserialising each into a Python message and
-reading it with :func:`f2c_ros.adapters.from_msg` costs 11-17 us per message here (JointState with five
-names: 17 us); most of that is building Python objects (names, header, arrays) that the belief then throws
-away. A :class:`RawViewDecoder` instead reads the stamp and the values straight from the bytes, in 2-3 us,
-for messages laid out exactly like the ones :func:`~f2c_ros.adapters.to_msg` builds for that sensor (same
-frame id, names, array lengths, LaserScan geometry, MultiArray layout): every byte except the stamp and the
-values must equal a template serialised from the spec. Anything else (other names or their order, another
-frame id, extra fields, truncated or garbage bytes) makes :meth:`RawViewDecoder.decode` return ``None`` and
-the caller takes the slow path (deserialise + ``from_msg``), so results and rejection reasons are always
-those of ``from_msg``; values go through the same finite/length check.
+The belief node receives five small view messages per tick, and every sensor node the simulator's full
+observation. Deserialising each into a Python message and reading it with :func:`f2c_ros.adapters.from_msg`
+costs 11-17 us per message here warm (JointState with five names: 17 us) and several times that right after
+the process slept; most of it builds Python objects (names, header, arrays) that are thrown away. A
+:class:`RawViewDecoder` instead reads the stamp and the values straight from the bytes, in 2-3 us, for
+messages laid out exactly like the ones :func:`~f2c_ros.adapters.to_msg` builds for that sensor (same frame
+id, names, array lengths, LaserScan geometry, MultiArray layout), or like
+:func:`~f2c_ros.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`): every byte except the
+stamp, the values and the bytes no reader looks at (alignment padding and trailing bytes, which rclpy leaves
+uninitialised, so they differ from one process to the next: :mod:`f2c_ros.cdr_padding`) must equal a
+template serialised from the spec. Anything else (other names or their order, another frame id, extra
+fields, truncated or garbage bytes) makes :meth:`RawViewDecoder.decode` return ``None`` and the caller takes
+the slow path (deserialise + ``from_msg``), so results and rejection reasons are always those of
+``from_msg``; values go through the same finite/length check.
 
 The template is found by probing, not by hand-written CDR offsets: the spec's canonical message is
 serialised with each value changed in turn (and with two stamps), and the bytes that change are the
@@ -18,11 +22,12 @@ variable ones.
 from __future__ import annotations
 
 import struct
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from f2c_ros import adapters
+from f2c_ros.cdr_padding import ignored_bytes
 
 if TYPE_CHECKING:
     from f2c_ros.scenario import SensorSpec
@@ -34,10 +39,6 @@ _VALUE_DTYPES = {adapters.JOINT_STATE: "<f8", adapters.TWIST_STAMPED: "<f8",
 _STAMP = struct.Struct("<iI")      # builtin_interfaces/Time: int32 sec, uint32 nanosec (little-endian CDR)
 
 
-def _changed(a: bytes, b: bytes) -> list[int]:
-    return [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
-
-
 class RawViewDecoder:
     """Reads ``(values float32 [size], stamp_ns | None)`` from the CDR bytes of one sensor's messages.
 
@@ -47,32 +48,50 @@ class RawViewDecoder:
     NaN/Inf values.
     """
 
-    def __init__(self, spec: SensorSpec, size: int, template: bytes, fixed: list[tuple[int, int]],
+    def __init__(self, what: str, size: int, template: bytes, fixed: list[tuple[int, int]],
                  stamp_offset: int | None, value_offset: int, value_stride: int, dtype: str) -> None:
-        self.spec, self.size, self.template = spec, size, template
+        self.what, self.size, self.template = what, size, template
         self._fixed = [(a, b, template[a:b]) for a, b in fixed]
         self._stamp_offset, self._offset, self._stride = stamp_offset, value_offset, value_stride
         self._dtype = np.dtype(dtype)
-        self._what = f"view {spec.view.name!r}"
 
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
         """Probe the spec's message layout; ``None`` for types without a fast path or unusual layouts."""
-        from rclpy.serialization import serialize_message
-
         dtype = _VALUE_DTYPES.get(spec.type)
         if dtype is None or spec.view.kind == "image":
             return None
-        n = int(spec.view.size)
+        return cls.probe(lambda values, stamp: adapters.to_msg(spec, values, stamp), int(spec.view.size), dtype,
+                         f"view {spec.view.name!r}")
+
+    @classmethod
+    def for_observation(cls, size: int) -> RawViewDecoder | None:
+        """The simulator's full observation of ``size`` values as :func:`f2c_ros.adapters.observation_to_msg`
+        publishes it (a JointState without names); what the sensor nodes read. ``decode`` then returns what
+        ``observation_from_msg(deserialize_message(data, JointState), size)`` returns for such messages."""
+        return cls.probe(adapters.observation_to_msg, int(size), "<f8", "observation")
+
+    @classmethod
+    def probe(cls, build: Any, n: int, dtype: str, what: str) -> RawViewDecoder | None:
+        """The decoder of the messages ``build(values float32 [n], stamp_ns)`` makes, whose ``n`` values are
+        serialised as ``dtype``; ``None`` when their layout has no fast path (values not at a fixed stride, a
+        stamp not right after the encapsulation). ``what`` names the messages in errors."""
+        from rclpy.serialization import serialize_message
+
         base_values = np.arange(1, n + 1, dtype=np.float32) * 0.25
         t0, t1 = 1_000_000_123, 2_000_000_456
 
         def ser(values: np.ndarray, stamp: int) -> bytes:
-            return bytes(serialize_message(adapters.to_msg(spec, values, stamp)))
+            return bytes(serialize_message(build(values, stamp)))
 
         base, restamped = ser(base_values, t0), ser(base_values, t1)
         if len(restamped) != len(base):
             return None
+        ignored = ignored_bytes(build(base_values, t0), base)   # padding: uninitialised, differs between processes
+
+        def _changed(a: bytes, b: bytes) -> list[int]:
+            return [i for i, (x, y) in enumerate(zip(a, b)) if x != y and i not in ignored]
+
         stamp_offset: int | None = None
         moved = _changed(base, restamped)
         if moved:                                   # headered: the stamp must be the 8 bytes after the encapsulation
@@ -99,6 +118,7 @@ class RawViewDecoder:
         if any(b - a != stride for a, b in zip(starts, starts[1:])) or stride < width:
             return None
         variable = set(range(stamp_offset, stamp_offset + 8)) if stamp_offset is not None else set()
+        variable |= ignored                         # never compared
         for s in starts:
             variable.update(range(s, s + width))
         fixed, i = [], 0
@@ -111,7 +131,7 @@ class RawViewDecoder:
                 j += 1
             fixed.append((i, j))
             i = j
-        return cls(spec, n, base, fixed, stamp_offset, starts[0], stride, dtype)
+        return cls(what, n, base, fixed, stamp_offset, starts[0], stride, dtype)
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """``(values, stamp_ns)`` for a canonical message, ``None`` otherwise (use the slow path).
@@ -128,12 +148,12 @@ class RawViewDecoder:
         x = raw.astype(np.float32)
         if not np.isfinite(x).all():
             bad = np.flatnonzero(~np.isfinite(x)).tolist()
-            raise adapters.AdapterError("non_finite", f"{self._what}: NaN/Inf at index {bad}")
+            raise adapters.AdapterError("non_finite", f"{self.what}: NaN/Inf at index {bad}")
         if self._stamp_offset is None:
             return x, None
         sec, nanosec = _STAMP.unpack_from(data, self._stamp_offset)
         return x, sec * 1_000_000_000 + nanosec
 
     def __repr__(self) -> str:
-        return (f"RawViewDecoder({self.spec.view.name!r}, {self.size} x {self._dtype} at {self._offset} "
+        return (f"RawViewDecoder({self.what!r}, {self.size} x {self._dtype} at {self._offset} "
                 f"stride {self._stride}, {len(self.template)} bytes)")

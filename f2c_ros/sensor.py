@@ -38,11 +38,13 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from f2c_core.missing import NoMissing, parse_pattern
 from f2c_ros import adapters
 from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, param_from_argv, run_node
+from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     SCENARIO_DOC,
@@ -279,6 +281,9 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
         ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.cdr_template: "
                               "2-2.5 us, and rclpy converts nothing inside publish) instead of message objects"),
+        ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.raw_views: "
+                                  "~10 us cold against ~300 us to deserialise a JointState and convert it here); "
+                                  "any other layout is deserialised as usual"),
         ("publish_log", "", "benchmarks: at exit write every sent message's (stamp ns, wall ns just before "
                             "publish) to this .npy file, int64 [N, 2] ('' = off)"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
@@ -318,7 +323,11 @@ class SensorNode(Node):
         self.cdr = CdrTemplate.for_spec(spec) if values["publish_cdr"] else None
         t = scen.topics
         joint_state = adapters.get_message_class(adapters.JOINT_STATE)
-        self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"))
+        self._joint_state = joint_state
+        self._raw_observation = bool(values["raw_observation"])
+        self._obs_decoder: tuple[int, RawViewDecoder | None] | None = None   # (size, decoder) of the last slow read
+        self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
+                                 raw=self._raw_observation)
         if self.core.masked_pattern:
             self.create_subscription(adapters.get_message_class("std_msgs/msg/Header"), t.episode, self._on_episode,
                                      episode_qos())
@@ -342,9 +351,31 @@ class SensorNode(Node):
                 log.append((r.stamp_ns, time.time_ns()))
             self.pub.publish(msg)
 
+    def _read_observation(self, data: bytes) -> tuple[np.ndarray, int]:
+        """(observation, stamp) from raw CDR bytes: the fast decoder for the size last seen, else deserialise (and
+        build the decoder for that size)."""
+        known = self._obs_decoder
+        if known is not None and known[1] is not None:
+            fast = known[1].decode(data)
+            if fast is not None and fast[1] is not None:
+                return fast[0], fast[1]
+        msg = deserialize_message(data, self._joint_state)   # raises on bytes rclpy cannot read
+        obs, stamp = adapters.observation_from_msg(msg)
+        if known is None or known[0] != obs.shape[0]:
+            self._obs_decoder = (obs.shape[0], RawViewDecoder.for_observation(obs.shape[0]))
+        return obs, stamp
+
     def _on_observation(self, msg: Any) -> None:
         try:
-            obs, stamp = adapters.observation_from_msg(msg)
+            try:
+                obs, stamp = (self._read_observation(msg) if self._raw_observation
+                              else adapters.observation_from_msg(msg))
+            except adapters.AdapterError:
+                raise
+            except Exception as err:  # raw bytes that do not deserialise: rejected, never a crash
+                self.rejected += 1
+                self.get_logger().warning(f"rejected observation (malformed): {type(err).__name__}: {err}")
+                return
             readings = self.core.on_observation(obs, stamp)
         except adapters.AdapterError as err:
             self.rejected += 1

@@ -53,3 +53,31 @@ def test_action_template_bytes_deserialise_to_the_same_action():
         assert data[:tpl.end] == bytes(serialize_message(adapters.action_to_msg(a, t)))[:tpl.end]
     with pytest.raises(adapters.AdapterError):
         tpl.encode([0.0, np.nan, 0.0, 0.0], 0)
+
+
+def test_belief_template_keeps_the_variance_float64():
+    """CdrTemplate.for_belief: two value runs (position = mean, effort = variance); the bytes deserialise to
+    belief_to_msg's message, the variance bit for bit in float64 (log gives the float32 log-variance back)."""
+    from sensor_msgs.msg import JointState
+
+    D = 24
+    tpl = CdrTemplate.for_belief(D)
+    assert tpl is not None and len(tpl._runs) == 2
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        mean = rng.normal(0, 2, D).astype(np.float32)
+        logvar = rng.uniform(-8, 4, D).astype(np.float32)
+        var = np.exp(logvar.astype(np.float64))
+        stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
+        msg = deserialize_message(tpl.encode(np.concatenate([mean, var]), stamp), JointState)
+        assert msg == deserialize_message(serialize_message(adapters.belief_to_msg(mean, var, stamp)), JointState)
+        np.testing.assert_array_equal(np.log(np.asarray(msg.effort)).astype(np.float32), logvar)
+        m, _, got_stamp = adapters.belief_from_msg(msg, D)
+        np.testing.assert_array_equal(m, mean)
+        assert got_stamp == stamp
+    bad = np.zeros(2 * D)
+    bad[D + 1] = np.inf
+    with pytest.raises(adapters.AdapterError, match="non_finite|NaN"):
+        tpl.encode(bad, 0)
+    with pytest.raises(adapters.AdapterError):
+        tpl.encode(np.zeros(2 * D - 1), 0)

@@ -100,3 +100,102 @@ def test_twist_with_a_non_contiguous_field_and_images():
     image = SensorSpec(view=ViewSpec(name="cam0", kind="image", shape=(3, 8, 8)), topic="/cam0", type=A.IMAGE,
                        field="rgb8")
     assert RawViewDecoder.for_spec(image) is None
+
+
+def test_observation_decoder_equals_observation_from_msg():
+    """The sensors' fast read of the simulator observation (raw_observation): same values, stamp and errors as
+    deserialise + observation_from_msg; another layout (names, other size) falls back (None)."""
+    from sensor_msgs.msg import JointState
+
+    dec = RawViewDecoder.for_observation(24)
+    assert dec is not None
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        obs = rng.normal(0, 5, 24).astype(np.float32)
+        stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
+        data = _bytes(A.observation_to_msg(obs, stamp))
+        got = dec.decode(data)
+        want = A.observation_from_msg(deserialize_message(data, JointState))
+        np.testing.assert_array_equal(got[0], want[0])
+        assert got[0].dtype == np.float32 and got[1] == want[1] == stamp
+    bad = A.observation_to_msg(np.zeros(24, np.float32), 5)
+    bad.position[3] = float("nan")
+    with pytest.raises(A.AdapterError) as fast:
+        dec.decode(_bytes(bad))
+    with pytest.raises(A.AdapterError) as slow:
+        A.observation_from_msg(deserialize_message(_bytes(bad), JointState))
+    assert fast.value.reason == slow.value.reason == "non_finite"
+    named = A.observation_to_msg(np.zeros(24, np.float32), 5)
+    named.name = [f"j{i}" for i in range(24)]
+    assert dec.decode(_bytes(named)) is None
+    assert dec.decode(_bytes(A.observation_to_msg(np.zeros(23, np.float32), 5))) is None
+
+
+def _messages():
+    rng = np.random.default_rng(4)
+    out = []
+    for view in SCEN.view_names:
+        spec = SCEN.sensor(view)
+        values = rng.normal(0, 2, spec.view.size).astype(np.float32)
+        if spec.view.kind == "binary":
+            values = (values > 0).astype(np.float32)
+        out.append((RawViewDecoder.for_spec(spec), A.to_msg(spec, values, 77_000_000_123), values))
+    obs = rng.normal(0, 2, 24).astype(np.float32)
+    out.append((RawViewDecoder.for_observation(24), A.observation_to_msg(obs, 77_000_000_123), obs))
+    return out
+
+
+def test_padding_bytes_are_ignored_like_rclpy_ignores_them():
+    """rclpy leaves CDR padding and trailing bytes uninitialised (they differ between processes): the decoder
+    must not compare them. Random garbage there: rclpy reads the same message, the decoder the same values."""
+    from f2c_ros.cdr_padding import ignored_bytes
+
+    rng = np.random.default_rng(5)
+    obs_pad = ignored_bytes(A.observation_to_msg(np.zeros(24, np.float32), 0),
+                            _bytes(A.observation_to_msg(np.zeros(24, np.float32), 0)))
+    assert {17, 18, 19} <= obs_pad              # after the header's empty frame id (4 + 8 + 4 + 1 bytes)
+    for dec, msg, values in _messages():
+        data = _bytes(msg)
+        pad = sorted(ignored_bytes(msg, data))
+        assert pad, dec
+        for _ in range(10):
+            buf = bytearray(data)
+            for i in pad:
+                buf[i] = int(rng.integers(0, 256))
+            garbled = bytes(buf)
+            assert deserialize_message(garbled, type(msg)) == deserialize_message(data, type(msg))
+            got = dec.decode(garbled)
+            assert got is not None, dec
+            np.testing.assert_array_equal(got[0], values)
+            assert got[1] in (None, 77_000_000_123)
+
+
+def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
+    """What broke before: a sensor process's bytes never matched the belief node's template (different padding
+    garbage), so every message took the slow path."""
+    import pickle
+    import subprocess
+    import sys
+
+    script = (
+        "import pickle, sys, numpy as np\n"
+        "from rclpy.serialization import serialize_message\n"
+        "from f2c_ros import adapters as A\n"
+        "from f2c_ros.cdr_template import CdrTemplate\n"
+        "from f2c_ros.scenario import load_scenario\n"
+        "s = load_scenario()\n"
+        "out = {n: CdrTemplate.for_spec(sp).encode(np.arange(sp.view.size, dtype=np.float32), 5_000_000_007)\n"
+        "       for n, sp in s.sensors.items()}\n"
+        "out['observation'] = bytes(serialize_message(A.observation_to_msg(np.arange(24, dtype=np.float32), 9)))\n"
+        "pickle.dump(out, open(sys.argv[1], 'wb'))\n")
+    path = tmp_path / "bytes.pkl"
+    subprocess.run([sys.executable, "-c", script, str(path)], check=True, timeout=120)
+    sent = pickle.loads(path.read_bytes())
+    for view in SCEN.view_names:
+        spec = SCEN.sensor(view)
+        got = RawViewDecoder.for_spec(spec).decode(sent[view])
+        assert got is not None, view
+        np.testing.assert_array_equal(got[0], np.arange(spec.view.size, dtype=np.float32))
+    got = RawViewDecoder.for_observation(24).decode(sent["observation"])
+    assert got is not None and got[1] == 9
+    np.testing.assert_array_equal(got[0], np.arange(24, dtype=np.float32))
