@@ -178,6 +178,7 @@ class BeliefNode(Node):
         reliable = qos_profile("reliable")
         self.subs = []
         self.raw_decoders = {}
+        self.slow_reads = dict.fromkeys(scen.sensors, 0)   # raw views that missed the fast path
         for name, spec in scen.sensors.items():
             decoder = RawViewDecoder.for_spec(spec) if p["raw_views"] else None
             if decoder is not None:
@@ -218,6 +219,7 @@ class BeliefNode(Node):
         (canonical messages read by the decoder, any other deserialised and read by ``from_msg``)."""
         core, from_msg, AdapterError = self.core, adapters.from_msg, adapters.AdapterError
         cls = adapters.message_class(spec)
+        slow_reads = self.slow_reads
 
         def read(msg: Any) -> tuple[Any, int | None, bool]:
             """(values, stamp, checked): checked when the raw decoder read a canonical message."""
@@ -226,6 +228,7 @@ class BeliefNode(Node):
             fast = decoder.decode(msg)
             if fast is not None:
                 return (*fast, True)
+            slow_reads[name] += 1                 # not laid out like the template: deserialised
             return (*from_msg(spec, deserialize_message(msg, cls)), False)
 
         def callback(msg: Any) -> None:
@@ -417,8 +420,10 @@ class BeliefNode(Node):
             lines.append(f"  hosted policy: act p50 {_us(float(act))}, action publish p50 {_us(float(pub))}")
         for name, h in c.health.items():
             rej = ", ".join(f"{k} {v}" for k, v in sorted(h.rejected.items())) or "none"
+            raw = (f", deserialised (not the raw fast path) {self.slow_reads[name]}"
+                   if name in self.raw_decoders else "")
             lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "
-                         f"rejected: {rej}")
+                         f"rejected: {rej}{raw}")
         if c.action_rejected:
             lines.append(f"  actions: received {c.action_received}, rejected {c.action_rejected}")
         return "\n".join(lines)

@@ -49,8 +49,12 @@ class RawViewDecoder:
     """
 
     def __init__(self, what: str, size: int, template: bytes, fixed: list[tuple[int, int]],
-                 stamp_offset: int | None, value_offset: int, value_stride: int, dtype: str) -> None:
+                 stamp_offset: int | None, value_offset: int, value_stride: int, dtype: str,
+                 content_end: int | None = None) -> None:
         self.what, self.size, self.template = what, size, template
+        self.content_end = len(template) if content_end is None else int(content_end)
+        """Bytes up to the last one a reader uses: a message may be longer (trailing bytes: ``serialize_message``
+        adds some, a DDS writer none), never shorter."""
         self._fixed = [(a, b, template[a:b]) for a, b in fixed]
         self._stamp_offset, self._offset, self._stride = stamp_offset, value_offset, value_stride
         self._dtype = np.dtype(dtype)
@@ -121,17 +125,20 @@ class RawViewDecoder:
         variable |= ignored                         # never compared
         for s in starts:
             variable.update(range(s, s + width))
+        end = len(base)                             # past the last byte a reader uses
+        while end - 1 in ignored:
+            end -= 1
         fixed, i = [], 0
-        while i < len(base):
+        while i < end:
             if i in variable:
                 i += 1
                 continue
             j = i
-            while j < len(base) and j not in variable:
+            while j < end and j not in variable:
                 j += 1
             fixed.append((i, j))
             i = j
-        return cls(what, n, base, fixed, stamp_offset, starts[0], stride, dtype)
+        return cls(what, n, base, fixed, stamp_offset, starts[0], stride, dtype, end)
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """``(values, stamp_ns)`` for a canonical message, ``None`` otherwise (use the slow path).
@@ -139,7 +146,7 @@ class RawViewDecoder:
         Raises:
             AdapterError: ``non_finite`` values (as ``from_msg``).
         """
-        if len(data) != len(self.template):
+        if len(data) < self.content_end:
             return None
         for a, b, want in self._fixed:
             if data[a:b] != want:

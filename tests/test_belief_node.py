@@ -8,6 +8,7 @@ are skipped unless the run is inside ``scripts/netns.sh`` (private network names
 """
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -401,6 +402,11 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
         assert rc == 0, out
         assert "f2c-belief:" in out and "lidar: received" in out
         assert ("EventsExecutor" if executor == "events" else "SingleThreadedExecutor") in out
+        # messages serialised in this process (other CDR padding bytes) still take the raw fast path; only the
+        # malformed angles message (another length) was deserialised
+        for view in ("angular_speeds", "hull_velocity", "contacts", "lidar"):
+            assert re.search(rf"{view}: received .*deserialised \(not the raw fast path\) 0\b", out), out
+        assert re.search(r"angles: received .*deserialised \(not the raw fast path\) 1\b", out), out
         lat = np.asarray(latencies) * 1e3
         steady = np.asarray([tick_walls[j] for j in tick_walls if tick_walls[j] < wait_s * 0.8]) * 1e3
         print(f"\nbelief graph ({executor}): {k} ticks; test clock publish -> belief received (incl. the 3 ms "

@@ -80,8 +80,12 @@ def test_other_layouts_fall_back_to_the_slow_path():
     extra = A.to_msg(angles, values, 7)
     extra.velocity = [0.0] * 5
     full = _bytes(canonical)
-    for data in (_bytes(other_frame), _bytes(extra), full[:-1], full + b"\0", bytes(len(full))):
+    for data in (_bytes(other_frame), _bytes(extra), full[:dec.content_end - 1], bytes(len(full))):
         assert dec.decode(data) is None
+    # trailing bytes are not read (serialize_message appends some, a DDS writer none): same values either way
+    for data in (full[:dec.content_end], full + b"\0"):
+        assert deserialize_message(data, A.message_class(angles)) == deserialize_message(full, A.message_class(angles))
+        np.testing.assert_array_equal(dec.decode(data)[0], values)
     # a MultiArray labelled for another view: the slow path rejects it with its reason
     contacts = SCEN.sensor("contacts")
     msg = A.to_msg(contacts, np.ones(2, np.float32), 0)
