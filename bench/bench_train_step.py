@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from f2c_core.allocator import keep_freed_memory
 from f2c_core.cmc import CMC
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.objectives import Coefficients, MVSSMObjective
@@ -95,9 +96,14 @@ def main() -> None:
     p.add_argument("--compiled-methods", nargs="*", default=["f2c"], help="methods also timed compiled-bf16")
     p.add_argument("--cmc-limit", type=float, default=1500.0, help="stop timing CMC past this many ms")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--no-keep-freed-memory", action="store_true",
+                   help="leave glibc malloc as it is (the trainer calls f2c_core.allocator.keep_freed_memory: no page "
+                        "faults on each iteration's big buffers); for comparison")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "out"))
     args = p.parse_args()
     torch.set_num_threads(args.threads)
+    if not args.no_keep_freed_memory:
+        print(f"keep_freed_memory (as the trainer): {keep_freed_memory()}")
     settings = {"split": args.views if args.views else args.split, "dup": [] if args.views else args.dup}
     reference = {1: 45.7, 2: 55.9, 3: 70.9, 4: 81.6, 5: 95.0, 8: 129.1, 12: 196.0, 24: 327.2}
     results: dict[str, dict[str, dict[int, float]]] = {}

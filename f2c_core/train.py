@@ -25,6 +25,7 @@ import yaml
 from torch import nn
 from tqdm import tqdm
 
+from .allocator import keep_freed_memory
 from .checkpoint import build_model, save_checkpoint
 from .dataset import SequenceDataset, Trajectories, normalization_stats, split_episodes
 from .mvssm import ModelConfig, coerce_fields
@@ -185,6 +186,7 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
+    keep_freed_memory()                  # no page faults on each iteration's big buffers (f2c_core/allocator.py)
     model, train_ds, val_ds = prepare(cfg, traj)
     objective = make_objective(cfg, model)
     if hasattr(model, "set_precision"):
