@@ -28,10 +28,13 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from f2c_ros import adapters
 from f2c_ros.belief_node import RateLimitedLog
+from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, run_node
+from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
@@ -334,6 +337,9 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("use_variance", "auto", "feed [mean, logvar] (true), the mean (false) or decide from the policy's input "
                                  "size (auto)"),
         ("deterministic", True, "deterministic actions (false: sample from the policy)"),
+        ("raw_belief", True, "read canonical belief messages straight from their CDR bytes and publish the action "
+                             "as CDR bytes (f2c_ros.raw_views, f2c_ros.cdr_template); any other belief message "
+                             "is deserialised as usual"),
         ("log_every_s", 5.0, "at most one log line per rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
@@ -378,7 +384,13 @@ class PolicyNode(Node):
         reliable = qos_profile("reliable")
         self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
         self._action_msg = adapters.ActionMessage()
-        self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable)
+        self._raw = bool(p["raw_belief"])
+        self._joint_state = JointState
+        self._belief_dec: tuple[int, RawViewDecoder | None] | None = None   # (D, decoder) of the last slow read
+        self._action_cdr = CdrTemplate.for_action() if self._raw else None
+        self.slow_reads = 0                       # raw belief messages that missed the fast path
+        self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable,
+                                                   raw=self._raw)
         self.answered = 0
         self.rejected: dict[str, int] = {}
         self.latency_us: deque[float] = deque(maxlen=1000)
@@ -387,20 +399,51 @@ class PolicyNode(Node):
                                f"{'deterministic' if self.policy.deterministic else 'stochastic'}): "
                                f"{scen.topics.belief} -> {scen.topics.action}")
 
+    def _read_belief(self, msg: Any) -> tuple[np.ndarray, np.ndarray, int]:
+        """(mean, variance, stamp ns) as sent (float64): from raw bytes with the fast decoder of the belief size
+        last seen, else deserialised (and the decoder built for that size); from a message object as is.
+
+        Raises:
+            PolicyError: ``wrong_length`` (not as many variances as means, and not none).
+            Exception: raw bytes rclpy cannot deserialise.
+        """
+        if self._raw:
+            known = self._belief_dec
+            if known is not None and known[1] is not None:
+                fast = known[1].decode(msg)
+                if fast is not None:
+                    x, stamp = fast
+                    return x[:known[0]], x[known[0]:], stamp
+            self.slow_reads += 1
+            msg = deserialize_message(msg, self._joint_state)
+        if len(msg.effort) not in (0, len(msg.position)):
+            raise PolicyError("wrong_length", f"belief: {len(msg.position)} means, {len(msg.effort)} variances")
+        D = len(msg.position)
+        known = self._belief_dec
+        if (self._raw and len(msg.effort) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2)
+                and (known is None or known[0] != D)):   # only sizes the policy can act on
+            self._belief_dec = (D, RawViewDecoder.for_belief(D))
+        return np.asarray(msg.position), np.asarray(msg.effort), adapters.stamp_to_ns(msg.header.stamp)
+
     def _on_belief(self, msg: Any) -> None:
         start = time.perf_counter()
+        stamp = None
         try:
-            if len(msg.effort) not in (0, len(msg.position)):
-                raise PolicyError("wrong_length", f"belief: {len(msg.position)} means, {len(msg.effort)} "
-                                                  "variances")
-            action = self.policy.act(np.asarray(msg.position), np.asarray(msg.effort))
+            try:
+                mean, var, stamp = self._read_belief(msg)
+            except (PolicyError, adapters.AdapterError) as err:
+                raise PolicyError(err.reason, str(err)) from None
+            except Exception as err:  # raw bytes that do not deserialise: rejected, never a crash
+                raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
+            action = self.policy.act(mean, var)
         except PolicyError as err:
             self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1
             if (more := self.limit(err.reason)) is not None:
-                self.get_logger().warning(f"no action for the belief stamped {msg.header.stamp.sec}."
-                                          f"{msg.header.stamp.nanosec:09d} ({err.reason}): {err}{more}")
+                when = "?" if stamp is None else f"{stamp // 1_000_000_000}.{stamp % 1_000_000_000:09d}"
+                self.get_logger().warning(f"no action for the belief stamped {when} ({err.reason}): {err}{more}")
             return
-        self.action_pub.publish(self._action_msg.fill(action, stamp=msg.header.stamp))  # stamp: the tick answered
+        cdr = self._action_cdr                    # stamp: the tick answered
+        self.action_pub.publish(cdr.encode(action, stamp) if cdr is not None else self._action_msg.fill(action, stamp))
         self.answered += 1
         self.latency_us.append((time.perf_counter() - start) * 1e6)
 
@@ -415,7 +458,8 @@ class PolicyNode(Node):
         """Counters and the belief -> action latency, for the log at exit."""
         lat = np.fromiter(self.latency_us, float) if self.latency_us else None
         timing = "" if lat is None else f"; belief -> action p50 {np.median(lat):.0f} us max {lat.max():.0f} us"
-        return f"f2c-policy: answered {self.answered} beliefs, rejected {self.rejected or 'none'}{timing}"
+        raw = f"; deserialised (not the raw fast path) {self.slow_reads}" if self._raw else ""
+        return f"f2c-policy: answered {self.answered} beliefs, rejected {self.rejected or 'none'}{timing}{raw}"
 
 
 # ---------------------------------------------------------------------------------------------- command line

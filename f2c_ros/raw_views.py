@@ -49,15 +49,16 @@ class RawViewDecoder:
     """
 
     def __init__(self, what: str, size: int, template: bytes, fixed: list[tuple[int, int]],
-                 stamp_offset: int | None, value_offset: int, value_stride: int, dtype: str,
-                 content_end: int | None = None) -> None:
+                 stamp_offset: int | None, runs: list[tuple[int, int, int]], dtype: str,
+                 content_end: int | None = None, out_dtype: Any = np.float32) -> None:
+        """runs: ``(byte offset, count, stride)`` of the values, in order (one per array field)."""
         self.what, self.size, self.template = what, size, template
         self.content_end = len(template) if content_end is None else int(content_end)
         """Bytes up to the last one a reader uses: a message may be longer (trailing bytes: ``serialize_message``
         adds some, a DDS writer none), never shorter."""
         self._fixed = [(a, b, template[a:b]) for a, b in fixed]
-        self._stamp_offset, self._offset, self._stride = stamp_offset, value_offset, value_stride
-        self._dtype = np.dtype(dtype)
+        self._stamp_offset, self._runs = stamp_offset, list(runs)
+        self._dtype, self._out = np.dtype(dtype), np.dtype(out_dtype)
 
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
@@ -76,7 +77,16 @@ class RawViewDecoder:
         return cls.probe(adapters.observation_to_msg, int(size), "<f8", "observation")
 
     @classmethod
-    def probe(cls, build: Any, n: int, dtype: str, what: str) -> RawViewDecoder | None:
+    def for_belief(cls, dim: int) -> RawViewDecoder | None:
+        """The belief message of :func:`f2c_ros.adapters.belief_to_msg` (names s0.., ``position`` = mean,
+        ``effort`` = variance): ``decode`` returns the 2 ``dim`` values ``[mean, variance]`` as float64, as
+        they were sent (what the policy node reads)."""
+        D = int(dim)
+        return cls.probe(lambda x, t: adapters.belief_to_msg(x[:D], x[D:], t), 2 * D, "<f8", "belief",
+                         out_dtype=np.float64)
+
+    @classmethod
+    def probe(cls, build: Any, n: int, dtype: str, what: str, out_dtype: Any = np.float32) -> RawViewDecoder | None:
         """The decoder of the messages ``build(values float32 [n], stamp_ns)`` makes, whose ``n`` values are
         serialised as ``dtype``; ``None`` when their layout has no fast path (values not at a fixed stride, a
         stamp not right after the encapsulation). ``what`` names the messages in errors."""
@@ -118,9 +128,15 @@ class RawViewDecoder:
             if start is None:
                 return None
             starts.append(start)
-        stride = starts[1] - starts[0] if n > 1 else width
-        if any(b - a != stride for a, b in zip(starts, starts[1:])) or stride < width:
-            return None
+        runs: list[tuple[int, int, int]] = []       # consecutive values at one stride
+        k0 = 0
+        for k in range(1, n + 1):
+            if k == n or (k - k0 > 1 and starts[k] - starts[k - 1] != starts[k0 + 1] - starts[k0]):
+                stride = starts[k0 + 1] - starts[k0] if k - k0 > 1 else width
+                if stride < width:
+                    return None
+                runs.append((starts[k0], k - k0, stride))
+                k0 = k
         variable = set(range(stamp_offset, stamp_offset + 8)) if stamp_offset is not None else set()
         variable |= ignored                         # never compared
         for s in starts:
@@ -138,7 +154,7 @@ class RawViewDecoder:
                 j += 1
             fixed.append((i, j))
             i = j
-        return cls(what, n, base, fixed, stamp_offset, starts[0], stride, dtype, end)
+        return cls(what, n, base, fixed, stamp_offset, runs, dtype, end, out_dtype)
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """``(values, stamp_ns)`` for a canonical message, ``None`` otherwise (use the slow path).
@@ -151,8 +167,8 @@ class RawViewDecoder:
         for a, b, want in self._fixed:
             if data[a:b] != want:
                 return None
-        raw = np.ndarray((self.size,), self._dtype, buffer=data, offset=self._offset, strides=(self._stride,))
-        x = raw.astype(np.float32)
+        parts = [np.ndarray((c,), self._dtype, buffer=data, offset=o, strides=(st,)) for o, c, st in self._runs]
+        x = parts[0].astype(self._out) if len(parts) == 1 else np.concatenate(parts).astype(self._out, copy=False)
         if not np.isfinite(x).all():
             bad = np.flatnonzero(~np.isfinite(x)).tolist()
             raise adapters.AdapterError("non_finite", f"{self.what}: NaN/Inf at index {bad}")
@@ -162,5 +178,5 @@ class RawViewDecoder:
         return x, sec * 1_000_000_000 + nanosec
 
     def __repr__(self) -> str:
-        return (f"RawViewDecoder({self.what!r}, {self.size} x {self._dtype} at {self._offset} "
-                f"stride {self._stride}, {len(self.template)} bytes)")
+        runs = ", ".join(f"{c} at {o} stride {st}" for o, c, st in self._runs)
+        return f"RawViewDecoder({self.what!r}, {self.size} x {self._dtype}: {runs}; {len(self.template)} bytes)"

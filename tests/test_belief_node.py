@@ -528,6 +528,8 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
         rc, out = stop_node(proc)
         assert rc == 0, out
         assert "answered 10 beliefs" in out and "wrong_length" in out
+        # raw_belief: the first belief builds the fast decoder, then only the wrong-size one is deserialised
+        assert "deserialised (not the raw fast path) 2" in out, out
         print("\n" + out.strip().splitlines()[-1])
     finally:
         if node is not None:
@@ -584,3 +586,34 @@ def test_policy_without_the_numpy_actor_acts_repeatedly(tiny_policy):
     for _ in range(3):
         np.testing.assert_allclose(lp.act(mean), ref.act(mean), rtol=0, atol=1e-5)
     assert lp._lean is None
+
+
+def test_policy_node_raw_belief_rejections(ctx, tiny_policy):
+    """raw_belief: garbage bytes are rejected as malformed and NaN means as non_finite (on the fast path),
+    never a crash; a canonical belief is answered, the second one without deserialising. (``ctx``: the skip
+    outside the private network namespace; the node gets its own context for its parameters.)"""
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from f2c_ros import adapters
+    from f2c_ros.policy_node import PolicyNode
+
+    node = None
+    sub_ctx = rclpy.Context()
+    rclpy.init(args=["--ros-args", "-p", f"policy:={tiny_policy}"], context=sub_ctx)
+    try:
+        node = PolicyNode(context=sub_ctx)
+        good = bytes(serialize_message(adapters.belief_to_msg(np.zeros(24, np.float32), np.ones(24), 20_000_007)))
+        node._on_belief(good)                                        # slow read, builds the decoder
+        node._on_belief(good)                                        # fast read
+        assert node.answered == 2 and node.slow_reads == 1
+        node._on_belief(b"\x00\x01\x00\x00garbage")
+        assert node.rejected == {"malformed": 1}
+        msg = adapters.belief_to_msg(np.zeros(24, np.float32), np.ones(24), 40_000_007)
+        msg.position[3] = float("nan")
+        node._on_belief(bytes(serialize_message(msg)))
+        assert node.rejected == {"malformed": 1, "non_finite": 1} and node.answered == 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.shutdown(context=sub_ctx)
