@@ -235,3 +235,14 @@ class MessageCollector:
             now = self.counts()
             if now != last:
                 last, last_change = now, time.monotonic()
+
+
+def random_belief(rng: Any, dim: int) -> tuple[Any, Any, int]:
+    """A belief as the belief node sends it: (mean float32 [dim], variance float64 = exp of a float32 log-variance,
+    stamp ns)."""
+    import numpy as np
+
+    mean = rng.normal(0, 2, dim).astype(np.float32)
+    var = np.exp(rng.uniform(-8, 4, dim).astype(np.float32).astype(np.float64))
+    stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
+    return mean, var, stamp

@@ -204,28 +204,3 @@ def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
     assert got is not None and got[1] == 9
     np.testing.assert_array_equal(got[0], np.arange(24, dtype=np.float32))
 
-
-def test_belief_decoder_returns_mean_and_variance_as_sent():
-    """Two value runs (position, effort), float64 out: exactly the arrays the policy node used to read from the
-    deserialised message; names other than s0.. fall back."""
-    from sensor_msgs.msg import JointState
-
-    D = 24
-    dec = RawViewDecoder.for_belief(D)
-    assert dec is not None and len(dec._runs) == 2
-    rng = np.random.default_rng(6)
-    for _ in range(50):
-        mean = rng.normal(0, 2, D).astype(np.float32)
-        var = np.exp(rng.uniform(-8, 4, D).astype(np.float32).astype(np.float64))
-        stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
-        data = _bytes(A.belief_to_msg(mean, var, stamp))
-        x, got_stamp = dec.decode(data)
-        msg = deserialize_message(data, JointState)
-        assert x.dtype == np.float64 and got_stamp == stamp
-        np.testing.assert_array_equal(x[:D], np.asarray(msg.position))
-        np.testing.assert_array_equal(x[D:], np.asarray(msg.effort))
-        np.testing.assert_array_equal(x[D:], var)
-    other = A.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5)
-    other.name = [f"z{i}" for i in range(D)]
-    assert dec.decode(_bytes(other)) is None
-    assert dec.decode(_bytes(A.belief_to_msg(np.zeros(D - 1, np.float32), np.ones(D - 1), 5))) is None
