@@ -135,9 +135,9 @@ def _f64(values: Any) -> array.array:
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).reshape(-1).tobytes())
 
 
-def _vector(values: Any, size: int, what: str) -> np.ndarray:
-    """Validate an outgoing or incoming vector: length ``size``, all finite; returns float32."""
-    x = np.asarray(values, dtype=np.float32).reshape(-1)
+def _vector(values: Any, size: int, what: str, dtype: Any = np.float32) -> np.ndarray:
+    """Validate an outgoing or incoming vector: length ``size``, all finite; returns ``dtype`` (float32)."""
+    x = np.asarray(values, dtype=dtype).reshape(-1)
     if x.shape[0] != size:
         raise AdapterError("wrong_length", f"{what}: {x.shape[0]} values, expected {size}")
     if not np.isfinite(x).all():

@@ -84,9 +84,11 @@ def ignored_bytes(msg: Any, data: bytes) -> frozenset[int]:
 
     try:
         pad, end = _walk(msg)
+        if end > len(data):                     # the walk does not fit these bytes
+            return frozenset()
         out = frozenset(pad | set(range(end, len(data))))
-        if end > len(data) or not out:
-            return frozenset() if end > len(data) else out
+        if not out:
+            return out
         cls = type(msg)
         ref = deserialize_message(data, cls)
         for filler in (0x00, 0xA5):

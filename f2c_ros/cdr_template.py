@@ -46,11 +46,15 @@ class CdrTemplate:
     """
 
     def __init__(self, template: bytes, stamp_at: int | None, value_at: list[int], dtype: str, size: int,
-                 what: str, float64: bool = False) -> None:
+                 what: str, float64: bool = False, msg_cls: Any = None) -> None:
+        self.template = bytes(template)
+        """The serialisation the template was made from (marker values, stamp 0)."""
+        self.msg_cls = msg_cls
+        self.stamp_at = stamp_at
         self._buf = bytearray(template)
         self._stamp = struct.Struct("<iI").pack_into if stamp_at is not None else None
         self._stamp_at = stamp_at
-        self._dtype = np.dtype(dtype)
+        self.dtype = self._dtype = np.dtype(dtype)
         item = self._dtype.itemsize
         # maximal runs of consecutive values: (byte slice, first value, end value); one run per array field
         self._runs: list[tuple[slice, int, int]] = []
@@ -79,6 +83,13 @@ class CdrTemplate:
         """The template of :func:`f2c_ros.adapters.action_to_msg` (JointState, ``effort`` float64)."""
         return cls.locate(adapters.action_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
                           len(adapters.ACTION_NAMES), stamped=True, what="action")
+
+    @classmethod
+    def for_observation(cls, size: int) -> CdrTemplate | None:
+        """The template of :func:`f2c_ros.adapters.observation_to_msg` for ``size`` values (JointState without
+        names, ``position`` float64)."""
+        return cls.locate(adapters.observation_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
+                          int(size), stamped=True, what="observation")
 
     @classmethod
     def for_belief(cls, dim: int) -> CdrTemplate | None:
@@ -116,7 +127,7 @@ class CdrTemplate:
                 stamp_at = 4
             # the whole serialisation is the template (rclpy leaves alignment padding and a few trailing bytes
             # uninitialised, which readers skip); checked: the bytes read back as rclpy's own serialisation
-            tpl = cls(base, stamp_at, value_at, dtype, n, what, float64)
+            tpl = cls(base, stamp_at, value_at, dtype, n, what, float64, msg_cls)
             from rclpy.serialization import deserialize_message
 
             rng = np.random.default_rng(0)
@@ -137,15 +148,7 @@ class CdrTemplate:
         Raises:
             AdapterError: wrong length or NaN/Inf.
         """
-        if self._float64:
-            x = np.asarray(values, dtype=np.float64).reshape(-1)
-            if x.shape[0] != self.size:
-                raise adapters.AdapterError("wrong_length", f"{self.what}: {x.shape[0]} values, expected {self.size}")
-            if not np.isfinite(x).all():
-                raise adapters.AdapterError("non_finite", f"{self.what}: NaN/Inf at index "
-                                                          f"{np.flatnonzero(~np.isfinite(x)).tolist()}")
-        else:
-            x = adapters._vector(values, self.size, self.what)
+        x = adapters._vector(values, self.size, self.what, np.float64 if self._float64 else np.float32)
         buf = self._buf
         if self._stamp is not None:
             self._stamp(buf, self._stamp_at, *divmod(int(stamp_ns), _NS))

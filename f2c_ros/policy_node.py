@@ -34,7 +34,7 @@ from f2c_ros import adapters
 from f2c_ros.belief_node import RateLimitedLog
 from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, run_node
-from f2c_ros.raw_views import RawViewDecoder
+from f2c_ros.raw_views import RawViewDecoder, SizedDecoder
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
@@ -386,7 +386,7 @@ class PolicyNode(Node):
         self._action_msg = adapters.ActionMessage()
         self._raw = bool(p["raw_belief"])
         self._joint_state = JointState
-        self._belief_dec: tuple[int, RawViewDecoder | None] | None = None   # (D, decoder) of the last slow read
+        self._belief_dec = SizedDecoder(RawViewDecoder.for_belief)
         self._action_cdr = CdrTemplate.for_action() if self._raw else None
         self.slow_reads = 0                       # raw belief messages that missed the fast path
         self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable,
@@ -404,37 +404,34 @@ class PolicyNode(Node):
         last seen, else deserialised (and the decoder built for that size); from a message object as is.
 
         Raises:
-            PolicyError: ``wrong_length`` (not as many variances as means, and not none).
-            Exception: raw bytes rclpy cannot deserialise.
+            PolicyError: ``wrong_length`` (not as many variances as means, and not none), ``non_finite`` (from the
+                fast decoder), ``malformed`` (raw bytes rclpy cannot deserialise).
         """
         if self._raw:
-            known = self._belief_dec
-            if known is not None and known[1] is not None:
-                fast = known[1].decode(msg)
-                if fast is not None:
-                    x, stamp = fast
-                    return x[:known[0]], x[known[0]:], stamp
+            try:
+                fast = self._belief_dec.decode(msg)
+            except adapters.AdapterError as err:
+                raise PolicyError(err.reason, str(err)) from None
+            if fast is not None:
+                (x, stamp), D = fast, self._belief_dec.size
+                return x[:D], x[D:], stamp
             self.slow_reads += 1
-            msg = deserialize_message(msg, self._joint_state)
+            try:
+                msg = deserialize_message(msg, self._joint_state)
+            except Exception as err:
+                raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
         if len(msg.effort) not in (0, len(msg.position)):
             raise PolicyError("wrong_length", f"belief: {len(msg.position)} means, {len(msg.effort)} variances")
         D = len(msg.position)
-        known = self._belief_dec
-        if (self._raw and len(msg.effort) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2)
-                and (known is None or known[0] != D)):   # only sizes the policy can act on
-            self._belief_dec = (D, RawViewDecoder.for_belief(D))
+        if self._raw and len(msg.effort) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2):
+            self._belief_dec.learn(D)                   # only sizes the policy can act on
         return np.asarray(msg.position), np.asarray(msg.effort), adapters.stamp_to_ns(msg.header.stamp)
 
     def _on_belief(self, msg: Any) -> None:
         start = time.perf_counter()
         stamp = None
         try:
-            try:
-                mean, var, stamp = self._read_belief(msg)
-            except (PolicyError, adapters.AdapterError) as err:
-                raise PolicyError(err.reason, str(err)) from None
-            except Exception as err:  # raw bytes that do not deserialise: rejected, never a crash
-                raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
+            mean, var, stamp = self._read_belief(msg)
             action = self.policy.act(mean, var)
         except PolicyError as err:
             self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1

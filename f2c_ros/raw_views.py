@@ -15,9 +15,8 @@ fields, truncated or garbage bytes) makes :meth:`RawViewDecoder.decode` return `
 the slow path (deserialise + ``from_msg``), so results and rejection reasons are always those of
 ``from_msg``; values go through the same finite/length check.
 
-The template is found by probing, not by hand-written CDR offsets: the spec's canonical message is
-serialised with each value changed in turn (and with two stamps), and the bytes that change are the
-variable ones.
+The layout is the one :class:`f2c_ros.cdr_template.CdrTemplate` (what the sensors publish with) locates and
+checks, not hand-written CDR offsets: the stamp and value positions come from there.
 """
 from __future__ import annotations
 
@@ -28,14 +27,13 @@ import numpy as np
 
 from f2c_ros import adapters
 from f2c_ros.cdr_padding import ignored_bytes
+from f2c_ros.cdr_template import CdrTemplate
 
 if TYPE_CHECKING:
     from f2c_ros.scenario import SensorSpec
 
-__all__ = ["RawViewDecoder"]
+__all__ = ["RawViewDecoder", "SizedDecoder"]
 
-_VALUE_DTYPES = {adapters.JOINT_STATE: "<f8", adapters.TWIST_STAMPED: "<f8",
-                 adapters.FLOAT32_MULTI_ARRAY: "<f4", adapters.LASER_SCAN: "<f4"}
 _STAMP = struct.Struct("<iI")      # builtin_interfaces/Time: int32 sec, uint32 nanosec (little-endian CDR)
 
 
@@ -49,9 +47,9 @@ class RawViewDecoder:
     """
 
     def __init__(self, what: str, size: int, template: bytes, fixed: list[tuple[int, int]],
-                 stamp_offset: int | None, runs: list[tuple[int, int, int]], dtype: str,
+                 stamp_offset: int | None, runs: list[tuple[int, int]], dtype: Any,
                  content_end: int | None = None, out_dtype: Any = np.float32) -> None:
-        """runs: ``(byte offset, count, stride)`` of the values, in order (one per array field)."""
+        """runs: ``(byte offset, count)`` of consecutive values, in order (one per array field)."""
         self.what, self.size, self.template = what, size, template
         self.content_end = len(template) if content_end is None else int(content_end)
         """Bytes up to the last one a reader uses: a message may be longer (trailing bytes: ``serialize_message``
@@ -62,88 +60,44 @@ class RawViewDecoder:
 
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
-        """Probe the spec's message layout; ``None`` for types without a fast path or unusual layouts."""
-        dtype = _VALUE_DTYPES.get(spec.type)
-        if dtype is None or spec.view.kind == "image":
-            return None
-        return cls.probe(lambda values, stamp: adapters.to_msg(spec, values, stamp), int(spec.view.size), dtype,
-                         f"view {spec.view.name!r}")
+        """The decoder of ``adapters.to_msg(spec, ...)`` messages; ``None`` for types without a fast path (images)
+        or layouts :class:`~f2c_ros.cdr_template.CdrTemplate` cannot pin down."""
+        return cls.from_template(CdrTemplate.for_spec(spec))
 
     @classmethod
     def for_observation(cls, size: int) -> RawViewDecoder | None:
         """The simulator's full observation of ``size`` values as :func:`f2c_ros.adapters.observation_to_msg`
         publishes it (a JointState without names); what the sensor nodes read. ``decode`` then returns what
         ``observation_from_msg(deserialize_message(data, JointState), size)`` returns for such messages."""
-        return cls.probe(adapters.observation_to_msg, int(size), "<f8", "observation")
+        return cls.from_template(CdrTemplate.for_observation(size))
 
     @classmethod
     def for_belief(cls, dim: int) -> RawViewDecoder | None:
         """The belief message of :func:`f2c_ros.adapters.belief_to_msg` (names s0.., ``position`` = mean,
         ``effort`` = variance): ``decode`` returns the 2 ``dim`` values ``[mean, variance]`` as float64, as
         they were sent (what the policy node reads)."""
-        D = int(dim)
-        return cls.probe(lambda x, t: adapters.belief_to_msg(x[:D], x[D:], t), 2 * D, "<f8", "belief",
-                         out_dtype=np.float64)
+        return cls.from_template(CdrTemplate.for_belief(dim), out_dtype=np.float64)
 
     @classmethod
-    def probe(cls, build: Any, n: int, dtype: str, what: str, out_dtype: Any = np.float32) -> RawViewDecoder | None:
-        """The decoder of the messages ``build(values float32 [n], stamp_ns)`` makes, whose ``n`` values are
-        serialised as ``dtype``; ``None`` when their layout has no fast path (values not at a fixed stride, a
-        stamp not right after the encapsulation). ``what`` names the messages in errors."""
-        from rclpy.serialization import serialize_message
-
-        base_values = np.arange(1, n + 1, dtype=np.float32) * 0.25
-        t0, t1 = 1_000_000_123, 2_000_000_456
-
-        def ser(values: np.ndarray, stamp: int) -> bytes:
-            return bytes(serialize_message(build(values, stamp)))
-
-        base, restamped = ser(base_values, t0), ser(base_values, t1)
-        if len(restamped) != len(base):
+    def from_template(cls, tpl: CdrTemplate | None, out_dtype: Any = np.float32) -> RawViewDecoder | None:
+        """The decoder of the messages ``tpl`` encodes (its layout: stamp and value positions, located and
+        checked there); every other byte a reader uses must equal the template's. ``None`` for ``None``."""
+        if tpl is None:
             return None
-        ignored = ignored_bytes(build(base_values, t0), base)   # padding: uninitialised, differs between processes
+        from rclpy.serialization import deserialize_message
 
-        def _changed(a: bytes, b: bytes) -> list[int]:
-            return [i for i, (x, y) in enumerate(zip(a, b)) if x != y and i not in ignored]
-
-        stamp_offset: int | None = None
-        moved = _changed(base, restamped)
-        if moved:                                   # headered: the stamp must be the 8 bytes after the encapsulation
-            if min(moved) < 4 or max(moved) >= 12:
-                return None
-            stamp_offset = 4
-        width = np.dtype(dtype).itemsize
-        starts = []
-        for j in range(n):                          # where value j lives: the bytes that move with it alone
-            probe = base_values.copy()
-            probe[j] = -3.0 - j
-            other = ser(probe, t0)
-            diff = _changed(base, other)
-            if len(other) != len(base) or not diff:
-                return None
-            lo, hi = min(diff), max(diff)
-            start = next((s for s in range(max(0, hi - width + 1), lo + 1)
-                          if np.frombuffer(base[s:s + width], dtype)[0] == base_values[j]
-                          and np.frombuffer(other[s:s + width], dtype)[0] == probe[j]), None)
-            if start is None:
-                return None
-            starts.append(start)
-        runs: list[tuple[int, int, int]] = []       # consecutive values at one stride
-        k0 = 0
-        for k in range(1, n + 1):
-            if k == n or (k - k0 > 1 and starts[k] - starts[k - 1] != starts[k0 + 1] - starts[k0]):
-                stride = starts[k0 + 1] - starts[k0] if k - k0 > 1 else width
-                if stride < width:
-                    return None
-                runs.append((starts[k0], k - k0, stride))
-                k0 = k
-        variable = set(range(stamp_offset, stamp_offset + 8)) if stamp_offset is not None else set()
-        variable |= ignored                         # never compared
-        for s in starts:
-            variable.update(range(s, s + width))
+        base = tpl.template
+        # padding and trailing bytes: uninitialised in rclpy's serialisation, they differ between processes
+        variable = set(ignored_bytes(deserialize_message(base, tpl.msg_cls), base))
         end = len(base)                             # past the last byte a reader uses
-        while end - 1 in ignored:
+        while end - 1 in variable:
             end -= 1
+        if tpl.stamp_at is not None:
+            variable.update(range(tpl.stamp_at, tpl.stamp_at + 8))
+        runs = []
+        for where, k0, k1 in tpl._runs:
+            variable.update(range(where.start, where.stop))
+            runs.append((where.start, k1 - k0))
         fixed, i = [], 0
         while i < end:
             if i in variable:
@@ -154,7 +108,7 @@ class RawViewDecoder:
                 j += 1
             fixed.append((i, j))
             i = j
-        return cls(what, n, base, fixed, stamp_offset, runs, dtype, end, out_dtype)
+        return cls(tpl.what, tpl.size, base, fixed, tpl.stamp_at, runs, tpl.dtype, end, out_dtype)
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """``(values, stamp_ns)`` for a canonical message, ``None`` otherwise (use the slow path).
@@ -167,7 +121,7 @@ class RawViewDecoder:
         for a, b, want in self._fixed:
             if data[a:b] != want:
                 return None
-        parts = [np.ndarray((c,), self._dtype, buffer=data, offset=o, strides=(st,)) for o, c, st in self._runs]
+        parts = [np.frombuffer(data, self._dtype, c, o) for o, c in self._runs]
         x = parts[0].astype(self._out) if len(parts) == 1 else np.concatenate(parts).astype(self._out, copy=False)
         if not np.isfinite(x).all():
             bad = np.flatnonzero(~np.isfinite(x)).tolist()
@@ -178,5 +132,24 @@ class RawViewDecoder:
         return x, sec * 1_000_000_000 + nanosec
 
     def __repr__(self) -> str:
-        runs = ", ".join(f"{c} at {o} stride {st}" for o, c, st in self._runs)
+        runs = ", ".join(f"{c} at {o}" for o, c in self._runs)
         return f"RawViewDecoder({self.what!r}, {self.size} x {self._dtype}: {runs}; {len(self.template)} bytes)"
+
+
+class SizedDecoder:
+    """The fast decoder of a stream whose size is learnt from a message read the slow way (the observation, the
+    belief): :meth:`decode` uses the decoder ``make(size)`` built at the last :meth:`learn` of a new size."""
+
+    def __init__(self, make: Any) -> None:
+        self._make = make
+        self.size: int | None = None
+        self._decoder: RawViewDecoder | None = None
+
+    def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
+        """:meth:`RawViewDecoder.decode` of the current decoder; ``None`` before one exists."""
+        return None if self._decoder is None else self._decoder.decode(data)
+
+    def learn(self, size: int) -> None:
+        """Messages have ``size`` values now: build their decoder (once per new size)."""
+        if size != self.size:
+            self.size, self._decoder = int(size), self._make(size)

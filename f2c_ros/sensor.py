@@ -44,7 +44,7 @@ from f2c_core.missing import NoMissing, parse_pattern
 from f2c_ros import adapters
 from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, param_from_argv, run_node
-from f2c_ros.raw_views import RawViewDecoder
+from f2c_ros.raw_views import RawViewDecoder, SizedDecoder
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     SCENARIO_DOC,
@@ -291,6 +291,10 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
 
 
 # ---------------------------------------------------------------------------------------------- rclpy node
+class _Unreadable(Exception):
+    """Raw observation bytes that rclpy cannot deserialise (rejected as malformed)."""
+
+
 class SensorNode(Node):
     """Thin rclpy node around :class:`SensorCore`.
 
@@ -325,7 +329,7 @@ class SensorNode(Node):
         joint_state = adapters.get_message_class(adapters.JOINT_STATE)
         self._joint_state = joint_state
         self._raw_observation = bool(values["raw_observation"])
-        self._obs_decoder: tuple[int, RawViewDecoder | None] | None = None   # (size, decoder) of the last slow read
+        self._obs_decoder = SizedDecoder(RawViewDecoder.for_observation)
         self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
                                  raw=self._raw_observation)
         if self.core.masked_pattern:
@@ -353,33 +357,31 @@ class SensorNode(Node):
 
     def _read_observation(self, data: bytes) -> tuple[np.ndarray, int]:
         """(observation, stamp) from raw CDR bytes: the fast decoder for the size last seen, else deserialise (and
-        build the decoder for that size)."""
-        known = self._obs_decoder
-        if known is not None and known[1] is not None:
-            fast = known[1].decode(data)
-            if fast is not None and fast[1] is not None:
-                return fast[0], fast[1]
-        msg = deserialize_message(data, self._joint_state)   # raises on bytes rclpy cannot read
+        build the decoder for that size).
+
+        Raises:
+            AdapterError: as ``observation_from_msg``.
+            _Unreadable: bytes rclpy cannot deserialise.
+        """
+        fast = self._obs_decoder.decode(data)
+        if fast is not None and fast[1] is not None:
+            return fast[0], fast[1]
+        try:
+            msg = deserialize_message(data, self._joint_state)
+        except Exception as err:
+            raise _Unreadable(f"{type(err).__name__}: {err}") from None
         obs, stamp = adapters.observation_from_msg(msg)
-        if known is None or known[0] != obs.shape[0]:
-            self._obs_decoder = (obs.shape[0], RawViewDecoder.for_observation(obs.shape[0]))
+        self._obs_decoder.learn(obs.shape[0])
         return obs, stamp
 
     def _on_observation(self, msg: Any) -> None:
         try:
-            try:
-                obs, stamp = (self._read_observation(msg) if self._raw_observation
-                              else adapters.observation_from_msg(msg))
-            except adapters.AdapterError:
-                raise
-            except Exception as err:  # raw bytes that do not deserialise: rejected, never a crash
-                self.rejected += 1
-                self.get_logger().warning(f"rejected observation (malformed): {type(err).__name__}: {err}")
-                return
+            obs, stamp = (self._read_observation(msg) if self._raw_observation
+                          else adapters.observation_from_msg(msg))
             readings = self.core.on_observation(obs, stamp)
-        except adapters.AdapterError as err:
+        except (adapters.AdapterError, _Unreadable) as err:   # rejected, never a crash
             self.rejected += 1
-            self.get_logger().warning(f"rejected observation ({err.reason}): {err}")
+            self.get_logger().warning(f"rejected observation ({getattr(err, 'reason', 'malformed')}): {err}")
             return
         self._send(readings)
 
