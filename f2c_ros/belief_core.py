@@ -488,6 +488,20 @@ class BeliefCore:
         self.ticks_in_episode = 0
         self.episodes += 1
 
+    def start_after_fused(self, start_ns: int) -> bool:
+        """An episode start for tick ``start_ns`` that arrived after that tick was fused (its message was slower
+        than the views; a transient-local start that matched late). When that tick is the only one fused since
+        the last reset (or since the core was built), the belief already is what a reset there gives (the N(0, I)
+        prior): the episode is adopted as if it had started at ``start_ns`` and True is returned. Otherwise the
+        belief resets from the next tick (``reset(start_ns=None)``) and False is returned."""
+        self.settle()
+        if self.ticks_in_episode == 1 and self.last_tick_ns == int(start_ns):
+            self.episode_start_ns = int(start_ns)
+            self.episodes += 1
+            return True
+        self.reset(start_ns=None)
+        return False
+
     def time_jump(self) -> None:
         """Sim time went backwards (a restarted simulator or bag): forget every buffered message, stamp and
         the last tick, so the new time line is not rejected as late or out of order. The filter is kept."""

@@ -291,11 +291,11 @@ class BeliefNode(Node):
         if ev.kind != "start":
             return
         if self.core.last_tick_ns is not None and self.core.last_tick_ns >= ev.stamp_ns:
-            self.late_starts += 1
-            if (more := self.limit("late_start")) is not None:
-                self.get_logger().warning(f"episode {ev.index} start (tick {ev.stamp_ns} ns) arrived after that "
-                                          f"tick was fused: belief reset from the next tick{more}")
-            self.core.reset(start_ns=None)
+            if not self.core.start_after_fused(ev.stamp_ns):   # adopted when only its first tick was fused
+                self.late_starts += 1
+                if (more := self.limit("late_start")) is not None:
+                    self.get_logger().warning(f"episode {ev.index} start (tick {ev.stamp_ns} ns) arrived after "
+                                              f"that tick was fused: belief reset from the next tick{more}")
         else:
             self.core.reset(start_ns=ev.stamp_ns)
         if self.pending_ns is not None and self.core.ready(self.pending_ns):

@@ -447,6 +447,30 @@ def test_reset_restarts_the_filter(model):
     assert core.on_action(np.ones(A), start - TICK) == "previous_episode"
 
 
+def test_a_late_start_of_the_first_fused_tick_is_adopted(model):
+    """The start of episode 0 arrives after its first tick was fused (the views were faster): that tick already
+    used N(0, I), so nothing resets and the next tick equals a filter reset at the start. A late start after two
+    fused ticks cannot be adopted: the belief resets from the next tick."""
+    core = _core(model)
+    rng = np.random.default_rng(8)
+    ref = NumpyBeliefFilter.from_model(model)
+    a = np.zeros(A, np.float32)
+    for k in range(3):
+        t = T0 + k * TICK
+        sent = _send_all(core, t, rng)
+        mean, _, _ = core.tick(t)
+        r_mean, _ = ref.step(a, *ref.pack(sent))
+        np.testing.assert_array_equal(mean, r_mean)
+        if k == 0:
+            assert core.start_after_fused(T0)                 # adopted: no reset, episode known
+            assert core.episodes == 1 and core.episode_start_ns == T0 and core.ticks_in_episode == 1
+        a = rng.uniform(-1, 1, A).astype(np.float32)
+        assert core.on_action(a, t) is None
+    assert core.on_action(np.ones(A), T0 - TICK) == "previous_episode"
+    assert not core.start_after_fused(T0 + 2 * TICK)          # three ticks fused since: reset instead
+    assert core.episodes == 2 and core.ticks_in_episode == 0
+
+
 def test_service_reset_keeps_buffered_messages(model):
     core = _core(model)
     rng = np.random.default_rng(5)

@@ -83,7 +83,8 @@ def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_p
     graph = float(tt.returns[-1])
     expected = gym_return(models, pattern, seed)
     print(f"graph return {graph:.4f}, in-process gym {expected:.4f}")
-    assert graph == pytest.approx(expected, abs=1e-3)
+    node_lines = "\n".join(line for line in out.splitlines() if "[belief]" in line or "[policy]" in line)
+    assert graph == pytest.approx(expected, abs=1e-3), node_lines[-3000:]   # (late episode starts, timeouts, ...)
     assert (tt.masks[:-1].sum(1) == 3).all()          # exactly 2 of 5 views missing at every tick
 
 
