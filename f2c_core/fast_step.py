@@ -48,7 +48,7 @@ from .gaussian import EPS, LOGVAR_MAX, LOGVAR_MIN, MEAN_LIMIT
 if TYPE_CHECKING:
     from .mvssm import MVSSM
 
-__all__ = ["NumpyBeliefFilter"]
+__all__ = ["NumpyBeliefFilter", "model_arrays"]
 
 _F32 = np.float32
 # the clip ufunc itself skips np.clip's Python-level argument handling (about 2 us per call at this size)
@@ -85,6 +85,33 @@ def _augment(w: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Stack the bias under the weights: x_aug @ W_aug = x @ W + b with x_aug = [x, 1]. Works on [..., in, out]."""
     return np.ascontiguousarray(np.concatenate([w, b.reshape(*w.shape[:-2], 1, w.shape[-1])], axis=-2),
                                 dtype=_F32)
+
+
+def model_arrays(model: MVSSM) -> dict[str, Any]:
+    """The float32 numpy snapshot of ``model``'s belief-step weights (per-view encoders r^v, transition prior
+    r^0, normalisation): the keyword arguments of :class:`NumpyBeliefFilter` and
+    :class:`f2c_core.batch_filter.BatchBeliefFilter`. Vector views only."""
+    if model.image_views:
+        names = ", ".join(repr(v.name) for v in model.image_views)
+        raise NotImplementedError(f"the numpy belief filters support vector views only; the model has image "
+                                  f"view(s) {names}: use the torch path MVSSM.step for them")
+    if not model.vector_views:
+        raise ValueError("the model has no vector views")
+    enc = model.view_encoder
+    cfg = model.cfg
+    prior = gru = None
+    if cfg.transition in ("mlp", "gru"):
+        prior = _linear_layers(model.transition_prior, "transition_prior")
+    if cfg.transition == "gru":
+        cell = model.transition_rnn
+        H = cell.hidden_size
+        b_ih = _np(cell.bias_ih) if cell.bias_ih is not None else np.zeros(3 * H, _F32)
+        b_hh = _np(cell.bias_hh) if cell.bias_hh is not None else np.zeros(3 * H, _F32)
+        gru = (_np(cell.weight_ih), _np(cell.weight_hh), b_ih, b_hh)
+    return dict(view_names=[v.name for v in model.vector_views], view_sizes=list(model.vec_sizes),
+                latent_dim=cfg.latent_dim, action_dim=model.action_dim, transition=cfg.transition,
+                obs_mean=_np(model.obs_mean), obs_std=_np(model.obs_std),
+                encoder=[(_np(w), _np(b)) for w, b in zip(enc.weights, enc.biases)], prior=prior, gru=gru)
 
 
 class NumpyBeliefFilter:
@@ -265,29 +292,7 @@ class NumpyBeliefFilter:
 
         Raises NotImplementedError when the model has image views (use the torch ``MVSSM.step`` then).
         """
-        if model.image_views:
-            names = ", ".join(repr(v.name) for v in model.image_views)
-            raise NotImplementedError(f"NumpyBeliefFilter supports vector views only; the model has image "
-                                      f"view(s) {names}: use the torch path MVSSM.step for them")
-        if not model.vector_views:
-            raise ValueError("the model has no vector views")
-        enc = model.view_encoder
-        encoder = [(_np(w), _np(b)) for w, b in zip(enc.weights, enc.biases)]
-        cfg = model.cfg
-        prior = None
-        gru = None
-        if cfg.transition in ("mlp", "gru"):
-            prior = _linear_layers(model.transition_prior, "transition_prior")
-        if cfg.transition == "gru":
-            cell = model.transition_rnn
-            H = cell.hidden_size
-            b_ih = _np(cell.bias_ih) if cell.bias_ih is not None else np.zeros(3 * H, _F32)
-            b_hh = _np(cell.bias_hh) if cell.bias_hh is not None else np.zeros(3 * H, _F32)
-            gru = (_np(cell.weight_ih), _np(cell.weight_hh), b_ih, b_hh)
-        return cls(view_names=[v.name for v in model.vector_views], view_sizes=list(model.vec_sizes),
-                   latent_dim=cfg.latent_dim, action_dim=model.action_dim, transition=cfg.transition,
-                   obs_mean=_np(model.obs_mean), obs_std=_np(model.obs_std), encoder=encoder, prior=prior,
-                   gru=gru)
+        return cls(**model_arrays(model))
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:

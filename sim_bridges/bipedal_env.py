@@ -48,6 +48,7 @@ __all__ = [
     "BipedalScenario",
     "BeliefObservation",
     "CMCObservation",
+    "MaskStream",
     "MeanImputationFlatten",
     "MissingViews",
     "MultiViewObservation",
@@ -56,8 +57,10 @@ __all__ = [
     "load_fill",
     "load_scenario",
     "make_bipedal_env",
+    "check_fill",
     "split_views",
     "view_means",
+    "view_spaces",
 ]
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal.yaml"
@@ -163,6 +166,67 @@ def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T
     return draw_masks(pat, rng, int(T), int(V), rows=int(rows or T))
 
 
+def view_spaces(src: spaces.Space, views: Sequence[ViewSpec]) -> spaces.Dict:
+    """The Dict observation space {view name: Box} of a flat ``Box`` observation split by each view's ``indices``
+    (spec order kept): real views keep the simulator's bounds at their indices, binary views are
+    ``Box(0, 1, float32)`` (see the module docstring for why not ``MultiBinary``)."""
+    if not isinstance(src, spaces.Box) or len(src.shape) != 1:
+        raise TypeError(f"views are cut out of a flat Box observation, got {src}")
+    n = src.shape[0]
+    parts = []
+    for v in views:
+        if v.kind == "image":
+            raise ViewSpecError(f"view {v.name!r}: image views cannot be cut out of a flat observation")
+        if not v.indices or min(v.indices) < 0 or max(v.indices) >= n:
+            raise ViewSpecError(f"view {v.name!r}: indices {list(v.indices)} must lie in [0, {n})")
+        idx = list(v.indices)
+        if v.kind == "binary":
+            box = spaces.Box(0.0, 1.0, shape=v.shape, dtype=np.float32)
+        else:
+            box = spaces.Box(src.low[idx].astype(np.float32), src.high[idx].astype(np.float32), dtype=np.float32)
+        parts.append((v.name, box))
+    return spaces.Dict(parts)  # a sequence keeps the spec order
+
+
+def check_fill(fill: Mapping[str, np.ndarray], space: spaces.Dict) -> None:
+    """Raise ValueError when a view's fill value lies outside that view's observation space."""
+    for name, box in space.spaces.items():
+        if isinstance(box, spaces.Box) and not box.contains(fill[name]):
+            raise ValueError(f"fill value of view {name!r} {fill[name].tolist()} lies outside its "
+                             f"observation space [{box.low.tolist()}, {box.high.tolist()}]")
+
+
+class MaskStream:
+    """The view masks of one env, episode after episode (what :class:`MissingViews` applies).
+
+    At each :meth:`reset` a block ``pattern.sample(T, V, rng)`` is drawn (T = ``horizon``), and another block
+    from the same stream when an episode outlives it. The stream is seeded by ``seed`` and reseeded by
+    ``reset(seed=s)``; it is salted so it is not the simulator's own random stream.
+    """
+
+    def __init__(self, pattern: MissingPattern, n_views: int, horizon: int, seed: int | None = None):
+        self.pattern, self.n_views, self.horizon = pattern, int(n_views), int(horizon)
+        self._rng = _mask_rng(seed)
+        self.masks = np.ones((self.horizon, self.n_views), dtype=bool)
+        self.t = 0
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Start an episode (reseeding the stream when ``seed`` is given); returns its first mask row."""
+        if seed is not None:
+            self._rng = _mask_rng(seed)
+        self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views)
+        self.t = 0
+        return self.masks[0]
+
+    def advance(self) -> np.ndarray:
+        """The mask row of the episode's next step (drawing another block when the episode outlives T)."""
+        self.t += 1
+        if self.t >= len(self.masks):
+            self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views, rows=self.t + 1,
+                                    masks=self.masks)
+        return self.masks[self.t]
+
+
 # ---------------------------------------------------------------------------------------------- wrappers
 class MultiViewObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """Flat observation -> Dict {view name: Box} by each view's ``indices`` (spec order kept in the Dict).
@@ -175,24 +239,8 @@ class MultiViewObservation(gym.ObservationWrapper, gym.utils.RecordConstructorAr
         gym.utils.RecordConstructorArgs.__init__(self, views=views)
         gym.ObservationWrapper.__init__(self, env)
         self.views = _views_of(views)
-        src = env.observation_space
-        if not isinstance(src, spaces.Box) or len(src.shape) != 1:
-            raise TypeError(f"MultiViewObservation needs a flat Box observation, got {src}")
-        n = src.shape[0]
-        parts = []
-        for v in self.views:
-            if v.kind == "image":
-                raise ViewSpecError(f"view {v.name!r}: image views cannot be cut out of a flat observation")
-            if not v.indices or min(v.indices) < 0 or max(v.indices) >= n:
-                raise ViewSpecError(f"view {v.name!r}: indices {list(v.indices)} must lie in [0, {n})")
-            idx = list(v.indices)
-            if v.kind == "binary":
-                box = spaces.Box(0.0, 1.0, shape=v.shape, dtype=np.float32)
-            else:
-                box = spaces.Box(src.low[idx].astype(np.float32), src.high[idx].astype(np.float32), dtype=np.float32)
-            parts.append((v.name, box))
+        self.observation_space = view_spaces(env.observation_space, self.views)
         self._index = [(v.name, np.asarray(v.indices)) for v in self.views]
-        self.observation_space = spaces.Dict(parts)  # a sequence keeps the spec order
 
     def observation(self, observation: np.ndarray) -> dict[str, np.ndarray]:
         obs = np.asarray(observation, dtype=np.float32)
@@ -233,28 +281,19 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ViewSpecError(f"observation keys {list(env.observation_space.spaces)} differ from views {names}")
         self.pattern = parse_pattern(pattern, names) if isinstance(pattern, str) else pattern
         self.fill = load_fill(fill, self.views)
-        for v in self.views:
-            box = env.observation_space[v.name]
-            if isinstance(box, spaces.Box) and not box.contains(self.fill[v.name]):
-                raise ValueError(f"fill value of view {v.name!r} {self.fill[v.name].tolist()} lies outside its "
-                                 f"observation space [{box.low.tolist()}, {box.high.tolist()}]")
+        check_fill(self.fill, env.observation_space)
         spec = env.spec
         self.horizon = int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else int(horizon)
-        self._rng = _mask_rng(seed)
-        self._masks = np.ones((self.horizon, len(self.views)), dtype=bool)
-        self._t = 0
+        self._stream = MaskStream(self.pattern, len(self.views), self.horizon, seed)
         self.current_mask = np.ones(len(self.views), dtype=bool)
 
     @property
     def episode_masks(self) -> np.ndarray:
         """The mask rows drawn for the current episode so far ``bool[T', V]`` (a copy)."""
-        return self._masks.copy()
+        return self._stream.masks.copy()
 
-    def _apply(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict]:
-        if self._t >= len(self._masks):
-            self._masks = draw_masks(self.pattern, self._rng, self.horizon, len(self.views), rows=self._t + 1,
-                                     masks=self._masks)
-        mask = self._masks[self._t]
+    def _apply(self, obs: dict[str, np.ndarray], info: dict[str, Any], mask: np.ndarray
+               ) -> tuple[dict[str, np.ndarray], dict]:
         self.current_mask = mask.copy()
         out = {}
         for i, v in enumerate(self.views):
@@ -265,17 +304,12 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        if seed is not None:
-            self._rng = _mask_rng(seed)
         obs, info = self.env.reset(seed=seed, options=options)
-        self._masks = draw_masks(self.pattern, self._rng, self.horizon, len(self.views))
-        self._t = 0
-        return self._apply(obs, info)
+        return self._apply(obs, info, self._stream.reset(seed))
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._t += 1
-        obs, info = self._apply(obs, info)
+        obs, info = self._apply(obs, info, self._stream.advance())
         return obs, float(reward), terminated, truncated, info
 
 

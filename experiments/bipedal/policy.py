@@ -20,7 +20,9 @@ dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at
 step, then k random views (:class:`RandomKPerStep`), so one policy sees every k.
 
 PPO: SB3 PPO with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
-(``experiments.bipedal.collect.ZOO_PPO``), configurable in ``config/bipedal_protocol.yaml`` (``policy:``).
+(``experiments.bipedal.collect.ZOO_PPO``) with a larger minibatch over more envs (:data:`POLICY_PPO`), fused Adam,
+and the envs in one :class:`sim_bridges.multiview_vec_env.MultiViewVecEnv` (views, masks and the representation
+batched over envs), all configurable in ``config/bipedal_protocol.yaml`` (``policy:``).
 Rerunning the same command resumes from the latest checkpoint for the remaining timesteps only
 (``reset_num_timesteps=False``; the partial rollout since that checkpoint is not restored) and skips a unit that
 is done.
@@ -40,6 +42,11 @@ import numpy as np
 from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint, tqdm_progress
 from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 from f2c_core.missing import MissingPattern, RandomK
+
+POLICY_PPO: dict[str, Any] = {**ZOO_PPO, "n_steps": 512, "batch_size": 256}
+"""Stage-3 PPO defaults: the RL Zoo BipedalWalker-v3 entry (ZOO_PPO) with the rollout of 8,192 samples spread over
+16 envs x 512 steps instead of 4 x 2,048, and minibatches of 256 instead of 64 (same 10 epochs): a quarter of the
+gradient steps, which made the update the largest cost of the policy stage (bench/README.md, "Policy stage")."""
 
 REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
 """Methods whose policy observes a pretrained representation (RUN/pretrain/<method>_s<seed>/best.pt)."""
@@ -105,8 +112,13 @@ class PolicyConfig:
 
     timesteps: int = 3_000_000
     """PPO timesteps per policy (paper D.1: 3M)."""
-    n_envs: int = 4
-    """Envs in the DummyVecEnv."""
+    n_envs: int = 16
+    """Simulator copies stepped in one process (one rollout = n_envs * ppo.n_steps samples)."""
+    vec_env: str = "batched"
+    """``batched``: sim_bridges.multiview_vec_env.MultiViewVecEnv (views, masks and the representation computed
+    once for all envs); ``dummy``: SB3 DummyVecEnv over per-env wrapper stacks. Same observations either way."""
+    fused_adam: bool = True
+    """torch's fused Adam kernel for the PPO optimiser (the same update, about half the optimiser time)."""
     checkpoint_every: int = 100_000
     """Checkpoint at the first PPO update past every multiple of this many timesteps."""
     max_episode_steps: int | None = None
@@ -123,8 +135,8 @@ class PolicyConfig:
     """VecNormalize reward scaling (gamma = PPO gamma)."""
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     """SB3 MlpPolicy kwargs."""
-    ppo: dict[str, Any] = field(default_factory=lambda: dict(ZOO_PPO))
-    """SB3 PPO kwargs (default: RL Zoo BipedalWalker-v3)."""
+    ppo: dict[str, Any] = field(default_factory=lambda: dict(POLICY_PPO))
+    """SB3 PPO kwargs (default: POLICY_PPO)."""
     progress: bool = True
     """tqdm progress bar."""
     views: str = "config/bipedal.yaml"
@@ -140,14 +152,14 @@ class PolicyConfig:
         unknown = set(sec) - names
         if unknown:
             raise ValueError(f"unknown policy config field(s) {sorted(unknown)}; known: {sorted(names)}")
-        sec["ppo"] = {**ZOO_PPO, **dict(sec.get("ppo") or {})}
+        sec["ppo"] = {**POLICY_PPO, **dict(sec.get("ppo") or {})}
         sec["views"] = repo_path(proto.get("views", cls.views))
         return cls(**sec)
 
     def run_meta(self, method: str, k: int | str, seed: int, representation: str, pattern: str) -> dict[str, Any]:
         """What a unit's run.json records; a resumed unit must match it (progress/threads excluded)."""
         d = {k_: v for k_, v in asdict(self).items() if k_ not in ("progress", "threads", "checkpoint_every",
-                                                                     "timesteps")}
+                                                                     "timesteps", "vec_env", "fused_adam")}
         return {"method": method, "k": k, "seed": seed, "representation": representation, "pattern": pattern, **d}
 
 
@@ -188,6 +200,23 @@ def make_policy_env(views: str, pattern: MissingPattern, seed: int, representati
     env = make_bipedal_env(views, pattern, seed=seed, representation=representation, fill=fill,
                            use_variance=use_variance, max_episode_steps=max_episode_steps)
     return Monitor(env)
+
+
+def make_policy_vec_env(cfg: PolicyConfig, pattern: MissingPattern, seeds: Sequence[int], representation: str,
+                        fill: Mapping[str, np.ndarray]) -> Any:
+    """The training VecEnv, one env per mask seed: ``cfg.vec_env`` = ``batched`` (MultiViewVecEnv) or ``dummy``
+    (DummyVecEnv over :func:`make_policy_env` stacks); both give the same observations (tests/test_vec_env.py)."""
+    if cfg.vec_env == "batched":
+        from sim_bridges.multiview_vec_env import make_multiview_vec_env
+
+        return make_multiview_vec_env(cfg.views, pattern, seeds, representation, fill, use_variance=cfg.use_variance,
+                                      max_episode_steps=cfg.max_episode_steps)
+    if cfg.vec_env == "dummy":
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        return DummyVecEnv([lambda s=s: make_policy_env(cfg.views, pattern, s, representation, fill, cfg.use_variance,
+                                                        cfg.max_episode_steps) for s in seeds])
+    raise ValueError(f"vec_env must be 'batched' or 'dummy', got {cfg.vec_env!r}")
 
 
 def env_seed(seed: int, steps: int) -> int:
@@ -267,13 +296,15 @@ def _jsonable(obj: Any) -> Any:
 
 
 def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg: PolicyConfig,
-                 data: str | Path | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
+                 data: str | Path | None = None, log: Callable[[str], None] = print,
+                 before_learn: Callable[[Any, Any], None] | None = None) -> dict[str, Any]:
     """Train (or resume, or skip) one policy unit up to ``cfg.timesteps``; returns its final.json content
     (plus ``skipped``). Paper D.1 step 3: PPO on the frozen latent state extracted with the pretrained model of
-    the same seed, views missing by ``k`` at every step."""
+    the same seed, views missing by ``k`` at every step. ``before_learn(model, venv)`` runs just before
+    learning (bench/bench_policy_stage.py attaches its timers there)."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from sim_bridges.bipedal_env import load_scenario
 
@@ -309,9 +340,7 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
 
     torch.set_num_threads(cfg.threads)
     fill = train_fill(data, seed, cfg.val_fraction)
-    fns = [lambda i=i: make_policy_env(cfg.views, pattern, seed * 1000 + i, representation, fill, cfg.use_variance,
-                                       cfg.max_episode_steps) for i in range(cfg.n_envs)]
-    venv: Any = DummyVecEnv(fns)
+    venv: Any = make_policy_vec_env(cfg, pattern, [seed * 1000 + i for i in range(cfg.n_envs)], representation, fill)
     tb = str(unit_dir / "tb")
     gamma = float(cfg.ppo.get("gamma", 0.99))
     if ckpts:
@@ -325,11 +354,16 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
         log(f"[policy] {name}: PPO from scratch for {cfg.timesteps} timesteps on {representation} with missing "
             f"views {pattern.spec}, {cfg.n_envs} envs")
         venv = VecNormalize(venv, norm_obs=cfg.normalize_obs, norm_reward=cfg.normalize_reward, gamma=gamma)
+        policy_kwargs = dict(cfg.policy_kwargs)
+        if cfg.fused_adam:
+            policy_kwargs["optimizer_kwargs"] = {"fused": True, **dict(policy_kwargs.get("optimizer_kwargs") or {})}
         model = PPO("MlpPolicy", venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=0,
-                    policy_kwargs=dict(cfg.policy_kwargs) or None, **cfg.ppo)
+                    policy_kwargs=policy_kwargs or None, **cfg.ppo)
         save_checkpoint(model, unit_dir)   # step 0: marks the unit started (a crash before the first save resumes)
     venv.seed(env_seed(seed, start))       # applied at learn()'s first reset
     callbacks = _callbacks(cfg.timesteps, unit_dir, cfg.checkpoint_every, cfg.progress, name)
+    if before_learn is not None:
+        before_learn(model, venv)
     t0 = time.perf_counter()
     if cfg.timesteps > start:
         model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
