@@ -20,17 +20,31 @@ import torch
 
 from .dataset import SequenceDataset, Trajectories
 from .missing import RandomK
-from .mvssm import MVSSM
+from .mvssm import MVSSM, FilterOutput
 
 
-@torch.no_grad()
-def filter_episode(model: MVSSM, ds: SequenceDataset, start: int, end: int, masks: torch.Tensor) -> torch.Tensor:
-    """Belief means of one episode under S masks at once: masks [T, S, V] -> [T, S, D]."""
-    T, S, _ = masks.shape
+def episode_inputs(ds: SequenceDataset, start: int, end: int, S: int
+                   ) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+    """One episode's raw inputs repeated for S masks: (vec [T, S, V_vec, d_max], images [T, S, ...] each,
+    prev_action [T, S, A])."""
+    T = end - start
     vec = torch.from_numpy(ds.vec[start:end]).unsqueeze(1).expand(T, S, *ds.vec.shape[1:])
     images = [torch.from_numpy(im[start:end]).unsqueeze(1).expand(T, S, *im.shape[1:]) for im in ds.images]
     pa = torch.from_numpy(ds.prev_action[start:end]).unsqueeze(1).expand(T, S, -1)
-    return model.filter(vec, images, pa, masks.float(), sample=False).post_mu
+    return vec, images, pa
+
+
+@torch.no_grad()
+def filter_episode_output(model: MVSSM, ds: SequenceDataset, start: int, end: int, masks: torch.Tensor
+                          ) -> FilterOutput:
+    """The filter (belief means, no sampling) over one episode under S masks at once: masks [T, S, V]."""
+    vec, images, pa = episode_inputs(ds, start, end, masks.shape[1])
+    return model.filter(vec, images, pa, masks.float(), sample=False)
+
+
+def filter_episode(model: MVSSM, ds: SequenceDataset, start: int, end: int, masks: torch.Tensor) -> torch.Tensor:
+    """Belief means of one episode under S masks at once: masks [T, S, V] -> [T, S, D]."""
+    return filter_episode_output(model, ds, start, end, masks).post_mu
 
 
 @torch.no_grad()

@@ -20,6 +20,14 @@
     Table 3 itself is from SUMO, with 4 views), or each seed's validation split (``data: val``; note that the
     validation split also chose the best checkpoint). Outputs ``RUN/results/reconstruction.{md,csv,json,png}``.
 
+(c) Representation quality without RL (project issue 10; f2c_core.representation), on the same held-out data as
+    (b), for every pretrained method (CMC included): the number of active latent dimensions (all views present:
+    std over time of the belief mean / posterior std > 0.5 per dimension; MV-SSMs only), a linear probe from the
+    belief mean to the standardised flat observation (fitted on the all-views beliefs of half the episodes,
+    scored on the others with k = 0..4 views dropped at random at every step: R^2 and MSE) and, for MV-SSMs, the
+    reconstruction error of the missing views under the same random k (f2c_core.evaluate.random_k_table, 5.1).
+    Per method and seed, and mean ± std over seeds. Outputs ``RUN/results/representation.{md,json,png}``.
+
 Per-unit results are cached under ``RUN/eval/`` with the request they answer, so a rerun only evaluates what is
 new (a retrained policy, another k, more episodes).
 """
@@ -33,11 +41,14 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+
+if TYPE_CHECKING:
+    from f2c_core.dataset import Trajectories
 
 DISPLAY = {"f2c": "F2C", "slac": "SLAC", "slac_dropout": "SLAC+Dropout", "mvtcae": "MVTCAE", "cmc": "CMC",
            "cmc_dropout": "CMC+Dropout", "vanilla": "Vanilla-RL"}
@@ -45,6 +56,8 @@ DISPLAY = {"f2c": "F2C", "slac": "SLAC", "slac_dropout": "SLAC+Dropout", "mvtcae
 METHOD_ORDER = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout", "vanilla")
 RECON_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae")
 """MV-SSMs (they have decoders); CMC has none."""
+REPR_METHODS = RECON_METHODS + ("cmc", "cmc_dropout")
+"""Methods the representation-quality measures apply to (CMC: the probe only)."""
 
 
 # ---------------------------------------------------------------------------------------------- config
@@ -64,6 +77,13 @@ class EvalConfig:
     recon_max_steps: int = 0
     recon_seeds: list[int] | None = None
     """Pretraining seeds to evaluate (None: every finished RUN/pretrain/<method>_s<seed>)."""
+    repr_methods: list[str] = field(default_factory=lambda: ["f2c", "slac", "slac_dropout", "mvtcae", "cmc"])
+    """Methods of the representation-quality table (``evaluate.representation.methods``; default: the protocol's
+    pretraining methods). Data and step limit: those of the reconstruction."""
+    repr_active_threshold: float = 0.5
+    """A latent dimension is active when std over time of its belief mean / its posterior std exceeds this."""
+    repr_seed: int = 0
+    """Seed of the random missing views and of the probe's fit/score split of the episodes."""
     views: str = "config/bipedal.yaml"
     progress: bool = True
 
@@ -71,10 +91,12 @@ class EvalConfig:
     def from_protocol(cls, proto: Mapping[str, Any]) -> EvalConfig:
         e = dict(proto.get("evaluate", {}))
         r = dict(e.pop("reconstruction", {}) or {})
+        q = dict(e.pop("representation", {}) or {})
         known = {"ks", "episodes", "seed", "deterministic", "max_episode_steps"}
         unknown = set(e) - known
         r_known = {"methods", "data", "held_out_episodes_per_checkpoint", "held_out_seed", "max_steps_per_episode"}
         unknown |= {f"reconstruction.{k}" for k in set(r) - r_known}
+        unknown |= {f"representation.{k}" for k in set(q) - {"methods", "active_threshold", "seed"}}
         if unknown:
             raise ValueError(f"unknown evaluate config field(s) {sorted(unknown)}")
         cfg = cls(**{k: v for k, v in e.items()})
@@ -87,11 +109,17 @@ class EvalConfig:
         cfg.recon_max_steps = int(r.get("max_steps_per_episode", cfg.recon_max_steps))
         seeds = proto.get("pretrain", {}).get("seeds")
         cfg.recon_seeds = [int(s) for s in seeds] if seeds is not None else None
+        cfg.repr_methods = list(q.get("methods", proto.get("pretrain", {}).get("methods", cfg.repr_methods)))
+        cfg.repr_active_threshold = float(q.get("active_threshold", cfg.repr_active_threshold))
+        cfg.repr_seed = int(q.get("seed", cfg.repr_seed))
         cfg.views = repo_path(proto.get("views", cfg.views))
         bad = set(cfg.recon_methods) - set(RECON_METHODS)
         if bad:
             raise ValueError(f"reconstruction needs MV-SSMs with decoders ({', '.join(RECON_METHODS)}); "
                              f"got {sorted(bad)}")
+        bad = set(cfg.repr_methods) - set(REPR_METHODS)
+        if bad:
+            raise ValueError(f"representation quality applies to {', '.join(REPR_METHODS)}; got {sorted(bad)}")
         return cfg
 
 
@@ -322,25 +350,42 @@ def record_held_out(run_dir: Path, cfg: EvalConfig, log: Callable[[str], None] =
     return out
 
 
+def _pretrained_unit(run_dir: Path, method: str, seed: int, held_out: Path | None) -> tuple[str, Path, dict[str, Any]]:
+    """(unit name, best.pt, the part of a cache request naming the checkpoint and the data) of a finished
+    pretraining unit."""
+    unit = f"{method}_s{seed}"
+    ckpt_path = run_dir / "pretrain" / unit / "best.pt"
+    if not (run_dir / "pretrain" / unit / "metrics.json").exists():
+        raise FileNotFoundError(f"pretraining unit {unit} is not finished; run stage 2 for it")
+    stat = ckpt_path.stat()
+    return unit, ckpt_path, {"checkpoint_mtime_ns": stat.st_mtime_ns, "checkpoint_size": stat.st_size,
+                             "data": str(held_out) if held_out is not None else "val"}
+
+
+def _unit_data(run_dir: Path, ckpt: Mapping[str, Any], held_out: Path | None) -> Trajectories:
+    """The held-out episodes, or the validation split of the checkpoint's own training run (``held_out`` None)."""
+    from f2c_core.dataset import Trajectories, split_episodes
+
+    if held_out is not None:
+        return Trajectories.load(held_out)
+    full = Trajectories.load(run_dir / "data" / "trajectories.npz")
+    tc = ckpt["train_config"]
+    _, val_eps = split_episodes(full, float(tc["val_fraction"]), int(tc["seed"]))
+    return full.select_episodes(val_eps) if val_eps else full
+
+
 def reconstruction_unit(run_dir: Path, method: str, seed: int, cfg: EvalConfig, held_out: Path | None,
                         log: Callable[[str], None] = print) -> dict[str, Any]:
     """Table-3 rows of one pretrained MV-SSM (cached in RUN/eval/reconstruction/<method>_s<seed>.json)."""
     import torch
 
     from f2c_core.checkpoint import load_model
-    from f2c_core.dataset import Trajectories, split_episodes
     from f2c_core.evaluate import fixed_subset_table, summarize_by_k
     from f2c_core.mvssm import MVSSM
 
     torch.set_num_threads(1)
-    unit = f"{method}_s{seed}"
-    ckpt_path = run_dir / "pretrain" / unit / "best.pt"
-    if not (run_dir / "pretrain" / unit / "metrics.json").exists():
-        raise FileNotFoundError(f"pretraining unit {unit} is not finished; run stage 2 for it")
-    stat = ckpt_path.stat()
-    source = str(held_out) if held_out is not None else "val"
-    request = {"checkpoint_mtime_ns": stat.st_mtime_ns, "checkpoint_size": stat.st_size, "data": source,
-               "max_steps_per_episode": cfg.recon_max_steps}
+    unit, ckpt_path, request = _pretrained_unit(run_dir, method, seed, held_out)
+    request["max_steps_per_episode"] = cfg.recon_max_steps
     cache_path = run_dir / "eval" / "reconstruction" / f"{unit}.json"
     cache = _read_json(cache_path)
     if cache is not None and cache.get("request") == request:
@@ -349,13 +394,7 @@ def reconstruction_unit(run_dir: Path, method: str, seed: int, cfg: EvalConfig, 
     model, ck = load_model(ckpt_path)
     if not isinstance(model, MVSSM):
         raise TypeError(f"{ckpt_path}: {ck['method']} has no decoders; reconstruction needs an MV-SSM")
-    if held_out is not None:
-        traj = Trajectories.load(held_out)
-    else:
-        full = Trajectories.load(run_dir / "data" / "trajectories.npz")
-        tc = ck["train_config"]
-        _, val_eps = split_episodes(full, float(tc["val_fraction"]), int(tc["seed"]))
-        traj = full.select_episodes(val_eps) if val_eps else full
+    traj = _unit_data(run_dir, ck, held_out)
     t0 = time.perf_counter()
     rows = fixed_subset_table(model, traj, cfg.recon_max_steps)
     by_k = summarize_by_k(rows)
@@ -411,11 +450,159 @@ def write_reconstruction(results: Sequence[Mapping[str, Any]], n_views: int, out
     return files
 
 
+# ---------------------------------------------------------------------------------------------- (c) representation
+def representation_unit(run_dir: Path, method: str, seed: int, cfg: EvalConfig, held_out: Path | None,
+                        log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Latent quality of one pretrained unit (cached in RUN/eval/representation/<method>_s<seed>.json):
+    f2c_core.representation.representation_quality (active dimensions, linear probe at k = 0..V-1) plus, for
+    MV-SSMs, f2c_core.evaluate.random_k_table (reconstruction error of the missing views, k = 1..V-1)."""
+    import torch
+
+    from f2c_core.checkpoint import load_model
+    from f2c_core.evaluate import random_k_table
+    from f2c_core.mvssm import MVSSM
+    from f2c_core.representation import representation_quality
+
+    torch.set_num_threads(1)
+    unit, ckpt_path, request = _pretrained_unit(run_dir, method, seed, held_out)
+    request.update(max_steps_per_episode=cfg.recon_max_steps, active_threshold=cfg.repr_active_threshold,
+                   seed=cfg.repr_seed)
+    cache_path = run_dir / "eval" / "representation" / f"{unit}.json"
+    cache = _read_json(cache_path)
+    if cache is not None and cache.get("request") == request:
+        log(f"[evaluate] representation {unit}: up to date, skipping")
+        return cache
+    model, ck = load_model(ckpt_path)
+    traj = _unit_data(run_dir, ck, held_out)
+    t0 = time.perf_counter()
+    quality = representation_quality(model, traj, threshold=cfg.repr_active_threshold, seed=cfg.repr_seed,
+                                     max_steps_per_episode=cfg.recon_max_steps)
+    rand = (random_k_table(model, traj, seed=cfg.repr_seed, max_steps_per_episode=cfg.recon_max_steps)
+            if isinstance(model, MVSSM) else None)
+    cache = {"unit": unit, "method": method, "seed": seed, "request": request, **quality, "random_k": rand}
+    _write_json(cache_path, cache)
+    act = f"{quality['active']['count']}/{quality['latent_dim']} active dims" if quality["active"] else "no variance"
+    r2 = ", ".join(f"k={r['k']}: {r['r2']:.3f}" for r in quality["probe"]["by_k"]) if quality["probe"] else "-"
+    log(f"[evaluate] representation {unit}: {act}; probe R^2 {r2} ({time.perf_counter() - t0:.1f} s)")
+    return cache
+
+
+def representation_rows(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One flat row per unit, in METHOD_ORDER then seed order: active dims, probe R^2 / MSE and the random-k
+    reconstruction error per k (None where a measure does not apply)."""
+    order = {m: i for i, m in enumerate(METHOD_ORDER)}
+    rows = []
+    for r in sorted(results, key=lambda r: (order.get(r["method"], 99), r["seed"])):
+        probe = {p["k"]: p for p in r["probe"]["by_k"]} if r["probe"] else {}
+        recon = {x["k"]: x["error"] for x in r["random_k"] or ()}
+        rows.append({"method": r["method"], "name": DISPLAY.get(r["method"], r["method"]), "seed": r["seed"],
+                     "latent_dim": r["latent_dim"], "active": r["active"]["count"] if r["active"] else None,
+                     "activity_ratio": r["active"]["ratio"] if r["active"] else None,
+                     **{f"r2_k{k}": probe[k]["r2"] if k in probe else None for k in r["ks"]},
+                     **{f"mse_k{k}": probe[k]["mse"] if k in probe else None for k in r["ks"]},
+                     **{f"recon_k{k}": recon.get(k) for k in r["ks"] if k}})
+    return rows
+
+
+def _mean_std(rows: Sequence[Mapping[str, Any]], key: str) -> tuple[float, float] | None:
+    vals = [r[key] for r in rows if r.get(key) is not None]
+    return (float(np.mean(vals)), float(np.std(vals))) if vals else None
+
+
+def plot_representation(rows: Sequence[Mapping[str, Any]], ks: Sequence[int], path: Path, threshold: float) -> None:
+    """Left: probe R^2 against k (mean ± std over seeds per method). Right: each method's activity ratios sorted
+    in decreasing order (mean over seeds), with the activity threshold."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_r2, ax_act) = plt.subplots(1, 2, figsize=(10, 3.8))
+    by_method: dict[str, list[Mapping[str, Any]]] = {}
+    for r in rows:
+        by_method.setdefault(r["name"], []).append(r)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (name, rs) in enumerate(by_method.items()):
+        color = colors[i % len(colors)]
+        stats = [(k, _mean_std(rs, f"r2_k{k}")) for k in ks]
+        stats = [(k, s) for k, s in stats if s is not None]
+        if stats:
+            x = np.array([k for k, _ in stats])
+            m, s = np.array([s[0] for _, s in stats]), np.array([s[1] for _, s in stats])
+            ax_r2.plot(x, m, marker="o", color=color, label=name)
+            ax_r2.fill_between(x, m - s, m + s, color=color, alpha=0.15)
+        ratios = [np.sort(r["activity_ratio"])[::-1] for r in rs if r["activity_ratio"] is not None]
+        if ratios:
+            ax_act.plot(np.arange(1, len(ratios[0]) + 1), np.mean(ratios, 0), marker=".", color=color, label=name)
+    ax_r2.set_xlabel("views missing at random every step (k)")
+    ax_r2.set_ylabel("linear probe R^2 (held-out episodes)")
+    ax_r2.set_xticks(list(ks))
+    ax_act.axhline(threshold, color="k", linestyle="--", linewidth=1, label=f"threshold {threshold:g}")
+    ax_act.set_yscale("log")
+    ax_act.set_xlabel("latent dimension (sorted)")
+    ax_act.set_ylabel("std_t(mean) / posterior std")
+    for ax in (ax_r2, ax_act):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_representation(results: Sequence[Mapping[str, Any]], out_dir: Path, source: str, threshold: float
+                         ) -> dict[str, Path]:
+    """representation.{json,md,png}: per method and seed, and mean ± std over seeds per method."""
+    rows = representation_rows(results)
+    ks = sorted({k for r in results for k in r["ks"]})
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    summary = []
+    for method in methods:
+        rs = [r for r in rows if r["method"] == method]
+        keys = ["active"] + [f"r2_k{k}" for k in ks] + [f"mse_k{k}" for k in ks] + [f"recon_k{k}" for k in ks if k]
+        summary.append({"method": method, "name": DISPLAY.get(method, method), "seeds": [r["seed"] for r in rs],
+                        **{key: _mean_std(rs, key) for key in keys}})
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {f"representation_{ext}": out_dir / f"representation.{ext}" for ext in ("json", "md", "png")}
+    _write_json(files["representation_json"], {"data": source, "active_threshold": threshold, "rows": rows,
+                                               "summary": summary, "units": [r["unit"] for r in results]})
+    cell = lambda x, d=3: "-" if x is None else (f"{x:.{d}f}" if isinstance(x, float) else str(x))  # noqa: E731
+    ms = lambda x, d=3: "-" if x is None else _fmt(*x, d)  # noqa: E731
+    r2_head = " | ".join(f"R² k={k}" for k in ks)
+    per_unit = [f"| method | seed | active dims | {r2_head} |", "|" + "---|" * (3 + len(ks))]
+    for r in rows:
+        act = f"{r['active']}/{r['latent_dim']}" if r["active"] is not None else "-"
+        per_unit.append(f"| {r['name']} | {r['seed']} | {act} | " + " | ".join(cell(r[f"r2_k{k}"]) for k in ks) + " |")
+    per_method = [f"| method | seeds | active dims | {r2_head} |", "|" + "---|" * (3 + len(ks))]
+    recon = ["| method | seeds | " + " | ".join(f"k={k}" for k in ks if k) + " |", "|" + "---|" * (1 + len(ks))]
+    for s in summary:
+        per_method.append(f"| {s['name']} | {len(s['seeds'])} | {ms(s['active'], 1)} | "
+                          + " | ".join(ms(s[f"r2_k{k}"]) for k in ks) + " |")
+        if any(s[f"recon_k{k}"] is not None for k in ks if k):
+            recon.append(f"| {s['name']} | {len(s['seeds'])} | " + " | ".join(ms(s[f"recon_k{k}"]) for k in ks if k)
+                         + " |")
+    files["representation_md"].write_text(
+        "# BipedalWalker-v3: quality of the pretrained beliefs, without RL\n\n"
+        f"Data: {source}. **Active dims**: latent dimensions whose belief mean (all views present) varies over "
+        f"the steps by more than {threshold:g} posterior standard deviations (std over steps of the mean / sqrt of "
+        "the mean posterior variance; CMC has no variance). **R²**: a linear probe (ridge regression) from the "
+        "belief mean to the flat observation (every view, standardised with the fit split's statistics), fitted "
+        "on the all-views beliefs of half of the episodes (seeded split by episode) and scored on the other half "
+        "with k views dropped at random at every step; averaged over observation dimensions. Higher is better. "
+        "The JSON also has the probe's MSE in standardised units.\n\n"
+        "## Per method, mean ± std over pretraining seeds\n\n" + "\n".join(per_method) + "\n\n"
+        "## Per method and seed\n\n" + "\n".join(per_unit) + "\n\n"
+        "## Reconstruction error of the missing views, k dropped at random every step (MV-SSMs)\n\n"
+        "MSE in standardised units (Brier score for contacts) of decoding the missing views from the belief; "
+        "mean ± std over seeds. Lower is better.\n\n" + "\n".join(recon) + "\n")
+    plot_representation(rows, ks, files["representation_png"], threshold)
+    return files
+
+
 # ---------------------------------------------------------------------------------------------- driver
 def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | None = None,
                    methods: Sequence[str] | None = None, returns: bool = True, reconstruction: bool = True,
-                   log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Both parts; ``units`` = policy units to evaluate (None: every finished one). Returns the output paths."""
+                   log: Callable[[str], None] = print, representation: bool = True) -> dict[str, Any]:
+    """Parts (a)-(c); ``units`` = policy units to evaluate (None: every finished one). Returns the output paths."""
     from tqdm import tqdm
 
     from sim_bridges.bipedal_env import load_scenario
@@ -438,8 +625,8 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
                       file=sys.stderr):
             results.append(evaluate_unit(run_dir, u, cfg, log))
         files.update(write_returns(results, cfg.ks, out_dir))
-    if reconstruction and cfg.recon_methods:
-        held_out: Path | None = None
+    held_out: Path | None = None
+    if (reconstruction and cfg.recon_methods) or (representation and cfg.repr_methods):
         if cfg.recon_data == "held_out":
             held_out = record_held_out(run_dir, cfg, log)
             if held_out is None:
@@ -449,20 +636,29 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
             held_out = Path(cfg.recon_data)
             if not held_out.exists():
                 raise FileNotFoundError(f"reconstruction data {held_out} not found")
-        recon = []
-        for method in cfg.recon_methods:
-            seeds = cfg.recon_seeds
-            if seeds is None:
-                seeds = sorted(int(p.name.rsplit("_s", 1)[1]) for p in (run_dir / "pretrain").glob(f"{method}_s*")
-                               if (p / "metrics.json").exists() and p.name.rsplit("_s", 1)[0] == method)
-            for seed in seeds:
-                recon.append(reconstruction_unit(run_dir, method, seed, cfg, held_out, log))
+    source = str(held_out) if held_out is not None else "validation split of each pretraining seed"
+
+    def pretrained_seeds(method: str) -> list[int]:
+        if cfg.recon_seeds is not None:
+            return list(cfg.recon_seeds)
+        return sorted(int(p.name.rsplit("_s", 1)[1]) for p in (run_dir / "pretrain").glob(f"{method}_s*")
+                      if (p / "metrics.json").exists() and p.name.rsplit("_s", 1)[0] == method)
+
+    if reconstruction and cfg.recon_methods:
+        recon = [reconstruction_unit(run_dir, method, seed, cfg, held_out, log)
+                 for method in cfg.recon_methods for seed in pretrained_seeds(method)]
         if recon:
             n_views = len(load_scenario(cfg.views).views)
-            source = str(held_out) if held_out is not None else "validation split of each pretraining seed"
             files.update(write_reconstruction(recon, n_views, out_dir, source))
         else:
             log("[evaluate] no finished MV-SSM pretraining unit: no reconstruction table")
+    if representation and cfg.repr_methods:
+        quality = [representation_unit(run_dir, method, seed, cfg, held_out, log)
+                   for method in cfg.repr_methods for seed in pretrained_seeds(method)]
+        if quality:
+            files.update(write_representation(quality, out_dir, source, cfg.repr_active_threshold))
+        else:
+            log("[evaluate] no finished pretraining unit: no representation table")
     for key, path in files.items():
         log(f"[evaluate] {key}: {path}")
     return {"files": {k: str(v) for k, v in files.items()}}
@@ -473,8 +669,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m experiments.bipedal.evaluate",
         description="Pipeline stage 4: (a) returns of every finished policy at k = 0..4 missing views (paper 5.1, "
                     "Fig. 3) -> RUN/results/returns.{md,csv,json,png}; (b) reconstruction error of views missing "
-                    "for whole held-out episodes (E.2.3, Table 3 style) -> RUN/results/reconstruction.*. Cached per "
-                    "unit under RUN/eval, so reruns only evaluate what is new.",
+                    "for whole held-out episodes (E.2.3, Table 3 style) -> RUN/results/reconstruction.*; (c) "
+                    "representation quality without RL (active latent dimensions, linear probe R^2 at k = 0..4, "
+                    "random-k reconstruction) -> RUN/results/representation.*. Cached per unit under RUN/eval, so "
+                    "reruns only evaluate what is new.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--run-dir", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=DEFAULT_PROTOCOL_CONFIG, help="protocol YAML")
@@ -485,6 +683,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--units", nargs="+", default=None, help="only these policy units (<method>_k<k>_s<seed>)")
     p.add_argument("--skip-returns", action="store_true", help="no policy evaluation (part a)")
     p.add_argument("--skip-reconstruction", action="store_true", help="no reconstruction table (part b)")
+    p.add_argument("--skip-representation", action="store_true",
+                   help="no representation-quality table (part c: active dims, linear probe)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm progress bars")
     return p
 
@@ -497,7 +697,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         cfg = EvalConfig.from_protocol(proto)
         cfg.progress = not args.no_progress
         run_evaluation(args.run_dir, cfg, args.units, args.methods, not args.skip_returns,
-                       not args.skip_reconstruction)
+                       not args.skip_reconstruction, representation=not args.skip_representation)
     except (FileNotFoundError, ValueError, TypeError) as e:
         raise SystemExit(f"error: {e}") from None
     return 0
