@@ -7,10 +7,18 @@ in their stamp and values (names, frame id, layout, LaserScan geometry are fixed
 serialises the message once and afterwards writes only those bytes. The conversion it saves happens inside
 ``publish``, on the control loop's critical path.
 
+The bytes are what a stock publisher sends for the message object (``Publisher.publish(msg)``): the
+encapsulation header, the fields and CDR's alignment padding (zeros), nothing past the last field.
+``serialize_message`` appends trailing bytes (8 for a JointState with names) and leaves the padding
+uninitialised; publishing that serialisation as it is put messages on the wire (and into bags) that strict
+readers reject ("CDR message size mismatch" in ``rosbags``). So the template is the canonical form of the
+serialisation (:func:`f2c_ros.cdr_padding.canonical_bytes`); ``encode`` only overwrites stamp and values,
+so every message it makes is canonical too (nothing is added to the per-message path).
+
 The layout is found, not assumed: the template serialises the message with marker values and locates
-each value (and the header stamp) in the bytes, then checks that its bytes for random values deserialise
-to exactly what rclpy's own serialisation deserialises to; a type or layout it cannot pin down gives
-``None`` (publish messages then).
+each value (and the header stamp) in the bytes, then checks that its bytes for random values equal the
+canonical serialisation of the message byte for byte and deserialise to exactly what rclpy's own
+serialisation deserialises to; a type or layout it cannot pin down gives ``None`` (publish messages then).
 """
 from __future__ import annotations
 
@@ -21,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from f2c_ros import adapters
+from f2c_ros.cdr_padding import canonical_bytes
 from f2c_ros.scenario import SensorSpec
 
 __all__ = ["CdrTemplate"]
@@ -32,9 +41,18 @@ _FLOAT = {adapters.JOINT_STATE: "<f8", adapters.TWIST_STAMPED: "<f8", adapters.L
 
 
 def _serialise(build: Callable[[np.ndarray, int], Any], values: np.ndarray, stamp_ns: int) -> bytes:
+    """rclpy's serialisation of ``build(values, stamp_ns)`` (trailing bytes, uninitialised padding)."""
     from rclpy.serialization import serialize_message
 
     return bytes(serialize_message(build(values, stamp_ns)))
+
+
+def _canonical(build: Callable[[np.ndarray, int], Any], values: np.ndarray, stamp_ns: int) -> bytes | None:
+    """What a stock publisher sends for ``build(values, stamp_ns)`` (:func:`~f2c_ros.cdr_padding.canonical_bytes`)."""
+    from rclpy.serialization import serialize_message
+
+    msg = build(values, stamp_ns)
+    return canonical_bytes(msg, bytes(serialize_message(msg)))
 
 
 class CdrTemplate:
@@ -48,7 +66,8 @@ class CdrTemplate:
     def __init__(self, template: bytes, stamp_at: int | None, value_at: list[int], dtype: str, size: int,
                  what: str, float64: bool = False, msg_cls: Any = None) -> None:
         self.template = bytes(template)
-        """The serialisation the template was made from (marker values, stamp 0)."""
+        """The canonical serialisation the template was made from (marker values, stamp 0): what a stock
+        publisher sends for that message."""
         self.msg_cls = msg_cls
         self.stamp_at = stamp_at
         self._buf = bytearray(template)
@@ -110,8 +129,8 @@ class CdrTemplate:
             return None
         try:
             marker = 1000.0 + 1.25 * np.arange(n, dtype=np.float64) + 0.0625     # exact in float32 as well
-            base = _serialise(build, marker, 0)
-            if base[:2] != b"\x00\x01":                                          # CDR little endian only
+            base = _canonical(build, marker, 0)          # None: not little-endian plain CDR, or not confirmed
+            if base is None:
                 return None
             value_at = []
             for k in range(n):
@@ -125,8 +144,8 @@ class CdrTemplate:
                 if struct.unpack_from("<iI", _serialise(build, marker, 12345 * _NS + 678), 4) != (12345, 678):
                     return None
                 stamp_at = 4
-            # the whole serialisation is the template (rclpy leaves alignment padding and a few trailing bytes
-            # uninitialised, which readers skip); checked: the bytes read back as rclpy's own serialisation
+            # the canonical serialisation is the template; checked: for other values and stamps its bytes are
+            # the canonical serialisation of that message, and read back as rclpy's own serialisation does
             tpl = cls(base, stamp_at, value_at, dtype, n, what, float64, msg_cls)
             from rclpy.serialization import deserialize_message
 
@@ -134,7 +153,8 @@ class CdrTemplate:
             for _ in range(3):
                 x = rng.normal(size=n).astype(np.float32)
                 stamp = int(rng.integers(0, 2**31 - 1)) * _NS + int(rng.integers(0, _NS))
-                if deserialize_message(tpl.encode(x, stamp), msg_cls) != deserialize_message(
+                data = tpl.encode(x, stamp)
+                if data != _canonical(build, x, stamp) or deserialize_message(data, msg_cls) != deserialize_message(
                         _serialise(build, x, stamp), msg_cls):
                     return None
             return tpl

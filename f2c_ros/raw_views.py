@@ -87,9 +87,10 @@ class RawViewDecoder:
         from rclpy.serialization import deserialize_message
 
         base = tpl.template
-        # padding and trailing bytes: uninitialised in rclpy's serialisation, they differ between processes
+        # padding: zeros in the template (canonical), but a sender that publishes serialize_message's bytes
+        # leaves it uninitialised (it differs between processes), so it is not compared
         variable = set(ignored_bytes(deserialize_message(base, tpl.msg_cls), base))
-        end = len(base)                             # past the last byte a reader uses
+        end = len(base)                             # past the last byte a reader uses (the template has no more)
         while end - 1 in variable:
             end -= 1
         if tpl.stamp_at is not None:

@@ -8,6 +8,7 @@ are skipped unless the run is inside ``scripts/netns.sh`` (private network names
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import subprocess
@@ -42,6 +43,7 @@ from .ros_helpers import (
     wait_for_subscribers,
     wait_until,
 )
+from .wire_helpers import assert_messages_canonical, read_bag_strictly
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 JS = "sensor_msgs/msg/JointState"
@@ -338,14 +340,50 @@ def _publishers(node: Any, best_effort_topic: str | None = None) -> dict[str, An
     return pubs
 
 
-def _publish(pubs: dict[str, Any], i: int) -> None:
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float32MultiArray
+@functools.cache
+def _templates() -> tuple[Any, Any]:
+    """The byte templates the sensor nodes publish with (f2c_ros.cdr_template): angles (JointState) and contacts
+    (Float32MultiArray)."""
+    from f2c_ros.cdr_template import CdrTemplate
+    from f2c_ros.scenario import load_scenario
 
-    js = JointState(name=["hip"], position=[float(i)])
-    js.header.stamp.sec = i
+    scen = load_scenario()
+    angles, contacts = CdrTemplate.for_spec(scen.sensor("angles")), CdrTemplate.for_spec(scen.sensor("contacts"))
+    assert angles is not None and contacts is not None
+    return angles, contacts
+
+
+def _js_values(i: int) -> np.ndarray:
+    return np.array([i, -i, 0.5 * i, 1.0, 2.0], np.float32)
+
+
+def _arr_values(i: int) -> np.ndarray:
+    return np.array([i % 2, 1.0], np.float32)
+
+
+def _publish(pubs: dict[str, Any], i: int) -> None:
+    """What the nodes put on the wire (CDR bytes from their templates, as SensorNode._send publishes them): the
+    angles view on /js (stamped i s), the contacts view on the others."""
+    angles, contacts = _templates()
+    js = angles.encode(_js_values(i), i * 1_000_000_000)
+    arr = contacts.encode(_arr_values(i), 0)
     for topic, pub in pubs.items():
-        pub.publish(js if topic == "/js" else Float32MultiArray(data=[float(i)] * 8))
+        pub.publish(js if topic == "/js" else arr)
+
+
+def _assert_read_strictly_as_published(bag: Path, counts: dict[str, int]) -> None:
+    """Every message reads strictly (rosbags, mcap_ros2, equal to rclpy), is byte for byte what a stock publisher
+    sends (up to zero padding), and holds the values published (in order on the reliable topics)."""
+    msgs = read_bag_strictly(bag)
+    assert {t: len(v) for t, v in msgs.items()} == counts
+    for ms in msgs.values():
+        assert_messages_canonical(ms, zero_padding=True)
+    js = msgs["/js"]
+    for i, m in enumerate(js):
+        np.testing.assert_array_equal(m.rosbags.position, _js_values(i))
+        assert (m.rosbags.header.stamp.sec, m.rosbags.header.stamp.nanosec) == (i, 0)
+    for i, m in enumerate(msgs["/arr"]):
+        np.testing.assert_array_equal(m.rosbags.data, _arr_values(i))
 
 
 def test_record_then_sigint(ctx: Any, tmp_path: Path) -> None:
@@ -385,10 +423,11 @@ def test_record_then_sigint(ctx: Any, tmp_path: Path) -> None:
     assert offered["reliability"] == "reliable" and offered["durability"] == "volatile"
     # (the graph does not carry history/depth: rosbag2 also stores what discovery reports)
     assert topics["/be"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
-    with AnyReader([bag]) as reader:
+    with AnyReader([bag]) as reader:                  # AnyReader.deserialize is strict too
         conn = next(c for c in reader.connections if c.topic == "/js")
         positions = [reader.deserialize(d, conn.msgtype).position[0] for _, _, d in reader.messages([conn])]
     assert positions == [float(i) for i in range(n)]  # in order, nothing lost or repeated
+    _assert_read_strictly_as_published(bag, counts)
     print(f"recorded {sum(counts.values())} msgs, published in {publish_s:.2f} s: {counts}")
 
 
@@ -428,6 +467,7 @@ def test_record_sigkill_mid_run(ctx: Any, tmp_path: Path) -> None:
     assert counts["/js"] > 0 and counts["/arr"] > 0 and sum(counts.values()) <= 2 * i
     assert mcap_counts(bag) == counts  # and so does the mcap reader, CRCs checked
     assert {t: v["message_count"] for t, v in metadata_topics(bag).items()} == counts
+    _assert_read_strictly_as_published(bag, counts)
     print(f"published {2 * i}, readable after SIGKILL: {counts}")
 
 

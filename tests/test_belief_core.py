@@ -274,6 +274,7 @@ def test_all_missing_tick_is_the_prior_prediction(transition):
     ref.step(np.zeros(A, np.float32), vec, m)
     a = rng.uniform(-1, 1, A).astype(np.float32)
     core.on_action(a, T0)
+    prev_mean = mean
     for k in (1, 2, 3):                              # ticks with nothing in the window
         mean, var, mask = core.tick(T0 + (k + 1) * TICK)
         assert not mask.any()
@@ -281,9 +282,14 @@ def test_all_missing_tick_is_the_prior_prediction(transition):
         r_mean, r_lv = ref.step(a, vec, m)
         np.testing.assert_array_equal(mean, r_mean)
         np.testing.assert_array_equal(var, np.exp(r_lv.astype(np.float64)))
-        # the prior expert alone, computed by MVSSM.transition
+        # the prior expert alone, computed by MVSSM.transition from the belief mean of the last fused tick (T0;
+        # the GRU state starts at zeros after the N(0, I) first step); fusing no view leaves it as it is (Eq. 11)
         if k == 1:
-            assert var.max() < 10.0
+            with torch.no_grad():
+                mu0, lv0, _ = model.transition(torch.as_tensor(prev_mean)[None], torch.as_tensor(a)[None], None)
+            np.testing.assert_allclose(mean, mu0[0].numpy(), rtol=1e-5, atol=1e-6)
+            np.testing.assert_allclose(var, np.exp(lv0[0].numpy().astype(np.float64)), rtol=1e-5)
+            assert not np.allclose(mean, 0.0, atol=1e-3)          # not the N(0, I) prior of an episode start
 
 
 def _reference_masks(sent_stamps: dict[str, int | None], t: int, w: int) -> dict[str, bool]:
@@ -474,13 +480,26 @@ def test_a_late_start_of_the_first_fused_tick_is_adopted(model):
 def test_service_reset_keeps_buffered_messages(model):
     core = _core(model)
     rng = np.random.default_rng(5)
-    _send_all(core, T0, rng)
+    first = _send_all(core, T0, rng)
     core.tick(T0)
+    core.on_action(rng.uniform(-1, 1, A), T0)
     core.reset()
+    assert core.episodes == 1 and core.ticks_in_episode == 0
+    np.testing.assert_array_equal(core.prev_action, np.zeros(A))
     sent = _send_all(core, T0 + TICK, rng, names=NAMES[:2])
-    mean, _, mask = core.tick(T0 + TICK)
+    mean, var, mask = core.tick(T0 + TICK)
     assert mask.all()                                   # the other three from T0 are still inside the window
-    assert sent
+    # the belief restarted: the N(0, I) prior fused with the new views and the three buffered ones, exactly
+    views = {**first, **sent}
+    fresh = NumpyBeliefFilter.from_model(model)
+    r_mean, r_lv = fresh.step(np.zeros(A, np.float32), *fresh.pack(views))
+    np.testing.assert_array_equal(mean, r_mean)
+    np.testing.assert_array_equal(var, np.exp(r_lv.astype(np.float64)))
+    # without the reset the same tick differs (the prior from the T0 belief): the check can tell them apart
+    kept = NumpyBeliefFilter.from_model(model)
+    kept.step(np.zeros(A, np.float32), *kept.pack(first))
+    k_mean, _ = kept.step(np.zeros(A, np.float32), *kept.pack(views))
+    assert not np.allclose(k_mean, r_mean, atol=1e-4)
 
 
 def test_time_going_back_forgets_the_old_timeline(model):

@@ -1,6 +1,9 @@
-"""CdrTemplate (f2c_ros/cdr_template.py): its bytes read back as
-rclpy's serialisation of adapters.to_msg does, field for field."""
+"""CdrTemplate (f2c_ros/cdr_template.py): its bytes read back as rclpy's serialisation of adapters.to_msg does,
+field for field, and they are what a stock publisher sends for that message (canonical CDR: strict readers such as
+rosbags accept them; captured from another process, equal to a stock rclpy publisher's bytes off the padding)."""
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
@@ -98,3 +101,98 @@ def test_belief_template_and_decoder_keep_the_variance_float64():
         tpl.encode(bad, 0)
     with pytest.raises(adapters.AdapterError):
         tpl.encode(np.zeros(2 * D - 1), 0)
+
+
+# ---------------------------------------------------------------------------------------------- on the wire
+def _cases():
+    """(kind, template, message builder, message type) of every template the service publishes from."""
+    out = [(v, CdrTemplate.for_spec(s), functools.partial(adapters.to_msg, s), s.type) for v, s in SCEN.sensors.items()]
+    out.append(("action", CdrTemplate.for_action(), adapters.action_to_msg, adapters.JOINT_STATE))
+    out.append(("belief", CdrTemplate.for_belief(24),
+                lambda x, t: adapters.belief_to_msg(x[:24].astype(np.float32), x[24:], t), adapters.JOINT_STATE))
+    out.append(("observation", CdrTemplate.for_observation(24), adapters.observation_to_msg, adapters.JOINT_STATE))
+    return out
+
+
+def test_template_bytes_are_canonical_cdr_that_strict_readers_accept(tmp_path):
+    """The template's bytes are the canonical CDR of the message (encapsulation header + fields + CDR's own
+    alignment padding, zeros; nothing past the last field: what a stock publisher sends); rclpy's serialisation
+    has the same bytes off the padding but trailing ones after them (8 for a JointState with names), which
+    rosbags' strict deserialize_cdr rejects. Written to a bag, each message reads strictly with rosbags and with
+    the mcap ROS 2 decoder, to the values encoded."""
+    from rclpy.serialization import serialize_message
+
+    from f2c_ros.bag_writer import BagWriter
+    from tests.wire_helpers import TS, assert_stock_bytes, msg_tree, read_bag_strictly
+    from tests.wire_publisher import wire_values
+
+    sent = {}
+    with BagWriter(tmp_path / "bag") as bag:
+        for kind, tpl, build, msgtype in _cases():
+            assert tpl is not None, kind
+            bag.add_topic(f"/{kind}", msgtype, [])
+            for k in range(5):
+                x, stamp = wire_values(kind if kind != "observation" else "belief", k)
+                x = x[:tpl.size]
+                data = tpl.encode(x, stamp)
+                msg = build(x, stamp)
+                ref = bytes(serialize_message(msg))
+                assert_stock_bytes(data, ref, msg, kind)
+                meant = deserialize_message(ref, type(msg))                               # float32 fields as sent
+                assert msg_tree(TS.deserialize_cdr(data, msgtype)) == msg_tree(meant)    # strict: no size mismatch
+                bag.write(f"/{kind}", 1_000 + k, data)
+                sent.setdefault(kind, []).append(meant)
+            if len(ref) > len(data) + 3:      # rclpy's own bytes: what the old templates were (strictly unreadable)
+                with pytest.raises(Exception, match="size mismatch"):
+                    TS.deserialize_cdr(ref, msgtype)
+    got = read_bag_strictly(tmp_path / "bag")
+    assert {k: len(v) for k, v in got.items()} == {f"/{k}": 5 for k in sent}
+    for kind, msgs in sent.items():
+        assert [msg_tree(m.rosbags) for m in got[f"/{kind}"]] == [msg_tree(m) for m in msgs]
+
+
+def test_service_bytes_on_the_wire_equal_a_stock_publishers():
+    """From another process (tests/wire_publisher.py: the sensor node's own send for every view, the belief and
+    action templates as the belief and policy nodes publish them), captured with raw subscriptions: what the
+    service sends equals what a stock rclpy publisher sends for the same message object, byte for byte off the
+    alignment padding (located by cdr_padding), with the same length and zero padding, and it deserialises to
+    the message meant."""
+    import rclpy
+
+    from tests.ros_helpers import MessageCollector, in_private_netns, node_output, start_context, start_node, stop_node
+    from tests.wire_helpers import assert_stock_bytes
+    from tests.wire_publisher import kinds, stock_message, wire_values
+
+    if not in_private_netns():
+        pytest.skip("ROS graph tests run only inside scripts/netns.sh (private network namespace)")
+    n = 5
+    ctx = start_context()
+    try:
+        names = kinds()
+        classes = {k: adapters.message_class(SCEN.sensors[k]) if k in SCEN.sensors
+                   else adapters.get_message_class(adapters.JOINT_STATE) for k in names}
+        topics = {f"/wire/{k}/{side}": classes[k] for k in names for side in ("service", "stock")}
+        with MessageCollector(ctx, topics, raw=True) as col:
+            proc = start_node("tests.wire_publisher", str(n))
+            try:
+                arrived = col.wait_for({t: n for t in topics}, timeout=90)
+            finally:
+                rc, out = stop_node(proc, timeout=30) if proc.poll() is None else (proc.wait(), node_output(proc))
+            assert arrived, (col.counts(), out[-3000:])
+            got = {t: list(v) for t, v in col.messages.items()}
+        assert rc in (0, -2), out[-3000:]
+    finally:
+        rclpy.shutdown(context=ctx)
+    for kind in names:
+        service, stock = got[f"/wire/{kind}/service"], got[f"/wire/{kind}/stock"]
+        assert len(service) == len(stock) == n, kind
+        for k, (ours, theirs) in enumerate(zip(service, stock)):
+            ours, theirs = bytes(ours), bytes(theirs)
+            x, stamp = wire_values(kind, k)
+            msg = stock_message(kind, x, stamp)
+            assert len(ours) == len(theirs), f"{kind}: the service sends {len(ours)} bytes, a stock publisher " \
+                                             f"{len(theirs)}"
+            assert_stock_bytes(ours, theirs, msg, f"{kind} #{k}")                  # zeros in the padding
+            assert_stock_bytes(theirs, ours, msg, f"{kind} #{k} (stock)", zero_padding=False)
+            meant = deserialize_message(serialize_message(msg), classes[kind])          # float32 fields as sent
+            assert deserialize_message(ours, classes[kind]) == meant == deserialize_message(theirs, classes[kind])

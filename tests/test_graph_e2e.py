@@ -5,18 +5,23 @@ import os
 import re
 import subprocess
 import sys
+from bisect import bisect_right
 
 import numpy as np
 import pytest
 import torch
 
-from f2c_core.checkpoint import save_checkpoint
+from f2c_core.checkpoint import load_model, save_checkpoint
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.views import load_views
+from f2c_ros import adapters
 from f2c_ros.bag_dataset import read_ticks, trajectories_from_bag
+from f2c_ros.belief_core import make_belief_filter
 from f2c_ros.launch import DEFAULT_SCENARIO
+from f2c_ros.scenario import load_scenario
 
 from .ros_helpers import require_private_netns
+from .wire_helpers import assert_messages_canonical, read_bag_strictly
 
 VIEWS = load_views(DEFAULT_SCENARIO.parent / "bipedal.yaml")
 STEPS = 70
@@ -72,6 +77,71 @@ def gym_return(models, pattern, seed):
     return total
 
 
+def assert_the_bag_holds_what_the_nodes_meant(bag, models):
+    """Every message of every topic the graph published reads strictly (rosbags' deserialize_cdr, which rejects a
+    message with more than 3 bytes past its last field; the mcap ROS 2 decoder; both equal to rclpy's reading),
+    its bytes are what a stock publisher sends for it (canonical length, the templated topics' padding zeros),
+    and the values are what the publishing node meant: each view = the simulator observation's entries at its
+    stamp, each belief = the model's filter run over the bag's views and actions, each action = the policy acting
+    on that belief. Returns the strict read counts per topic."""
+    scen = load_scenario(DEFAULT_SCENARIO)
+    t = scen.topics
+    msgs = read_bag_strictly(bag)
+    templated = {t.belief, t.action, *(s.topic for s in scen.sensors.values())}      # CdrTemplate's bytes
+    published = templated | {t.clock, t.observation, t.episode, t.reward, t.diagnostics}
+    assert published <= set(msgs), sorted(published - set(msgs))
+    for topic, ms in msgs.items():
+        assert ms and assert_messages_canonical(ms, zero_padding=topic in templated) == len(ms)
+
+    # views: the observation's entries (no noise, dropout or latency here); the headerless contacts at the sim
+    # time of the last /clock logged before them (the belief node's rule, bag_dataset's too)
+    obs = {}
+    for m in msgs[t.observation]:
+        x, stamp = adapters.observation_from_msg(m.rclpy)
+        obs[stamp] = x
+    clock = sorted((m.log_ns, adapters.clock_from_msg(m.rclpy)) for m in msgs[t.clock])
+    for name, spec in scen.sensors.items():
+        idx = list(spec.view.indices)
+        for m in msgs[spec.topic]:
+            values, stamp = adapters.from_msg(spec, m.rclpy)
+            if stamp is None:
+                stamp = clock[bisect_right([c[0] for c in clock], m.log_ns) - 1][1]
+            np.testing.assert_array_equal(values, obs[stamp][idx], err_msg=f"{name} at {stamp}")
+
+    # beliefs: the filter over the views present at each tick (the window rule) and a_{t-1}, from N(0, I)
+    tt = read_ticks(bag)
+    assert len(tt.episodes) == 1
+    model, _ = load_model(models / "f2c.pt", expected_views=scen.views)
+    filt = make_belief_filter(model)
+    filt.reset()
+    beliefs = {adapters.stamp_to_ns(m.rclpy.header.stamp): m.rclpy for m in msgs[t.belief]}
+    actions = {}
+    for m in msgs[t.action]:
+        a, stamp = adapters.action_from_msg(m.rclpy)
+        actions[stamp] = a
+    assert sorted(beliefs) == tt.ticks.tolist() and sorted(actions) == tt.ticks.tolist()
+    prev = np.zeros(scen.sim.action_dim, np.float32)
+    for i, tick in enumerate(tt.ticks.tolist()):
+        mask = tt.masks[i]
+        views = {v.name: (tt.values[v.name][i] if mask[k] else None) for k, v in enumerate(scen.views)}
+        mean, logvar = filt.step_views(prev, views, mask)
+        b = beliefs[tick]
+        np.testing.assert_array_equal(np.asarray(b.position), np.asarray(mean, np.float32).astype(np.float64),
+                                      err_msg=f"belief mean at {tick}")
+        np.testing.assert_array_equal(np.asarray(b.effort), np.exp(np.asarray(logvar, np.float64)),
+                                      err_msg=f"belief variance at {tick}")
+        prev = np.clip(actions[tick], -1.0, 1.0)
+
+    # actions: the policy on the belief as sent
+    from f2c_ros.policy_node import LatentPolicy
+
+    policy = LatentPolicy.load(models / "ppo.zip")
+    for tick, b in beliefs.items():
+        want = policy.act(np.asarray(b.position), np.asarray(b.effort))
+        np.testing.assert_allclose(actions[tick], want, rtol=0, atol=1e-6, err_msg=f"action at {tick}")
+    return {topic: len(ms) for topic, ms in msgs.items()}
+
+
 @pytest.mark.parametrize("policy_process", ["separate", "fused"])
 def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_process):
     seed, pattern = 7, "random_k:2"
@@ -86,6 +156,9 @@ def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_p
     node_lines = "\n".join(line for line in out.splitlines() if "[belief]" in line or "[policy]" in line)
     assert graph == pytest.approx(expected, abs=1e-3), node_lines[-3000:]   # (late episode starts, timeouts, ...)
     assert (tt.masks[:-1].sum(1) == 3).all()          # exactly 2 of 5 views missing at every tick
+    # the bytes the nodes published (the action by the policy node, or by the belief node hosting the policy)
+    counts = assert_the_bag_holds_what_the_nodes_meant(tmp_path / "bag", models)
+    print(f"read strictly: {counts}")
 
 
 def test_killing_and_restarting_a_sensor(models, tmp_path):
@@ -109,7 +182,8 @@ def test_killing_and_restarting_a_sensor(models, tmp_path):
 def test_replay_without_a_topic_masks_it_and_the_bag_trains(models, tmp_path):
     launch(models, tmp_path)
     traj = trajectories_from_bag(tmp_path / "bag")
-    assert traj.masks.all() and len(traj) == STEPS or len(traj) > 10
+    assert len(traj) == STEPS, len(traj)              # one episode: every tick but the terminal one
+    assert traj.masks.all(), traj.masks.mean(0)        # no pattern, nothing dropped: every view at every tick
     # replay the bag with lidar excluded into a belief node that ticks on the replayed /clock
     require_private_netns()
     belief = subprocess.Popen([sys.executable, "-m", "f2c_ros.belief_node", "--ros-args", "-p",
