@@ -15,10 +15,19 @@ import torch
 from torch import nn
 
 from .cmc import CMC
+from .errors import UserError
 from .mvssm import MVSSM, ModelConfig
 from .views import ViewSpec, check_compatible, parse_views
 
 FORMAT = "f2c-checkpoint/1"
+
+
+class CheckpointError(UserError, ValueError):
+    """A checkpoint file that cannot be read, is not an F2C checkpoint, or is inconsistent."""
+
+
+class CheckpointNotFoundError(CheckpointError, FileNotFoundError):
+    """The checkpoint path does not exist."""
 
 
 def build_model(method: str, views: Sequence[ViewSpec], action_dim: int, model_cfg: ModelConfig,
@@ -49,12 +58,16 @@ def save_checkpoint(path: str | Path, model: nn.Module, method: str, train_confi
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The checkpoint dict; :class:`CheckpointError` when the file is missing, unreadable or not ours."""
+    if not Path(path).is_file():
+        raise CheckpointNotFoundError(f"checkpoint not found: {path}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"checkpoint not found: {path}") from None
+    except Exception as e:  # torch.load fails with many types (UnpicklingError, RuntimeError, EOFError, ...)
+        raise CheckpointError(f"{path}: not a readable checkpoint, the file is corrupt or truncated "
+                              f"({type(e).__name__})") from e
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise ValueError(f"{path} is not an F2C checkpoint (expected format {FORMAT!r})")
+        raise CheckpointError(f"{path} is not an F2C checkpoint (expected format {FORMAT!r})")
     return ckpt
 
 
@@ -62,11 +75,14 @@ def load_model(path: str | Path, expected_views: Sequence[ViewSpec] | None = Non
                what: str = "data") -> tuple[nn.Module, dict[str, Any]]:
     """Rebuild the model of a checkpoint (in eval mode) -> (model, checkpoint dict)."""
     ckpt = read_checkpoint(path)
-    views = parse_views(ckpt["views"])
+    views = parse_views(ckpt.get("views", []))
     if expected_views is not None:
         check_compatible(views, expected_views, what)
-    model = build_model(ckpt["method"], views, ckpt["action_dim"], ModelConfig.from_dict(ckpt["model_config"]),
-                        ckpt.get("cmc_temperature", 0.1))
-    model.load_state_dict(ckpt["state_dict"])
+    try:
+        model = build_model(ckpt["method"], views, ckpt["action_dim"], ModelConfig.from_dict(ckpt["model_config"]),
+                            ckpt.get("cmc_temperature", 0.1))
+        model.load_state_dict(ckpt["state_dict"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        raise CheckpointError(f"{path}: inconsistent checkpoint ({type(e).__name__}: {e})") from e
     model.eval()
     return model, ckpt

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import train as train_mod
+from .errors import UserError, require_paths, run_command
 
 EVALUATE_HELP = """Evaluate trained checkpoints on held-out episodes (no RL).
 
@@ -37,6 +38,9 @@ Representation quality (every checkpoint, CMC included; f2c_core.representation)
 def _cmd_synth(args: argparse.Namespace) -> int:
     from .synthetic import make_synthetic
 
+    if Path(args.out).is_dir():
+        raise UserError(f"--out {args.out}: is a directory; give the .npz file to write")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     traj = make_synthetic(args.episodes, (args.min_len, args.max_len), seed=args.seed)
     traj.save(args.out)
     print(f"wrote {args.out}: {len(traj.episodes())} episodes, {len(traj)} steps, "
@@ -46,15 +50,17 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 def evaluate_checkpoints(checkpoints: Sequence[str], data: Sequence[str], out: str | None,
                          max_steps: int = 0, seed: int = 0, representation: bool = True,
-                         active_threshold: float = 0.5) -> dict:
+                         active_threshold: float = 0.5, loader=None, views_yaml: str | None = None) -> dict:
     """Missing-view reconstruction (MV-SSMs) and, unless ``representation`` is False, the latent quality measures
-    of f2c_core.representation (every checkpoint, CMC included) -> {"reconstruction": ..., "representation": ...}."""
+    of f2c_core.representation (every checkpoint, CMC included) -> {"reconstruction": ..., "representation": ...}.
+    ``loader(paths, views_yaml) -> Trajectories`` reads ``data``, as in ``f2c train`` (default
+    :func:`f2c_core.train.load_data`; the f2c command passes :func:`f2c_ros.bag_dataset.load_data`)."""
     from .checkpoint import load_model
     from .evaluate import fixed_subset_table, format_table, plot_errors, random_k_table, summarize_by_k
     from .mvssm import MVSSM
     from .representation import representation_quality
 
-    traj = train_mod.load_data(data)
+    traj = (loader or train_mod.load_data)(data, views_yaml)
     results: dict = {}
     quality: dict = {}
     fixed_by_k: dict[str, dict[int, float]] = {}
@@ -73,7 +79,7 @@ def evaluate_checkpoints(checkpoints: Sequence[str], data: Sequence[str], out: s
         fixed_by_k[label] = by_k
         results[label] = {"fixed_subsets": fixed, "fixed_by_k": by_k, "random_k": rand}
     if not results and not quality:
-        raise SystemExit("no MV-SSM checkpoint to evaluate")
+        raise UserError("no MV-SSM checkpoint to evaluate (CMC has no decoders; drop --no-representation)")
     V = len(traj.views)
     if results:
         heads = ["model"] + [f"{k} missing" for k in range(1, V)] + ["avg of all cases"]
@@ -119,9 +125,13 @@ def print_representation(quality: dict) -> None:
     print(format_table(heads, rows))
 
 
-def _cmd_evaluate(args: argparse.Namespace) -> int:
+def _cmd_evaluate(args: argparse.Namespace, loader=None) -> int:
+    """``loader``: as in :func:`f2c_core.train.main` (the f2c command passes the one that reads bags)."""
+    require_paths("--checkpoint", args.checkpoint)
+    require_paths("--data", args.data)
+    require_paths("--views", [args.views])
     evaluate_checkpoints(args.checkpoint, args.data, args.out, args.max_steps, args.seed,
-                         not args.no_representation, args.active_threshold)
+                         not args.no_representation, args.active_threshold, loader, args.views)
     return 0
 
 
@@ -166,7 +176,9 @@ def build_parser(description: str = __doc__) -> tuple[argparse.ArgumentParser, a
     e = sub.add_parser("evaluate", help="missing-view reconstruction and representation quality of checkpoints",
                        description=EVALUATE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     e.add_argument("--checkpoint", nargs="+", required=True)
-    e.add_argument("--data", nargs="+", required=True, help="held-out trajectories (.npz)")
+    e.add_argument("--data", nargs="+", required=True,
+                   help="held-out trajectory .npz file(s); with the f2c command also rosbag2 directories")
+    e.add_argument("--views", help="scenario YAML for bags (default config/bipedal_ros.yaml)")
     e.add_argument("--out", help="directory for missing_view_eval.json / .png and representation.json")
     e.add_argument("--max-steps", type=int, default=0, help="evaluate at most this many steps per episode")
     e.add_argument("--seed", type=int, default=0, help="seed of the random missing views and of the probe's split")
@@ -183,9 +195,16 @@ def build_parser(description: str = __doc__) -> tuple[argparse.ArgumentParser, a
     return p, sub
 
 
+def run_parsed(parser: argparse.ArgumentParser, sub: argparse._SubParsersAction,
+               argv: Sequence[str] | None) -> int:
+    """Parse ``argv`` and run the subcommand; bad input (:class:`f2c_core.errors.UserError`) becomes one
+    stderr line ``f2c <cmd>: error: ...`` and exit status 2."""
+    args = parser.parse_args(argv)
+    return run_command(sub.choices[args.cmd], args.fn, args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser()[0].parse_args(argv)
-    return int(args.fn(args) or 0)
+    return run_parsed(*build_parser(), argv)
 
 
 if __name__ == "__main__":

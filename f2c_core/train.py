@@ -28,6 +28,7 @@ from tqdm import tqdm
 from .allocator import keep_freed_memory
 from .checkpoint import build_model, save_checkpoint
 from .dataset import SequenceDataset, Trajectories, normalization_stats, split_episodes
+from .errors import ConfigError, DataError, require_paths, run_command
 from .mvssm import ModelConfig, coerce_fields
 from .objectives import Coefficients, MVSSMObjective
 
@@ -78,7 +79,7 @@ class TrainConfig:
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
-            raise ValueError(f"unknown training config field(s): {sorted(unknown)}; known: {sorted(names)}")
+            raise ConfigError(f"unknown training config field(s): {sorted(unknown)}; known: {sorted(names)}")
         d = coerce_fields(cls, d)
         d["model"] = ModelConfig.from_dict(d.get("model", {}))
         return cls(**d)
@@ -102,18 +103,22 @@ def load_config(path: str | Path = DEFAULT_CONFIG, presets: Sequence[str] = (),
     cfg = copy.deepcopy(blocks.get("defaults", {}))
     for name in presets:
         if name not in blocks:
-            raise ValueError(f"no preset {name!r} in {path}; available: {sorted(k for k in blocks if k != 'defaults')}")
+            raise ConfigError(f"no preset {name!r} in {path}; "
+                              f"available: {sorted(k for k in blocks if k != 'defaults')}")
         cfg = _merge(cfg, blocks[name])
     for item in overrides:
         key, sep, value = item.partition("=")
         if not sep:
-            raise ValueError(f"override {item!r} must look like key=value")
+            raise ConfigError(f"override {item!r} must look like key=value")
         node = cfg
         *parents, leaf = key.split(".")
         for p in parents:
             node = node.setdefault(p, {})
         node[leaf] = yaml.safe_load(value)
-    return TrainConfig.from_dict(cfg)
+    try:
+        return TrainConfig.from_dict(cfg)
+    except (TypeError, ValueError) as e:  # a field of the wrong type (coerce_fields, ModelConfig)
+        raise ConfigError(f"training config: {e}") from e
 
 
 def make_objective(cfg: TrainConfig, model: nn.Module) -> nn.Module | None:
@@ -154,14 +159,14 @@ def evaluate_loss(model: nn.Module, objective: nn.Module | None, ds: SequenceDat
 
 def prepare(cfg: TrainConfig, traj: Trajectories) -> tuple[nn.Module, SequenceDataset, SequenceDataset]:
     if cfg.method == "mvtcae" and cfg.model.transition != "none":
-        raise ValueError("mvtcae (Eq. 3) has no transition: set model.transition=none (the mvtcae preset does)")
+        raise ConfigError("mvtcae (Eq. 3) has no transition: set model.transition=none (the mvtcae preset does)")
     train_eps, val_eps = split_episodes(traj, cfg.val_fraction, cfg.seed)
     train_traj = traj.select_episodes(train_eps)
     val_traj = traj.select_episodes(val_eps) if val_eps else train_traj
     train_ds = SequenceDataset(train_traj, cfg.seq_len)
     val_ds = SequenceDataset(val_traj, cfg.seq_len)
     if len(train_ds) == 0:
-        raise ValueError(f"no training window of {cfg.seq_len} steps: episodes are too short")
+        raise DataError(f"no training window of {cfg.seq_len} steps: episodes are too short")
     torch.manual_seed(cfg.seed)
     model = build_model(cfg.method, traj.views, traj.action_dim, cfg.model, cfg.cmc_temperature)
     mean, std = normalization_stats(train_traj, traj.views, train_ds.d_max)
@@ -269,13 +274,19 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
 
 def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
     """Trajectories from ``.npz`` files, concatenated. (rosbag2 directories: ``f2c train`` from the
-    f2c_ros command line, which passes :func:`f2c_ros.bag_dataset.load_data` as the loader.)"""
+    f2c_ros command line, which passes :func:`f2c_ros.bag_dataset.load_data` as the loader.)
+    A missing, unreadable or non-.npz file raises :class:`f2c_core.errors.DataError`."""
     parts = []
     for p in paths:
         p = Path(p)
-        if p.suffix != ".npz":
-            raise ValueError(f"{p}: expected a .npz trajectory file (bags: use the `f2c train` command)")
-        parts.append(Trajectories.load(p))
+        if not p.exists():
+            raise DataError(f"{p}: no such file or directory")
+        if p.suffix != ".npz" or not p.is_file():
+            raise DataError(f"{p}: expected a .npz trajectory file (bags: use the `f2c` command)")
+        try:
+            parts.append(Trajectories.load(p))
+        except Exception as e:  # np.load / a missing key: BadZipFile, ValueError, KeyError, OSError, ...
+            raise DataError(f"{p}: not a readable trajectory file ({type(e).__name__}: {e})") from e
     return Trajectories.concatenate(parts)
 
 
@@ -296,8 +307,15 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 
 def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None, loader=None) -> int:
-    """``loader(paths, views_yaml) -> Trajectories`` replaces :func:`load_data` (the ROS CLI adds bags)."""
-    args = args or build_parser().parse_args(argv)
+    """``loader(paths, views_yaml) -> Trajectories`` replaces :func:`load_data` (the ROS CLI adds bags).
+    Given ``args`` (parsed by the ``f2c`` command, which reports user errors itself) bad input raises
+    :class:`f2c_core.errors.UserError`; given ``argv``, it is one stderr line and exit status 2."""
+    if args is None:
+        parser = build_parser()
+        return run_command(parser, main, None, parser.parse_args(argv), loader)
+    require_paths("--data", args.data)
+    require_paths("--views", [args.views])
+    require_paths("--config", [args.config])
     overrides = list(args.set) + ([f"seed={args.seed}"] if args.seed is not None else [])
     cfg = load_config(args.config, args.preset, overrides)
     traj = (loader or load_data)(args.data, args.views)

@@ -24,10 +24,12 @@ from typing import Any
 
 import yaml
 
+from .errors import UserError
+
 KINDS = ("real", "binary", "image")
 
 
-class ViewSpecError(ValueError):
+class ViewSpecError(UserError, ValueError):
     """A view spec is malformed, or two view specs disagree (checkpoint vs data)."""
 
 

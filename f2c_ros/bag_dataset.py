@@ -26,17 +26,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
 from f2c_core.dataset import Trajectories
+from f2c_core.errors import UserError
 
 from . import adapters
 from .scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 
 
-class BagDatasetError(ValueError):
-    """The bag cannot be turned into trajectories (missing topics, no complete episode)."""
+class BagDatasetError(UserError, ValueError):
+    """The bag cannot be turned into trajectories (not a bag, unreadable, missing topics, no complete episode)."""
 
 
 def _read(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, bytes, str]]]:
@@ -81,7 +83,10 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
     stats = stats if stats is not None else Counter()
     tp = sc.topics
     sensor_topics = {v.name: sc.sensor(v.name).topic for v in sc.views}
-    msgs = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, tp.belief, *sensor_topics.values()})
+    try:
+        msgs = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, tp.belief, *sensor_topics.values()})
+    except (AnyReaderError, ReaderError) as e:
+        raise BagDatasetError(f"{bag}: unreadable bag ({e})") from e
     for name in ("reward", "episode"):
         if not msgs[getattr(tp, name)]:
             raise BagDatasetError(f"{bag}: no messages on the {name} topic {getattr(tp, name)!r}; "
@@ -178,12 +183,15 @@ def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | Non
 
 
 def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
-    """Like :func:`f2c_core.train.load_data`, plus rosbag2 directories (``views_yaml``: the scenario YAML)."""
+    """Like :func:`f2c_core.train.load_data`, plus rosbag2 directories (``views_yaml``: the scenario YAML).
+    The data loader of ``f2c train`` and ``f2c evaluate``; bad input raises :class:`f2c_core.errors.UserError`."""
     from f2c_core.train import load_data as load_npz
 
     parts = []
     for p in paths:
         p = Path(p)
+        if not p.exists():
+            raise BagDatasetError(f"{p}: no such file or directory")
         if p.is_dir() or p.suffix == ".mcap":
             stats: Counter = Counter()
             traj = trajectories_from_bag(p, views_yaml, stats)

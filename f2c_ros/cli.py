@@ -36,8 +36,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from f2c_ros.bag_dataset import load_data
 
     sub.choices["train"].set_defaults(fn=lambda a: train_mod.main(args=a, loader=load_data))
-    args = parser.parse_args(argv)
-    return int(args.fn(args) or 0)
+    sub.choices["evaluate"].set_defaults(fn=lambda a: core_cli._cmd_evaluate(a, loader=load_data))
+    return core_cli.run_parsed(parser, sub, argv)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,13 @@ from pathlib import Path
 
 import yaml
 
+from f2c_core.errors import UserError, require_paths, run_command
+
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
+
+
+class LaunchError(UserError, ValueError):
+    """Bad ``f2c launch`` input (a timed view, a scenario file, an existing bag directory)."""
 
 
 @dataclass(frozen=True)
@@ -50,15 +56,15 @@ def parse_timed_views(items: Sequence[str], views: Sequence[str], flag: str) -> 
     for item in items:
         name, sep, t = item.partition("@")
         if not sep:
-            raise ValueError(f"{flag} {item!r}: expected VIEW@SECONDS, e.g. lidar@20")
+            raise LaunchError(f"{flag} {item!r}: expected VIEW@SECONDS, e.g. lidar@20")
         if name not in views:
-            raise ValueError(f"{flag} {item!r}: unknown view {name!r}; views: {list(views)}")
+            raise LaunchError(f"{flag} {item!r}: unknown view {name!r}; views: {list(views)}")
         try:
             seconds = float(t)
         except ValueError:
-            raise ValueError(f"{flag} {item!r}: {t!r} is not a number of seconds") from None
+            raise LaunchError(f"{flag} {item!r}: {t!r} is not a number of seconds") from None
         if seconds < 0:
-            raise ValueError(f"{flag} {item!r}: seconds must be >= 0")
+            raise LaunchError(f"{flag} {item!r}: seconds must be >= 0")
         out.append(TimedView(name, seconds))
     return out
 
@@ -82,10 +88,15 @@ class LaunchPlan:
     @classmethod
     def from_scenario(cls, scenario: str | Path, **kw) -> LaunchPlan:
         path = Path(scenario).resolve()
-        with open(path) as f:
-            doc = yaml.safe_load(f)
+        if not path.is_file():
+            raise LaunchError(f"{scenario}: no such scenario file")
+        try:
+            with open(path) as f:
+                doc = yaml.safe_load(f)
+        except yaml.YAMLError as e:
+            raise LaunchError(f"{path}: not a YAML file ({type(e).__name__})") from e
         if not isinstance(doc, dict) or "sensors" not in doc:
-            raise ValueError(f"{path}: not a scenario file (no 'sensors' block)")
+            raise LaunchError(f"{path}: not a scenario file (no 'sensors' block)")
         return cls(scenario=path, views=list(doc["sensors"]), **kw)
 
     def processes(self) -> list[ProcessSpec]:
@@ -249,14 +260,20 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
 
 
 def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = None) -> int:
-    args = args or build_parser().parse_args(argv)
+    """Given ``args`` (parsed by ``f2c``, which reports user errors itself) bad input raises
+    :class:`f2c_core.errors.UserError`; given ``argv``, it is one stderr line and exit status 2."""
+    if args is None:
+        parser = build_parser()
+        return run_command(parser, main, None, parser.parse_args(argv))
+    require_paths("--model", [args.model])
+    require_paths("--policy", [args.policy])
     plan = LaunchPlan.from_scenario(args.scenario, episodes=args.episodes, mode=args.mode, seed=args.seed,
                                     model=args.model, policy=args.policy, pattern=args.pattern,
                                     record=Path(args.record) if args.record else None,
                                     extra_sim=[x for kv in args.sim_param for x in ("-p", kv)],
                                     fused_policy=args.fused_policy)
     if plan.record is not None and plan.record.exists():
-        raise SystemExit(f"f2c launch: {plan.record} exists; choose a new bag directory")
+        raise LaunchError(f"--record {plan.record} exists; choose a new bag directory")
     drops = parse_timed_views(args.drop, plan.views, "--drop")
     restores = parse_timed_views(args.restore, plan.views, "--restore")
     return run(plan, drops, restores, args.max_seconds, monitor=not args.no_monitor)

@@ -25,8 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag2 import ReaderError
 
+from f2c_core.errors import exit_with_error, one_line
 from f2c_ros.ros_env import ensure_ros_env, get_message_class
 
 __all__ = ["BagMessage", "PlaybackEvent", "PlaybackSchedule", "Player", "main"]
@@ -388,7 +390,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     if args.qos_depth < 1:
         parser.error("--qos-depth must be >= 1")
     if not (args.bag / "metadata.yaml").is_file():
-        parser.error(f"{str(args.bag)!r} is not a rosbag2 directory (no metadata.yaml in it)")
+        what = "no such file or directory" if not args.bag.exists() else "not a rosbag2 directory (no metadata.yaml)"
+        exit_with_error(parser, f"{args.bag}: {what}")
     return args
 
 
@@ -405,8 +408,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         player = Player(args.bag, rate=args.rate, start_offset_s=args.start_offset, exclude=args.exclude,
                         loop=args.loop, clock_hz=args.clock, qos_depth=args.qos_depth)
-    except (ValueError, FileNotFoundError) as err:
-        print(f"f2c-play: error: {err}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, AnyReaderError, ReaderError) as err:
+        print(f"f2c-play: error: {args.bag}: {one_line(err)}", file=sys.stderr)
         return 2
     for topic in player.unknown_excludes:
         print(f"f2c-play: warning: --exclude {topic}: no such topic in the bag", file=sys.stderr)

@@ -41,6 +41,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 
+from f2c_core.errors import exit_with_error
 from f2c_ros.bag_writer import (
     DEFAULT_CHUNK_SIZE,
     DEFAULT_FLUSH_INTERVAL_S,
@@ -444,7 +445,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     if args.chunk_size < 1 or args.flush_interval < 0 or args.discovery_period <= 0:
         parser.error("--chunk-size and --discovery-period must be positive, --flush-interval >= 0")
     if args.output.exists():
-        parser.error(f"output bag {str(args.output)!r} exists already; choose another -o or remove it")
+        exit_with_error(parser, f"output bag {str(args.output)!r} exists already; choose another -o or remove it")
+    if args.recover is not None and not args.recover.exists():
+        exit_with_error(parser, f"--recover {args.recover}: no such file or directory")
     return args
 
 
@@ -452,7 +455,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``f2c-record``; returns the exit status."""
     args = parse_args(argv)
     if args.recover is not None:
-        counts = recover_bag(args.recover, args.output)
+        try:
+            counts = recover_bag(args.recover, args.output)
+        except (BagExistsError, FileNotFoundError) as err:
+            print(f"f2c-record: error: {err}", file=sys.stderr)
+            return 2
         print(f"recovered {sum(counts.values())} messages into {args.output}: {counts}", flush=True)
         return 0
 

@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views
 
 __all__ = [
@@ -60,7 +61,7 @@ QOS_NAMES = ("sensor_data", "reliable")
 SIM_MODES = ("lockstep", "free")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError, ValueError):
     """The scenario YAML is malformed (the message names the file and the field)."""
 
 
