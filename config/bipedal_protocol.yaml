@@ -20,6 +20,9 @@ defaults:
     checkpoint_every: 100000       # expert checkpoint interval (the data is recorded from several of them)
     record_checkpoints: 6          # checkpoints recorded from (weak ones included: the data covers falls)
     episodes_per_checkpoint: 10    # complete-view episodes recorded per checkpoint
+    record_noise: 0.1              # std of Gaussian noise on each recorded action (noisy rollouts of the expert)
+    log_training: true             # log every transition of the expert's PPO run into the data (paper D.1: the
+                                   # whole run, falls and early gaits included; RUN/data/training_log/)
     max_episode_steps: null        # null = the registered 1600
     ppo: {}                        # overrides of collect.ZOO_PPO, e.g. {n_steps: 256}
 

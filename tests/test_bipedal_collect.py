@@ -26,7 +26,7 @@ def _collect(run_dir: Path, timesteps: int, *extra: str) -> subprocess.Completed
     cmd = [sys.executable, "-m", "experiments.bipedal.collect", "--run-dir", str(run_dir),
            "--timesteps", str(timesteps), "--n-envs", "1", "--seed", "3", "--checkpoint-every", "512",
            "--ppo", "n_steps=256", "--record-checkpoints", "2", "--episodes-per-checkpoint", "2",
-           "--max-episode-steps", str(MAX_STEPS), "--no-progress", *extra]
+           "--max-episode-steps", str(MAX_STEPS), "--no-log-training", "--no-progress", *extra]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
 

@@ -9,8 +9,11 @@ Run directory layout (every stage resumes: rerunning the same command finishes w
     RUN/ppo/ppo_<steps>_steps_vecnormalize.pkl       their VecNormalize statistics
     RUN/ppo/run.json                                 hyperparameters the run was started with
     RUN/tb/ppo_0/                                    TensorBoard logs (rollout/ep_rew_mean, train/...)
+    RUN/data/training_log/part_<steps>.npz           every transition of the expert's PPO training run
+                                                     (experiments.bipedal.training_log; --no-log-training: none)
     RUN/data/parts/ppo_<steps>_steps.npz (+ .json)   episodes recorded from one checkpoint
-    RUN/data/trajectories.npz                        all of them, an f2c_core.dataset.Trajectories
+    RUN/data/trajectories.npz                        the training log + the recorded episodes, one
+                                                     f2c_core.dataset.Trajectories (the pretraining data)
     RUN/data/manifest.json                           which checkpoints/episodes/seeds the npz holds
     RUN/collect_summary.json                         timesteps, wall time, speed, returns per checkpoint
 
@@ -42,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.bipedal.training_log import list_parts, load_training_log, prune_after, training_logger
 from f2c_core.dataset import Trajectories
 from sim_bridges.bipedal_env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
 
@@ -89,6 +93,12 @@ class CollectConfig:
     """Step limit for training and recording envs (default: the registered 1600); small values for smoke runs."""
     deterministic: bool = False
     """Record the policy's mean action instead of sampling (sampling covers more states)."""
+    record_noise: float = 0.0
+    """Std of Gaussian noise added to every recorded action before clipping (noisy rollouts of the expert)."""
+    log_training: bool = True
+    """Log every transition of the PPO training run into RUN/data/training_log/ and put it into the dataset."""
+    log_chunk_steps: int = 100_000
+    """Steps per training-log part (a killed run loses at most the episodes since the last part)."""
     stage: str = "all"
     """all | train | record."""
     ppo_overrides: dict[str, Any] = field(default_factory=dict)
@@ -274,6 +284,12 @@ def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str],
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp["gamma"])
         model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", tensorboard_log=tb, verbose=0, **hp)
     callbacks = _callbacks(cfg.timesteps, ppo_dir, cfg.checkpoint_every, cfg.progress)
+    if cfg.log_training:
+        log_dir = cfg.run_dir / "data" / "training_log"
+        removed = prune_after(log_dir, start)
+        if removed:
+            log(f"[train] training log: removed {len(removed)} part(s) written after {start} timesteps")
+        callbacks.append(training_logger(log_dir, scen.views, cfg.log_chunk_steps))
     t0 = time.perf_counter()
     model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
                 tb_log_name="ppo", progress_bar=False)
@@ -361,9 +377,10 @@ def episode_seed(seed: int, steps: int, episode: int, stream: int = 0) -> int:
 
 
 def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, seed: int,
-                      max_episode_steps: int | None = None, deterministic: bool = False
+                      max_episode_steps: int | None = None, deterministic: bool = False, noise: float = 0.0
                       ) -> tuple[Trajectories, list[float], list[int]]:
-    """Run ``episodes`` complete-view episodes of one checkpoint -> (Trajectories, returns, lengths)."""
+    """Run ``episodes`` complete-view episodes of one checkpoint -> (Trajectories, returns, lengths); ``noise``:
+    std of Gaussian noise added to each action before clipping (seeded per checkpoint)."""
     import gymnasium as gym
 
     model, vn = load_policy(ckpt.zip_path, ckpt.vecnormalize_path, scen.env_id)
@@ -371,6 +388,7 @@ def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, se
     kwargs = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}
     env = gym.make(scen.env_id, **kwargs)
     low, high = env.action_space.low, env.action_space.high
+    noise_rng = np.random.default_rng(episode_seed(seed, ckpt.steps, 0, stream=2))
     obs_l: list[np.ndarray] = []
     act_l: list[np.ndarray] = []
     rew_l: list[float] = []
@@ -384,7 +402,10 @@ def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, se
         while not done:
             norm = np.asarray(vn.normalize_obs(obs[None].astype(np.float64)), dtype=np.float32)
             action, _ = model.predict(norm, deterministic=deterministic)
-            action = np.clip(np.asarray(action, np.float32)[0], low, high)
+            action = np.asarray(action, np.float32)[0]
+            if noise > 0:
+                action = action + noise * noise_rng.standard_normal(action.shape).astype(np.float32)
+            action = np.clip(action, low, high)
             obs_l.append(np.asarray(obs, np.float32))
             act_l.append(action)
             start_l.append(n == 0)
@@ -425,6 +446,11 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
     request = {"checkpoints": [c.steps for c in ckpts], "episodes_per_checkpoint": cfg.episodes_per_checkpoint,
                "seed": cfg.seed, "max_episode_steps": cfg.max_episode_steps, "deterministic": cfg.deterministic,
                "views": [v.to_dict() for v in scen.views]}
+    if cfg.record_noise > 0:
+        request["record_noise"] = cfg.record_noise
+    log_parts = list_parts(data_dir / "training_log") if cfg.log_training else []
+    if log_parts:
+        request["training_log"] = [p.name for _, p in log_parts]
     out_path = data_dir / "trajectories.npz"
     manifest = _read_json(data_dir / "manifest.json")
     if out_path.exists() and manifest is not None and manifest.get("request") == request:
@@ -437,7 +463,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
     t0 = time.perf_counter()
     parts: list[Trajectories] = []
     rows: list[dict[str, Any]] = []
-    part_request = {k: v for k, v in request.items() if k != "checkpoints"}
+    part_request = {k: v for k, v in request.items() if k not in ("checkpoints", "training_log")}
     for c in ckpts:
         part_path = parts_dir / f"{c.name}.npz"
         meta_path = parts_dir / f"{c.name}.json"
@@ -448,7 +474,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
             how = "reused"
         else:
             traj, returns, lengths = record_checkpoint(c, scen, cfg.episodes_per_checkpoint, cfg.seed,
-                                                       cfg.max_episode_steps, cfg.deterministic)
+                                                       cfg.max_episode_steps, cfg.deterministic, cfg.record_noise)
             _save_traj(traj, part_path)
             _write_json(meta_path, {"request": part_request, "steps": c.steps, "returns": returns, "lengths": lengths})
             how = "recorded"
@@ -460,11 +486,17 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
         parts.append(traj)
         log(f"[record] checkpoint {c.steps:>9d} steps ({how}): mean return {row['mean_return']:8.2f} "
             f"+- {row['std_return']:.2f} over {row['episodes']} episodes, mean length {row['mean_length']:.0f}")
+    logged = load_training_log(data_dir / "training_log") if log_parts else None
+    if logged is not None:
+        log(f"[record] training log: {len(logged)} steps in {len(logged.episodes())} episodes from "
+            f"{len(log_parts)} part(s), mean return {float(np.mean(logged.episode_returns())):.1f}")
+        parts.insert(0, logged)
     traj = Trajectories.concatenate(parts)
     _save_traj(traj, out_path)
     wall = time.perf_counter() - t0
     manifest = {"request": request, "path": str(out_path), "n_steps": len(traj), "n_episodes": len(traj.episodes()),
-                "checkpoints": rows, "record_wall_s": round(wall, 3)}
+                "training_log_steps": len(logged) if logged is not None else 0, "checkpoints": rows,
+                "record_wall_s": round(wall, 3)}
     _write_json(data_dir / "manifest.json", manifest)
     log(f"[record] wrote {out_path}: {len(traj)} steps, {len(traj.episodes())} episodes in {wall:.1f} s")
     return {**manifest, "skipped": False}
@@ -504,6 +536,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-episode-steps", type=int, default=None,
                    help="step limit of training and recording episodes, for smoke runs (None = the env's 1600)")
     p.add_argument("--deterministic", action="store_true", help="record mean actions instead of sampled ones")
+    p.add_argument("--record-noise", type=float, default=0.0, metavar="STD",
+                   help="std of Gaussian noise added to each recorded action before clipping (noisy rollouts)")
+    p.add_argument("--no-log-training", action="store_true",
+                   help="do not log the PPO training run's transitions (RUN/data/training_log/) into the dataset")
+    p.add_argument("--log-chunk-steps", type=int, default=100_000,
+                   help="steps per training-log part (a killed run loses the episodes since the last part)")
     p.add_argument("--stage", choices=("all", "train", "record"), default="all", help="which stage(s) to run")
     p.add_argument("--ppo", type=_parse_override, action="append", default=[], metavar="KEY=VALUE",
                    help=f"override a zoo PPO hyperparameter ({', '.join(f'{k}={v}' for k, v in ZOO_PPO.items())})")
@@ -516,15 +554,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> CollectConfig:
-    for name in ("timesteps", "n_envs", "checkpoint_every", "record_checkpoints", "episodes_per_checkpoint", "threads"):
+    for name in ("timesteps", "n_envs", "checkpoint_every", "record_checkpoints", "episodes_per_checkpoint", "threads",
+                 "log_chunk_steps"):
         if getattr(args, name) < 1:
             raise SystemExit(f"error: --{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.max_episode_steps is not None and args.max_episode_steps < 1:
         raise SystemExit("error: --max-episode-steps must be >= 1")
+    if args.record_noise < 0:
+        raise SystemExit(f"error: --record-noise must be >= 0, got {args.record_noise}")
     return CollectConfig(run_dir=args.run_dir, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                          checkpoint_every=args.checkpoint_every, record_checkpoints=args.record_checkpoints,
                          episodes_per_checkpoint=args.episodes_per_checkpoint, max_episode_steps=args.max_episode_steps,
-                         deterministic=args.deterministic, stage=args.stage, ppo_overrides=dict(args.ppo),
+                         deterministic=args.deterministic, record_noise=args.record_noise,
+                         log_training=not args.no_log_training, log_chunk_steps=args.log_chunk_steps,
+                         stage=args.stage, ppo_overrides=dict(args.ppo),
                          threads=args.threads, progress=not args.no_progress, views=args.views, export=args.export)
 
 

@@ -100,6 +100,10 @@ def collect_argv(run_dir: Path, cfg: Mapping[str, Any], views: str, progress: bo
             "--episodes-per-checkpoint", str(c.get("episodes_per_checkpoint", 10)), "--views", views]
     if c.get("max_episode_steps"):
         argv += ["--max-episode-steps", str(c["max_episode_steps"])]
+    if c.get("record_noise"):
+        argv += ["--record-noise", str(c["record_noise"])]
+    if not c.get("log_training", True):
+        argv.append("--no-log-training")
     for k, v in (c.get("ppo") or {}).items():
         argv += ["--ppo", f"{k}={v}"]
     if not progress:
