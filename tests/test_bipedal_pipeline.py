@@ -7,11 +7,11 @@ through sim_bridges' wrappers (no PPO expert needed); the protocol test runs `--
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,17 @@ def _run(module: str, *args: str, ok: bool = True, timeout: int = 120) -> subpro
     if ok:
         assert proc.returncode == 0, f"{module} {args} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     return proc
+
+
+def unit_files(root: Path, *patterns: str) -> dict[str, tuple[int, str]]:
+    """(mtime_ns, sha256) of every file matching ``patterns`` under ``root``: the work of finished units. A rerun
+    that skips them leaves this unchanged (no file rewritten); how long it took is not tested (loaded CI)."""
+    out = {}
+    for pattern in patterns:
+        for p in sorted(root.glob(pattern)):
+            if p.is_file():
+                out[str(p.relative_to(root))] = (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+    return out
 
 
 def record_random_trajectories(path: Path, episodes: int = 8, max_steps: int = MAX_STEPS, seed: int = 0
@@ -106,15 +117,14 @@ def run_dir(tmp_path_factory) -> Path:
 def pretrained(run_dir) -> Path:
     args = ["--run-dir", str(run_dir), "--methods", "f2c", "slac", "slac_dropout", "mvtcae", "cmc",
             "--seeds", "0", "1", "--preset", "smoke", "--no-progress"]
-    t0 = time.perf_counter()
     first = _run("pretrain", *args, "--workers", "2")
-    wall_first = time.perf_counter() - t0
     assert first.stdout.count("best val loss") == 10
-    t0 = time.perf_counter()
+    units = unit_files(run_dir, "pretrain/*/**/*")
+    assert sum(name.endswith("best.pt") for name in units) == 10
     again = _run("pretrain", *args)
     assert again.stdout.count("done (metrics.json exists), skipping") == 10, again.stdout
-    assert "0 trained now" in again.stdout
-    assert time.perf_counter() - t0 < wall_first
+    assert "0 trained now" in again.stdout and "best val loss" not in again.stdout
+    assert unit_files(run_dir, "pretrain/*/**/*") == units     # nothing retrained or rewritten
     return run_dir
 
 
@@ -192,9 +202,7 @@ def test_vanilla_fill_is_train_split_mean(run_dir):
 def test_evaluate_tables_and_plots(policies):
     args = ["--run-dir", str(policies), "--protocol", "smoke", "--no-progress",
             "--set", "reconstruction.methods=[f2c, slac, slac_dropout, mvtcae]"]
-    t0 = time.perf_counter()
     out = _run("evaluate", *args).stdout
-    wall = time.perf_counter() - t0
     res = policies / "results"
     for name in ("returns.csv", "returns.md", "returns.json", "returns.png", "reconstruction.csv",
                  "reconstruction.md", "reconstruction.json", "reconstruction.png"):
@@ -215,11 +223,12 @@ def test_evaluate_tables_and_plots(policies):
     assert "validation split" in rec["data"]       # no expert checkpoints here: each seed's validation split
     rmd = (res / "reconstruction.md").read_text()
     assert "4 missing views" in rmd and "MVTCAE" in rmd
-    # rerun: everything cached
-    t0 = time.perf_counter()
+    # rerun: everything cached (no evaluation file rewritten; the tables are written again from the cache)
+    cached = unit_files(policies, "eval/**/*")
+    assert sum(name.startswith("eval/returns/") for name in cached) == 8
     again = _run("evaluate", *args).stdout
     assert again.count("cached") == 8 + 8, again   # 8 policies, 4 methods x 2 seeds
-    assert time.perf_counter() - t0 < wall + 5
+    assert unit_files(policies, "eval/**/*") == cached
     # seeded: evaluating again from scratch reproduces the returns
     first = json.loads((policies / "eval" / "returns" / "f2c_krandom_s0.json").read_text())
     (policies / "eval" / "returns" / "f2c_krandom_s0.json").unlink()
@@ -233,9 +242,7 @@ def test_evaluate_tables_and_plots(policies):
 def test_protocol_smoke_end_to_end(tmp_path):
     run = tmp_path / "proto"
     args = ["--protocol", "smoke", "--run-dir", str(run), "--no-progress"]
-    t0 = time.perf_counter()
     out = _run("protocol", *args, timeout=150).stdout
-    wall = time.perf_counter() - t0
     assert "PPO from scratch for 1024 timesteps" in out                   # stage 1 ran collect
     assert (run / "data" / "trajectories.npz").exists() and (run / "data" / "held_out.npz").exists()
     for f in ("returns.md", "returns.csv", "returns.png", "reconstruction.md", "reconstruction.csv"):
@@ -243,13 +250,15 @@ def test_protocol_smoke_end_to_end(tmp_path):
         assert f"{run / 'results' / f}" in out                            # printed where the results are
     rec = json.loads((run / "results" / "reconstruction.json").read_text())
     assert rec["data"].endswith("held_out.npz")
-    t0 = time.perf_counter()
+    work = unit_files(run, "ppo/**/*", "data/**/*", "pretrain/*/**/*", "policy/*/**/*", "eval/**/*")
+    assert any(n.startswith("pretrain/") for n in work) and any(n.startswith("policy/") for n in work)
     again = _run("protocol", *args, timeout=150).stdout
     assert "skipping training" in again and "[record] already complete" in again
     assert again.count("done (metrics.json exists), skipping") == 4
     assert again.count("[policy]") == 3 and again.count("already done (256 >= 256") == 3
     assert "reconstruction f2c_s0: cached" in again
-    assert time.perf_counter() - t0 < wall
+    # every stage skipped every unit: no expert, data, checkpoint, policy or evaluation file rewritten
+    assert unit_files(run, "ppo/**/*", "data/**/*", "pretrain/*/**/*", "policy/*/**/*", "eval/**/*") == work
 
 
 def test_protocol_dry_run_and_help():

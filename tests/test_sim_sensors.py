@@ -327,6 +327,7 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
     try:
         col.__enter__()
         t_start = time.monotonic()
+        t_start_ns = time.time_ns()
         procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=hull_velocity"))
         procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=lidar", "-p", f"pattern:={pattern}",
                                 "-p", f"pattern_seed:={seed}", "-p", f"max_episode_steps:={T}",
@@ -353,7 +354,8 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         log = np.load(tmp_path / "lidar_publish_log.npy")
         got = [A.stamp_to_ns(m.header.stamp) for m in col.messages[lidar.topic]]
         assert log.shape == (int(mask.sum()), 2) and sorted(log[:, 0].tolist()) == sorted(got)
-        assert (np.diff(log[:, 1]) >= 0).all() and abs(log[-1, 1] - time.time_ns()) < 120e9
+        # wall ns of this run (taken after the sensors started, before now), in publish order
+        assert (np.diff(log[:, 1]) >= 0).all() and t_start_ns <= log[0, 1] and log[-1, 1] <= time.time_ns()
     finally:
         for p in procs:
             stop_node(p)
