@@ -10,10 +10,11 @@
 #   views              one entry per sensor view, in the order the model, masks and patterns use:
 #     name     unique view name (topics, checkpoints, `fixed:NAME` missing-view patterns)
 #     kind     real (Gaussian decoder, standardised with train-set mean/std) or binary (Bernoulli decoder)
-#     indices  entries of the flat 24-float BipedalWalker observation that form the view
+#     indices  entries of the flat 24-float BipedalWalker-v3 observation that form the view
 #              (0 hull angle, 1 hull angular velocity, 2 vel x, 3 vel y, 4 hip1 angle, 5 hip1 speed,
 #               6 knee1 angle, 7 knee1 speed, 8 leg1 contact, 9 hip2 angle, 10 hip2 speed,
-#               11 knee2 angle, 12 knee2 speed, 13 leg2 contact, 14-23 lidar), see shared FACTS.md
+#               11 knee2 angle, 12 knee2 speed, 13 leg2 contact, 14-23 lidar); the five views below split
+#              it as the paper's reference implementation does
 #     size     number of floats (must equal the number of indices)
 env: BipedalWalker-v3
 action_dim: 4

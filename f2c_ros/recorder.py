@@ -64,7 +64,8 @@ __all__ = [
 ]
 
 DEFAULT_QOS_DEPTH = 1000
-"""Keep-last depth of the recorder's subscriptions (FACTS: keep-last 10 is not lossless)."""
+"""Keep-last depth of the recorder's subscriptions (keep-last 10 is not lossless: a 30-100 ms stall drops messages
+from ~1k msgs/s; keep-last 100 held 7k msgs/s with no loss on the 2-core development machine)."""
 
 
 # --------------------------------------------------------------------------------------------

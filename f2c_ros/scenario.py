@@ -10,8 +10,10 @@ Per-sensor defaults (the YAML's comment): ``rate_hz`` = ``tick_hz``, ``noise_std
 ``latency_s`` 0, ``qos`` ``sensor_data``.
 
 QoS names (:func:`qos_profile`): ``sensor_data`` = ``rclpy.qos.qos_profile_sensor_data`` (best effort,
-keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless here, see
-FACTS.md). The contract's non-sensor topics (observation, action, reward, episode, belief) use ``reliable``;
+keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless: on the 2-core
+development machine a 30-100 ms stall, seen a few times a minute, dropped messages from ~1k msgs/s; keep-last
+100 held 7k msgs/s with no loss). The contract's non-sensor topics (observation, action, reward, episode,
+belief) use ``reliable``;
 the episode topic is additionally transient-local so a late-joining node learns the current episode.
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
@@ -478,7 +480,9 @@ class StopFlag:
 
 
 def make_executor(kind: str = "events", context: Any = None) -> Any:
-    """``rclpy.experimental.EventsExecutor`` (lower latency, much higher capacity here, FACTS.md) unless
+    """``rclpy.experimental.EventsExecutor`` (lower latency and much higher capacity: measured on the development
+    machine, one hop at 50 Hz median ~0.5 ms against ~0.76 ms, and ~22k against ~5.6k deserialised messages/s
+    per subscriber, for the SingleThreadedExecutor) unless
     ``kind == 'single'`` or it is unavailable, then ``SingleThreadedExecutor``. Drive it with
     ``spin_once(timeout_sec=...)`` in a loop (its ``spin()`` has no timeout in the 7.1.6 wheels)."""
     from rclpy.executors import SingleThreadedExecutor

@@ -1,9 +1,11 @@
 """Helpers for tests that use a real ROS 2 graph (rclpy + Fast DDS).
 
 Every process that starts rclpy must run inside a private network namespace with a private
-/dev/shm: run the tests through ``scripts/netns.sh`` (see FACTS.md). :func:`require_private_netns`
-skips a test module when that is not the case, so a stray ``pytest`` on the host can never put DDS
-traffic on a real network.
+/dev/shm: run the tests through ``scripts/netns.sh``. (Fast DDS discovers peers by multicast on every
+interface, and DDS traffic must not leave this machine; it also moves data through shared-memory files
+in /dev/shm, which a network namespace does not separate, so two runs at once could hear each other.)
+:func:`require_private_netns` skips a test module when that is not the case, so a stray ``pytest`` on
+the host can never put DDS traffic on a real network.
 
 Typical use::
 

@@ -29,15 +29,17 @@ from sim_bridges.bipedal_env import (
 
 torch.set_num_threads(1)
 
-# shared/FACTS.md "BipedalWalker-v3 observation (24 floats) and the paper's 5 views"
-FACTS_VIEWS = [
+# the paper's 5 views of the 24-float BipedalWalker-v3 observation, split as the reference implementation does
+# (0 hull angle, 1 hull angular velocity, 2-3 hull velocity x/y, 4-7 hip1/knee1 angle and speed, 8 leg1 contact,
+#  9-12 hip2/knee2 angle and speed, 13 leg2 contact, 14-23 lidar)
+PAPER_VIEWS = [
     ("angles", "real", [0, 4, 6, 9, 11]),
     ("angular_speeds", "real", [1, 5, 7, 10, 12]),
     ("hull_velocity", "real", [2, 3]),
     ("contacts", "binary", [8, 13]),
     ("lidar", "real", list(range(14, 24))),
 ]
-NAMES = [n for n, _, _ in FACTS_VIEWS]
+NAMES = [n for n, _, _ in PAPER_VIEWS]
 
 
 def _views():
@@ -89,9 +91,9 @@ def cmc_ckpt(tmp_path_factory) -> Path:
 
 
 # ---------------------------------------------------------------------------------------------- views
-def test_config_matches_facts():
+def test_config_matches_the_paper_views():
     views = load_views(DEFAULT_SCENARIO)
-    assert [(v.name, v.kind, list(v.indices)) for v in views] == FACTS_VIEWS
+    assert [(v.name, v.kind, list(v.indices)) for v in views] == PAPER_VIEWS
     assert [v.size for v in views] == [5, 5, 2, 2, 10]
     scen = load_scenario()
     assert (scen.env_id, scen.action_dim, scen.max_episode_steps) == ("BipedalWalker-v3", 4, 1600)
@@ -107,7 +109,7 @@ def test_view_split_matches_raw_observation():
     rng = np.random.default_rng(0)
     for t in range(80):
         assert list(o_mv) == NAMES
-        for name, _, idx in FACTS_VIEWS:
+        for name, _, idx in PAPER_VIEWS:
             np.testing.assert_array_equal(o_mv[name], o_raw[idx].astype(np.float32), err_msg=f"{name} at t={t}")
             assert o_mv[name].dtype == np.float32
         assert set(np.unique(o_mv["contacts"])) <= {0.0, 1.0}
@@ -226,13 +228,13 @@ def test_mean_imputation_flatten():
     fill = _fill()
     raw = gym.make("BipedalWalker-v3")
     env = make_bipedal_env(pattern="random_k:2", seed=0, fill=fill, representation="vanilla")
-    offsets = np.cumsum([0] + [len(idx) for _, _, idx in FACTS_VIEWS])
+    offsets = np.cumsum([0] + [len(idx) for _, _, idx in PAPER_VIEWS])
     o_raw, _ = raw.reset(seed=8)
     o, info = env.reset(seed=8)
     rng = np.random.default_rng(1)
     for _ in range(50):
         assert o.shape == (24,) and o.dtype == np.float32
-        for i, (name, _, idx) in enumerate(FACTS_VIEWS):
+        for i, (name, _, idx) in enumerate(PAPER_VIEWS):
             part = o[offsets[i]:offsets[i + 1]]
             expected = o_raw[idx] if info["view_mask"][i] else fill[name]
             np.testing.assert_array_equal(part, expected.astype(np.float32))
