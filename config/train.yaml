@@ -13,6 +13,7 @@ defaults:
   val_fraction: 0.2      # episodes held out for validation / best-checkpoint selection
   view_dropout: 0.0      # probability a view is hidden from the fusion at a step (the +Dropout variants)
   eval_every: 0          # optimiser steps between validations; 0 = once per epoch
+  patience: 0            # stop after this many validations in a row without a new best; 0 = all epochs
   log_every: 10          # optimiser steps between TensorBoard scalars
   threads: 1             # torch intra-op threads
   cmc_temperature: 0.1

@@ -61,6 +61,8 @@ class TrainConfig:
     """Probability that a view is hidden from the fusion at a training step (+Dropout variants)."""
     eval_every: int = 0
     """Optimiser steps between validations (0 = once per epoch)."""
+    patience: int = 0
+    """Stop after this many validations in a row without a new best validation loss (0 = run every epoch)."""
     log_every: int = 10
     """Optimiser steps between TensorBoard scalars."""
     threads: int = 1
@@ -215,19 +217,21 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     eval_every = cfg.eval_every or steps_per_epoch
     history: dict[str, list] = {"step": [], "train_loss": [], "val": []}
     best = math.inf
+    since_best = 0                       # validations since the last new best
     step = 0
     t0 = time.perf_counter()
     cfg_dict = cfg.to_dict()
 
     def validate() -> float:
-        nonlocal best
+        nonlocal best, since_best
         val = evaluate_loss(model, objective, val_ds, max(B, 256))
         history["val"].append({"step": step, **val})
         if writer:
             for k, v in val.items():
                 writer.add_scalar(f"val/{k}", v, step)
+        since_best += 1
         if val["loss"] < best:
-            best = val["loss"]
+            best, since_best = val["loss"], 0
             save_checkpoint(out / "best.pt", model, cfg.method, cfg_dict, {"step": step, "val": val})
         return val["loss"]
 
@@ -256,6 +260,8 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
             if step % eval_every == 0 or step == total:
                 vl = validate()
                 bar.set_postfix(loss=f"{loss:.3f}", val=f"{vl:.3f}", best=f"{best:.3f}")
+                if cfg.patience and since_best >= cfg.patience:
+                    total = step             # validation stopped improving
             if step >= total:
                 break
     bar.close()
@@ -264,7 +270,8 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     save_checkpoint(out / "last.pt", model, cfg.method, cfg_dict, {"step": step, "val": history["val"][-1]})
     if writer:
         writer.close()
-    result = {"best_val_loss": best, "steps": step, "seconds": time.perf_counter() - t0,
+    result = {"best_val_loss": best, "steps": step, "stopped_early": bool(cfg.patience and since_best >= cfg.patience),
+              "seconds": time.perf_counter() - t0,
               "train_windows": len(train_ds), "val_windows": len(val_ds), "history": history,
               "config": cfg_dict, "best_checkpoint": str(out / "best.pt")}
     with open(out / "metrics.json", "w") as f:

@@ -204,3 +204,18 @@ def test_training_run_is_deterministic_per_seed(tmp_path):
     assert runs[0]["train_loss"] == runs[1]["train_loss"]
     assert runs[0]["val"] == runs[1]["val"]
     assert runs[0]["train_loss"] != runs[2]["train_loss"]
+
+
+def test_patience_stops_when_validation_stops_improving(tmp_path):
+    """lr = 0: the first validation is the best there will be, so training stops `patience` validations later."""
+    from f2c_core.synthetic import make_synthetic
+
+    traj = make_synthetic(10, (20, 30), seed=0)
+    cfg = load_config(presets=["smoke"], overrides=["lr=0", "patience=2", "eval_every=5", "max_steps=0",
+                                                      "epochs=100"])
+    res = train(cfg, traj, tmp_path, progress=False, tensorboard=False)
+    assert res["stopped_early"] and [v["step"] for v in res["history"]["val"]] == [5, 10, 15]
+    assert res["steps"] == 15
+    cfg = load_config(presets=["smoke"], overrides=["patience=0", "max_steps=20", "eval_every=5", "epochs=100"])
+    res = train(cfg, traj, tmp_path / "no_patience", progress=False, tensorboard=False)
+    assert not res["stopped_early"] and res["steps"] == 20
