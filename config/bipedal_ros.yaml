@@ -26,8 +26,8 @@ belief:                              # f2c_ros belief node
   diagnostics_hz: 1.0                # /diagnostics publication rate (wall time)
 
 # QoS of these topics (fixed in code, f2c_ros/scenario.py qos_profile/episode_qos): observation, reward, belief,
-# action: reliable, keep-last 100, volatile; episode: the same + transient-local (a late joiner gets the current
-# episode); clock: published reliable keep-last 10, subscribed best-effort (matches either kind of publisher);
+# action, skipped: reliable, keep-last 100, volatile; episode: the same + transient-local (a late joiner gets
+# the current episode); clock: published reliable keep-last 10, subscribed best-effort (matches either kind of publisher);
 # diagnostics: reliable keep-last 10. Sensor topics take their sensor's `qos` below.
 topics:
   clock: /clock                                  # rosgraph_msgs/Clock, published by the simulator
@@ -41,6 +41,10 @@ topics:
   action: /f2c/action                            # sensor_msgs/JointState: name hip1 knee1 hip2 knee2,
                                                  # effort = motor commands in [-1, 1], header.stamp = the tick it answers
   diagnostics: /diagnostics                      # diagnostic_msgs/DiagnosticArray, one status per view
+  skipped: /f2c/sensors/skipped                  # std_msgs/Header, stamp = a tick, frame_id = a view: that view's
+                                                 # sensor sends nothing stamped with that tick (missing-view
+                                                 # pattern, dropout, decimation); the header its message would
+                                                 # have had. The belief node stops waiting for it at that tick
 
 sensors:                             # one process per view: f2c_ros sensor --ros-args -p view:=<name>
   # type: message type; field: where the view's floats live in it; names: JointState names (or labels)

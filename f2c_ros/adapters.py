@@ -25,7 +25,9 @@ type                                   field                             values
 The contract's other topics have their own pairs: observation (JointState ``position``), action (JointState
 ``effort``, names hip1 knee1 hip2 knee2), belief (JointState ``s0..``, position = mean, effort = variance),
 reward (Vector3Stamped: x reward, y return so far, z 1 at episode end), episode (std_msgs/Header
-``frame_id`` ``start <n>`` / ``end <n> <return>``) and clock (rosgraph_msgs/Clock).
+``frame_id`` ``start <n>`` / ``end <n> <return>``), clock (rosgraph_msgs/Clock) and skipped (std_msgs/Header:
+the header a view's message at that tick would have carried, stamp = the tick and ``frame_id`` = the view
+name, published by a sensor for a tick it sends nothing for; :func:`skip_to_msg`).
 """
 
 from __future__ import annotations
@@ -69,6 +71,8 @@ __all__ = [
     "observation_to_msg",
     "reward_from_msg",
     "reward_to_msg",
+    "skip_from_msg",
+    "skip_to_msg",
     "stamp_to_ns",
     "to_msg",
 ]
@@ -478,6 +482,21 @@ def episode_from_msg(msg: Any) -> EpisodeEvent:
         pass
     raise AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
                        "'end <n> <return>'")
+
+
+def skip_to_msg(view: str, stamp_ns: int) -> Any:
+    """The skip announcement of ``view`` for the tick ``stamp_ns``: a std_msgs/Header equal to the header the
+    view's message would have carried (:func:`to_msg`: ``frame_id`` = the view name, stamped with the tick)."""
+    return _header(stamp_ns, view)
+
+
+def skip_from_msg(msg: Any) -> tuple[str, int]:
+    """``(view name, stamp ns)`` of a skip announcement (raises :class:`AdapterError` ``bad_frame_id`` for an
+    empty frame_id)."""
+    _check_type(msg, "std_msgs/msg/Header", "skipped")
+    if not msg.frame_id:
+        raise AdapterError("bad_frame_id", "skipped: the frame_id must name the view")
+    return msg.frame_id, stamp_to_ns(msg.stamp)
 
 
 def clock_to_msg(stamp_ns: int) -> Any:

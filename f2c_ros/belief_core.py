@@ -36,6 +36,13 @@ message (and its sensor publishes at every tick); an expected view that is not f
 message inside the window: its sensor died, dropped a tick or was too late) stops being expected until
 its next message, so a dead sensor costs the node's ``wait_s`` once and is then simply masked. The same
 holds for the action of the previous tick (the policy node's answer).
+
+Announced skips (:meth:`BeliefCore.on_skip`): a sensor that sends nothing for a tick on purpose (a
+missing-view pattern, dropout, decimation; :mod:`f2c_ros.sensor`) says so on the skipped topic. A skip
+stamped inside a tick's window answers that tick's wait for the view: the tick fuses as soon as every
+expected view delivered a message or a skip, with no ``wait_s`` timeout, and the view stays expected (its
+sensor is alive and on time), so its next message is waited for again rather than raced. A skip never
+changes what is present: presence is the window rule above, nothing else.
 """
 from __future__ import annotations
 
@@ -202,6 +209,10 @@ class ViewHealth:
     """Ticks at which the view was inside the window."""
     missing_ticks: int = 0
     """Ticks at which it was not (masked)."""
+    skips: int = 0
+    """Skip announcements accepted (:meth:`BeliefCore.on_skip`: the sensor sends nothing for that tick)."""
+    skips_ignored: int = 0
+    """Skip announcements ignored (late, from the future, before any clock, negative stamp)."""
     present: bool = False
     """Whether it was present at the last tick."""
     age_s: float | None = None
@@ -289,6 +300,7 @@ class BeliefCore:
         self._stamp: list[int | None] = [None] * V          # their stamps (None = nothing buffered)
         self._last_stamp: list[int | None] = [None] * V     # last accepted stamp (duplicate / order checks)
         self._fresh = [False] * V                           # accepted since the last tick
+        self._skip: list[int | None] = [None] * V           # stamp of the newest announced skip not yet settled
         self._waitable = [n in waited for n in names]
         self._expected = list(self._waitable)               # lockstep: wait for these at the next tick
         self._mask = np.zeros(V, bool)
@@ -363,6 +375,41 @@ class BeliefCore:
         times.append(receive_ns)
         while times and times[0] <= receive_ns - self.rate_window_ns:
             times.popleft()
+        return None
+
+    def on_skip(self, view: str, stamp_ns: int | None, now_sim_ns: int | None = None) -> str | None:
+        """``view``'s sensor announced that it sends nothing stamped ``stamp_ns`` (None: the current sim time, as
+        for a headerless message). Returns None when taken, else why it was ignored: ``unknown_view``, or the
+        stamp checks of :meth:`on_view` (``no_clock``, ``bad_stamp``, ``future``, ``late``). A taken skip
+        answers the wait of the tick whose window holds ``stamp_ns`` (:meth:`waiting_for`) and makes the view
+        expected again; presence is unchanged. Never raises."""
+        if self._unsettled is not None:
+            self.settle()
+        i = self.index.get(view)
+        if i is None:
+            self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
+            return "unknown_view"
+        h = self.health[view]
+        if stamp_ns is None:
+            if now_sim_ns is None:
+                h.skips_ignored += 1
+                return "no_clock"
+            stamp_ns = now_sim_ns
+        stamp = int(stamp_ns)
+        reason = None
+        if stamp < 0:
+            reason = "bad_stamp"
+        elif now_sim_ns is not None and stamp > now_sim_ns + self.max_future_ns:
+            reason = "future"
+        elif self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
+            reason = "late"
+        if reason is not None:
+            h.skips_ignored += 1
+            return reason
+        if self._skip[i] is None or stamp > self._skip[i]:
+            self._skip[i] = stamp
+        self._expected[i] = self._waitable[i]
+        h.skips += 1
         return None
 
     def _validate(self, i: int, values: Any, stamp_ns: int | None, now_sim_ns: int | None
@@ -483,6 +530,8 @@ class BeliefCore:
                 if s is not None and s < start_ns:
                     self._buf[i], self._stamp[i] = None, None
                     self._fresh[i] = False
+                if self._skip[i] is not None and self._skip[i] < start_ns:
+                    self._skip[i] = None
         else:
             self.episode_start_ns = None if self.last_tick_ns is None else self.last_tick_ns + 1
         self.ticks_in_episode = 0
@@ -509,6 +558,7 @@ class BeliefCore:
         V = len(self.names)
         self._buf, self._stamp, self._last_stamp = [None] * V, [None] * V, [None] * V
         self._fresh = [False] * V
+        self._skip = [None] * V
         self.last_tick_ns = None
         self.episode_start_ns = None
         self._action_stamp = None
@@ -523,22 +573,24 @@ class BeliefCore:
         return self._mask.copy()
 
     def waiting_for(self, t_ns: int) -> list[str]:
-        """Lockstep: what tick ``t_ns`` still waits for (expected views without a fresh message inside the
-        window, and ``action`` when the previous tick's answer has not arrived)."""
+        """Lockstep: what tick ``t_ns`` still waits for (expected views with neither a fresh message nor an
+        announced skip inside the window, and ``action`` when the previous tick's answer has not arrived)."""
         lo = t_ns - self.window_ns
         out = []
         for i, name in enumerate(self.names):
             if self._expected[i]:
-                s = self._stamp[i]
-                if not (self._fresh[i] and s is not None and lo < s <= t_ns):
+                s, k = self._stamp[i], self._skip[i]
+                if not ((self._fresh[i] and s is not None and lo < s <= t_ns)
+                        or (k is not None and lo < k <= t_ns)):
                     out.append(name)
         if self._action_needed() and not self._action_answered():
             out.append("action")
         return out
 
     def ready(self, t_ns: int) -> bool:
-        """Lockstep: True when every expected view has a fresh message for tick ``t_ns`` and the action
-        answering the previous tick arrived (when the policy is alive): fuse now rather than wait."""
+        """Lockstep: True when every expected view has a fresh message (or an announced skip) for tick ``t_ns``
+        and the action answering the previous tick arrived (when the policy is alive): fuse now rather than
+        wait."""
         return not self.waiting_for(t_ns)
 
     def _action_needed(self) -> bool:
@@ -591,14 +643,17 @@ class BeliefCore:
     def settle(self) -> None:
         """The view bookkeeping of the last :meth:`fuse_tick` (a no-op when done): presence and missing counts,
         ages, and which views the next tick waits for (a view that missed this tick, or only had a stale
-        message inside the window, is not waited for until it is back)."""
+        message inside the window, is not waited for until it is back, unless its sensor announced the skip)."""
         mask, self._unsettled = self._unsettled, None
         if mask is None:
             return
         t_ns = self.last_tick_ns
+        lo = t_ns - self.window_ns
         for i, name in enumerate(self.names):
             h = self.health[name]
             s = self._stamp[i]
+            k = self._skip[i]
+            announced = k is not None and lo < k <= t_ns   # its sensor said it sends nothing for this tick
             h.age_s = None if s is None else (t_ns - s) / _NS
             if mask[i]:
                 h.present_ticks += 1
@@ -606,11 +661,13 @@ class BeliefCore:
             else:
                 h.missing_ticks += 1
                 h.present = False
-                if self._expected[i]:
+                if self._expected[i] and not announced:
                     self._expected[i] = False  # its sensor missed a tick: do not wait for it until it is back
-            if mask[i] and self._expected[i] and not self._fresh[i]:
+            if mask[i] and self._expected[i] and not self._fresh[i] and not announced:
                 self._expected[i] = False      # only a stale message inside the window
             self._fresh[i] = False
+            if k is not None and k <= t_ns:
+                self._skip[i] = None
 
     # ------------------------------------------------------------------ diagnostics
     @property
@@ -677,6 +734,7 @@ class BeliefCore:
                 "accepted": str(h.accepted),
                 "missing_ticks": str(h.missing_ticks),
                 "present_ticks": str(h.present_ticks),
+                "skips": str(h.skips),
                 "rejected": str(h.rejected_total),
             }
             for reason in sorted(h.rejected):

@@ -15,10 +15,12 @@ resets the belief at that tick) and the action topic (a_{t-1} for the next tick;
 * the ``~/reset`` service (``std_srvs/Trigger``): restart the belief (N(0, I) prior, a_{t-1} = 0).
 
 Ticks (``tick_source``): ``clock`` fuses tick t when a new sim time t appears on ``/clock``; lockstep
-friendly, it fuses as soon as every view whose sensor is alive delivered its message for t (and the
-policy's answer to the previous tick arrived), or after ``wait_s`` wall seconds, so a dead sensor costs
-``wait_s`` once and is masked from then on (see :mod:`f2c_ros.belief_core`). ``timer`` fuses at ``tick_hz``
-wall rate at the latest sim time (the system time when there is no ``/clock``), for free-running graphs.
+friendly, it fuses as soon as every view whose sensor is alive delivered its message for t or announced
+on the skipped topic (std_msgs/Header, stamp t, frame_id the view) that it sends none (and the policy's
+answer to the previous tick arrived), or after ``wait_s`` wall seconds, so a dead sensor costs ``wait_s``
+once and is masked from then on, and a sensor skipping ticks by design costs nothing (see
+:mod:`f2c_ros.belief_core`). ``timer`` fuses at ``tick_hz`` wall rate at the latest sim time (the system
+time when there is no ``/clock``), for free-running graphs.
 
 All logic (window, validation, fusion, health) is :class:`f2c_ros.belief_core.BeliefCore`; this module
 wires it to rclpy. The spin loop calls ``spin_once`` and checks its deadlines itself (no executor timers:
@@ -190,6 +192,7 @@ class BeliefNode(Node):
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
         self.subs.append(self.create_subscription(Header, t.episode, self._on_episode, reliable))
+        self.subs.append(self.create_subscription(Header, t.skipped, self._on_skipped, reliable))
         if not p["policy"]:
             # a hosted policy's actions go to the core directly, never on a DDS round trip back to this node
             self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
@@ -299,6 +302,21 @@ class BeliefNode(Node):
         else:
             self.core.reset(start_ns=ev.stamp_ns)
         if self.pending_ns is not None and self.core.ready(self.pending_ns):
+            self.fuse(self.pending_ns)
+
+    def _on_skipped(self, msg: Any) -> None:
+        try:
+            view, stamp = adapters.skip_from_msg(msg)
+        except adapters.AdapterError as err:
+            if (more := self.limit(("skipped", err.reason))) is not None:
+                self.get_logger().warning(f"ignored a skip announcement: {err}{more}")
+            return
+        reason = self.core.on_skip(view, stamp, self._now_sim())
+        if reason is not None:
+            if (more := self.limit(("skipped", view, reason))) is not None:
+                self.get_logger().warning(f"ignored a skip announcement of {view!r} stamped {stamp} ns ({reason}), "
+                                          f"sim time {self.sim_now_ns}{more}")
+        elif self.pending_ns is not None and self.core.ready(self.pending_ns):
             self.fuse(self.pending_ns)
 
     def _on_action(self, msg: Any) -> None:
@@ -423,7 +441,7 @@ class BeliefNode(Node):
             raw = (f", deserialised (not the raw fast path) {self.slow_reads[name]}"
                    if name in self.raw_decoders else "")
             lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "
-                         f"rejected: {rej}{raw}")
+                         f"announced skips {h.skips} (ignored {h.skips_ignored}), rejected: {rej}{raw}")
         if c.action_rejected:
             lines.append(f"  actions: received {c.action_received}, rejected {c.action_rejected}")
         return "\n".join(lines)

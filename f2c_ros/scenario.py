@@ -13,7 +13,7 @@ QoS names (:func:`qos_profile`): ``sensor_data`` = ``rclpy.qos.qos_profile_senso
 keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless: on the 2-core
 development machine a 30-100 ms stall, seen a few times a minute, dropped messages from ~1k msgs/s; keep-last
 100 held 7k msgs/s with no loss). The contract's non-sensor topics (observation, action, reward, episode,
-belief) use ``reliable``;
+belief, skipped) use ``reliable``;
 the episode topic is additionally transient-local so a late-joining node learns the current episode.
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
@@ -114,6 +114,7 @@ class Topics:
     belief: str = "/f2c/belief"
     action: str = "/f2c/action"
     diagnostics: str = "/diagnostics"
+    skipped: str = "/f2c/sensors/skipped"
 
 
 @dataclass(frozen=True)

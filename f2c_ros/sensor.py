@@ -19,6 +19,15 @@ stamped with the observation's stamp (the tick). On the way the sensor can be im
   is masked. The episode index k and its first tick come from the episode topic (``start <n>``); an
   observation whose episode is not known yet is held until it is.
 
+Skips are announced: for every observation it receives, the sensor sends exactly one message, the view's
+reading or, when it decided to send nothing for that tick (decimated, masked by the pattern, dropped, or
+dropped because its episode never became known), a SKIP on the scenario's ``skipped`` topic: a
+``std_msgs/Header`` equal to the header the reading would have carried (stamp = the tick, ``frame_id`` = the
+view name; :func:`f2c_ros.adapters.skip_to_msg`), sent when the reading would have been (after its
+latency). The belief node then knows at once that the view will not come for that tick instead of waiting
+``wait_s`` for it (issue 11); whether a view is present stays the belief's window rule, and whether the sensor
+sends stays this module's rule. ``announce_skips:=false`` turns the announcements off (silent loss).
+
 Stopping the process (SIGINT/SIGTERM) drops the topic; the node exits cleanly and prints its counters.
 
 Structure: :class:`SensorCore` is the plain logic (no ROS); :class:`SensorNode` is the thin rclpy node,
@@ -63,15 +72,22 @@ __all__ = ["Reading", "SensorCore", "SensorNode", "main", "parameter_table"]
 # ---------------------------------------------------------------------------------------------- plain logic
 @dataclass(frozen=True)
 class Reading:
-    """A view message to send: the values and the ORIGINAL stamp (the tick it was measured at)."""
+    """A view message to send: the values and the ORIGINAL stamp (the tick it was measured at); ``values``
+    None = a skip: nothing is sent for that tick (announced on the skipped topic)."""
 
-    values: np.ndarray
+    values: np.ndarray | None
     stamp_ns: int
+
+    @property
+    def skipped(self) -> bool:
+        """True for a skip announcement (no reading for ``stamp_ns``)."""
+        return self.values is None
 
 
 class SensorCore:
     """What the sensor sends, and when; no ROS. Feed it observations, episode events and clock times; each
-    ``on_*`` call returns the :class:`Reading` objects to publish now, in order.
+    ``on_*`` call returns the :class:`Reading` objects to publish now, in order: every observation received
+    (duplicates aside) becomes exactly one of them, its reading or a skip (``values`` None).
 
     Args:
         spec: The sensor spec (parameter overrides already applied).
@@ -111,11 +127,11 @@ class SensorCore:
         self.every_tick = spec.rate_hz >= self.tick_hz * (1 - 1e-9)
         self.period_ns = int(round(1e9 / spec.rate_hz))
         self.latency_ns = int(round(spec.latency_s * 1e9))
-        self.counters = {k: 0 for k in ("received", "decimated", "masked", "dropped", "sent", "held",
+        self.counters = {k: 0 for k in ("received", "decimated", "masked", "dropped", "sent", "skips", "held",
                                         "unknown_episode", "duplicates", "time_jumps")}
         self._starts: list[tuple[int, int]] = []  # (stamp_ns, episode index), by stamp
         self._ends: dict[int, int] = {}  # episode index -> stamp of its last tick
-        self._pending: deque[tuple[np.ndarray, int]] = deque()  # waiting for their episode
+        self._pending: deque[tuple[np.ndarray | None, int]] = deque()  # waiting for their episode (None: decimated)
         self._delayed: deque[tuple[int, Reading]] = deque()  # (release time, reading), FIFO
         self._now_ns = -1
         self._last_stamp: int | None = None
@@ -138,18 +154,21 @@ class SensorCore:
         self._last_stamp = stamp_ns
         self._now_ns = max(self._now_ns, stamp_ns)
         self.counters["received"] += 1
-        if not self._due(stamp_ns):
+        values: np.ndarray | None = None
+        if self._due(stamp_ns):
+            values = obs[self.indices].copy()
+        else:
             self.counters["decimated"] += 1
-            return self._release()
-        values = obs[self.indices].copy()
-        if self.masked_pattern:
+        if self.masked_pattern:  # (decimated ticks too, so that readings and skips leave in stamp order)
             self._pending.append((values, stamp_ns))
             while len(self._pending) > self.max_pending:
-                self._pending.popleft()
+                self._skip(self._pending.popleft()[1])
                 self.counters["unknown_episode"] += 1
             self._resolve()
             if self._pending and self._pending[-1][1] == stamp_ns:
                 self.counters["held"] += 1  # its episode is not known yet
+        elif values is None:
+            self._skip(stamp_ns)
         else:
             self._emit(values, stamp_ns)
         return self._release()
@@ -230,13 +249,17 @@ class SensorCore:
                 if self._starts and stamp < self._starts[0][0]:
                     self._pending.popleft()  # before every episode we know of: can never be resolved
                     self.counters["unknown_episode"] += 1
+                    self._skip(stamp)
                     continue
                 return
             self._pending.popleft()
-            if not self.mask_row(*where)[self.view_index]:
+            if values is None:            # decimated
+                self._skip(stamp)
+            elif not self.mask_row(*where)[self.view_index]:
                 self.counters["masked"] += 1
-                continue
-            self._emit(values, stamp)
+                self._skip(stamp)
+            else:
+                self._emit(values, stamp)
 
     def _emit(self, values: np.ndarray, stamp_ns: int) -> None:
         spec = self.spec
@@ -244,17 +267,28 @@ class SensorCore:
             rng = np.random.default_rng([self.noise_seed, self.view_index, int(stamp_ns)])
             if spec.dropout > 0 and rng.random() < spec.dropout:
                 self.counters["dropped"] += 1
+                self._skip(stamp_ns)
                 return
             if spec.noise_std > 0:
                 values = (values + rng.normal(0.0, spec.noise_std, size=values.shape)).astype(np.float32)
         self._delayed.append((stamp_ns + self.latency_ns, Reading(values, stamp_ns)))
 
+    def _skip(self, stamp_ns: int) -> None:
+        """Nothing is sent for tick ``stamp_ns``: queue its skip announcement (released like a reading)."""
+        self._delayed.append((stamp_ns + self.latency_ns, Reading(None, stamp_ns)))
+
     def _release(self) -> list[Reading]:
         out = []
         while self._delayed and self._delayed[0][0] <= self._now_ns:
-            out.append(self._delayed.popleft()[1])
-        self.counters["sent"] += len(out)
+            r = self._delayed.popleft()[1]
+            self.counters["skips" if r.values is None else "sent"] += 1
+            out.append(r)
         return out
+
+    @property
+    def can_skip(self) -> bool:
+        """Whether this sensor may ever send nothing for a tick (a pattern, dropout or a rate below tick_hz)."""
+        return self.masked_pattern or self.spec.dropout > 0 or not self.every_tick
 
     def summary(self) -> str:
         """Counters as one line."""
@@ -279,6 +313,9 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("pattern_seed", scen.sim.seed, "episode k's mask = MissingViews' mask for reset(seed=pattern_seed + k)"),
         ("max_episode_steps", scen.sim.max_episode_steps, "T of the per-episode mask (the simulator's step limit)"),
         ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
+        ("announce_skips", True, "for every tick this sensor sends nothing for (pattern, dropout, decimation), "
+                                 "publish a std_msgs/Header (stamp = the tick, frame_id = the view) on the "
+                                 "scenario's skipped topic, so the belief does not wait for it (false = silent)"),
         ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.cdr_template: "
                               "2-2.5 us, and rclpy converts nothing inside publish) instead of message objects"),
         ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.raw_views: "
@@ -300,7 +337,8 @@ class SensorNode(Node):
 
     Subscriptions: observation (reliable keep-last 100); the episode topic (reliable, transient local, so a
     restarted sensor learns the current episode) only with a pattern; ``/clock`` (best effort) only with a
-    latency. Publisher: the view's topic with the sensor's QoS.
+    latency. Publishers: the view's topic with the sensor's QoS; the skipped topic (reliable) when the sensor
+    can skip a tick and ``announce_skips`` is on.
     """
 
     def __init__(self, node_name: str | None = None, context: Any = None, view: str | None = None) -> None:
@@ -326,6 +364,11 @@ class SensorNode(Node):
         self.pub = self.create_publisher(adapters.message_class(spec), spec.topic, qos_profile(spec.qos))
         self.cdr = CdrTemplate.for_spec(spec) if values["publish_cdr"] else None
         t = scen.topics
+        self.skip_pub = None
+        if values["announce_skips"] and self.core.can_skip:
+            self.skip_pub = self.create_publisher(adapters.get_message_class("std_msgs/msg/Header"), t.skipped,
+                                                  qos_profile("reliable"))
+        self._skip_msg = adapters.skip_to_msg(spec.view.name, 0)
         joint_state = adapters.get_message_class(adapters.JOINT_STATE)
         self._joint_state = joint_state
         self._raw_observation = bool(values["raw_observation"])
@@ -343,12 +386,19 @@ class SensorNode(Node):
         self.get_logger().info(
             f"view {name!r} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate {spec.rate_hz:g} Hz, noise "
             f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
-            f"{values['pattern']} (seed {values['pattern_seed']})" + (", as CDR bytes" if self.cdr else ""))
+            f"{values['pattern']} (seed {values['pattern_seed']})" + (", as CDR bytes" if self.cdr else "")
+            + (f", skips announced on {t.skipped}" if self.skip_pub is not None else ""))
 
     def _send(self, readings: list[Reading]) -> None:
         log = self.publish_log
         cdr = self.cdr
         for r in readings:
+            if r.values is None:                  # nothing for this tick: say so (announce_skips)
+                if self.skip_pub is not None:
+                    msg = self._skip_msg         # one Header (frame_id = the view) restamped per skip
+                    msg.stamp.sec, msg.stamp.nanosec = divmod(int(r.stamp_ns), 1_000_000_000)
+                    self.skip_pub.publish(msg)
+                continue
             msg = cdr.encode(r.values, r.stamp_ns) if cdr is not None else adapters.to_msg(self.spec, r.values,
                                                                                             r.stamp_ns)
             if log is not None:

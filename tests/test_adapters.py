@@ -271,6 +271,15 @@ def test_contract_topic_round_trips():
     assert A.episode_to_msg(A.EpisodeEvent("start", 7, 0)).frame_id == "start 7"
     assert A.episode_to_msg(A.EpisodeEvent("end", 7, 0, ret)).frame_id == f"end 7 {ret!r}"
 
+    # a skip announcement is the header the view's message would have carried at that tick
+    skip = A.skip_to_msg("lidar", 120_000_000)
+    assert skip == A.to_msg(SCEN.sensor("lidar"), np.zeros(10, np.float32), 120_000_000).header
+    assert A.skip_from_msg(skip) == ("lidar", 120_000_000)
+    from std_msgs.msg import Header
+
+    assert _reason(A.skip_from_msg, Header()) == "bad_frame_id"
+    assert _reason(A.skip_from_msg, A.clock_to_msg(0)) == "wrong_type"
+
     assert A.clock_from_msg(A.clock_to_msg(3_000_000_007)) == 3_000_000_007
     stamp = A.ns_to_stamp(3_000_000_007)
     assert (stamp.sec, stamp.nanosec) == (3, 7) and A.stamp_to_ns(stamp) == 3_000_000_007

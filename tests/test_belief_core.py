@@ -567,6 +567,85 @@ def test_a_dead_policy_is_waited_for_once(model):
     assert core.ready(t)
 
 
+def test_announced_skips_end_the_wait_and_keep_the_view_expected(model):
+    """A sensor that skips a tick on purpose announces it (on_skip): the tick is ready at once, the view is
+    masked exactly as without the skip, and it is waited for at the next tick (never raced)."""
+    core = _core(model, window_s=0.015)                 # below one tick: only the tick's own message counts
+    rng = np.random.default_rng(11)
+    t = T0
+    _send_all(core, t, rng, names=NAMES[:3])
+    assert core.waiting_for(t) == ["contacts", "lidar"]
+    assert core.on_skip("contacts", t, now_sim_ns=t) is None
+    assert core.waiting_for(t) == ["lidar"]
+    assert core.on_skip("lidar", t, now_sim_ns=t) is None
+    assert core.ready(t)
+    _, _, mask = core.tick(t)
+    assert mask.tolist() == [True, True, True, False, False]
+    assert core.health["lidar"].missing_ticks == 1 and core.health["lidar"].skips == 1
+    core.on_action(np.zeros(A), t)
+    t += TICK
+    assert core.waiting_for(t) == NAMES                 # the skipped views are still expected
+    _send_all(core, t, rng, names=NAMES[:-1])
+    assert core.waiting_for(t) == ["lidar"]             # lidar's reading for this tick is on its way: wait
+    _send_all(core, t, rng, names=["lidar"])
+    assert core.ready(t)
+    assert core.tick(t)[2].all()
+    core.on_action(np.zeros(A), t)
+    t += TICK
+    _send_all(core, t, rng, names=NAMES[:-1])           # lidar neither sends nor announces: the old rule
+    assert core.waiting_for(t) == ["lidar"]
+    core.tick(t)                                        # (the node's wait_s ran out)
+    core.on_action(np.zeros(A), t)
+    t += TICK
+    assert core.waiting_for(t) == NAMES[:-1]
+    assert core.on_skip("lidar", t, now_sim_ns=t) is None   # a skip proves its sensor alive: expected again
+    assert core.waiting_for(t) == NAMES[:-1]            # (answered for this tick by the skip)
+    _send_all(core, t, rng, names=NAMES[:-1])
+    core.tick(t)
+    assert core.waiting_for(t + TICK) == NAMES + ["action"]
+
+
+def test_a_skip_never_changes_what_is_present(model):
+    """Window above one tick: the previous message is still inside it at a skipped tick and is fused as before;
+    the skip only ends the wait (and keeps the view expected, unlike a stale message without one)."""
+    with_skip, without = _core(model), _core(model)      # WINDOW_S = 0.03 > one tick
+    for core in (with_skip, without):
+        _send_all(core, T0, np.random.default_rng(12))
+        core.tick(T0)
+        core.on_action(np.zeros(A), T0)
+        _send_all(core, T0 + TICK, np.random.default_rng(13), names=NAMES[:-1])
+    assert with_skip.on_skip("lidar", T0 + TICK, now_sim_ns=T0 + TICK) is None
+    assert with_skip.ready(T0 + TICK) and not without.ready(T0 + TICK)
+    a, b = with_skip.tick(T0 + TICK), without.tick(T0 + TICK)
+    assert a[2].all() and b[2].all()                    # lidar present (its T0 message) either way
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert "lidar" in with_skip.waiting_for(T0 + 2 * TICK) and "lidar" not in without.waiting_for(T0 + 2 * TICK)
+
+
+@pytest.mark.parametrize("view, stamp, clock, tick_first, reason", [
+    ("radar", T0, T0, False, "unknown_view"),
+    ("lidar", -1, T0, False, "bad_stamp"),
+    ("lidar", T0 + TICK, T0, False, "future"),
+    ("lidar", T0 - 2 * TICK, T0, True, "late"),
+    ("lidar", None, None, False, "no_clock"),
+])
+def test_bad_skips_are_ignored(model, view, stamp, clock, tick_first, reason):
+    core = _core(model)
+    if tick_first:
+        _send_all(core, T0, np.random.default_rng(14))
+        core.tick(T0)
+        core.on_action(np.zeros(A), T0)
+    assert core.on_skip(view, stamp, now_sim_ns=clock) == reason
+    assert "lidar" in core.waiting_for(T0 + TICK)       # nothing answered
+    if view == "lidar":
+        assert core.health["lidar"].skips_ignored == 1 and core.health["lidar"].skips == 0
+    else:
+        assert core.unknown_views == {"radar": 1}
+    assert core.on_skip("lidar", None, now_sim_ns=T0 + TICK) is None   # headerless: the current sim time
+    assert "lidar" not in core.waiting_for(T0 + TICK)
+
+
 def test_slow_sensors_are_not_waited_for(model):
     core = _core(model, waited_views=NAMES[:-1])
     assert "lidar" not in core.waiting_for(T0)

@@ -19,6 +19,7 @@ from f2c_ros.bag_dataset import read_ticks, trajectories_from_bag
 from f2c_ros.belief_core import make_belief_filter
 from f2c_ros.launch import DEFAULT_SCENARIO
 from f2c_ros.scenario import load_scenario
+from sim_bridges.bipedal_env import episode_mask
 
 from .ros_helpers import require_private_netns
 from .wire_helpers import assert_messages_canonical, read_bag_strictly
@@ -60,21 +61,24 @@ def launch(models, tmp_path, *extra, episodes=1, steps=STEPS, timeout=150):
     return r.stdout
 
 
-def gym_return(models, pattern, seed):
+def gym_episode(models, pattern, seed):
+    """The in-process gym evaluation: (return, per-tick view masks bool[ticks, V], reset row first)."""
     from stable_baselines3 import PPO
 
     from sim_bridges.bipedal_env import make_bipedal_env
     env = make_bipedal_env(DEFAULT_SCENARIO.parent / "bipedal.yaml", pattern=pattern, seed=seed,
                            representation=models / "f2c.pt", max_episode_steps=STEPS)
     policy = PPO.load(models / "ppo.zip")
-    obs, _ = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed)
+    masks = [info["view_mask"]]
     total, done = 0.0, False
     while not done:
         action, _ = policy.predict(obs, deterministic=True)
-        obs, r, term, trunc, _ = env.step(action)
+        obs, r, term, trunc, info = env.step(action)
+        masks.append(info["view_mask"])
         total += float(r)
         done = term or trunc
-    return total
+    return total, np.array(masks, bool)
 
 
 def assert_the_bag_holds_what_the_nodes_meant(bag, models):
@@ -151,11 +155,23 @@ def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_p
     assert m, out[-2000:]
     tt = read_ticks(tmp_path / "bag")
     graph = float(tt.returns[-1])
-    expected = gym_return(models, pattern, seed)
+    expected, gym_masks = gym_episode(models, pattern, seed)
     print(f"graph return {graph:.4f}, in-process gym {expected:.4f}")
     node_lines = "\n".join(line for line in out.splitlines() if "[belief]" in line or "[policy]" in line)
     assert graph == pytest.approx(expected, abs=1e-3), node_lines[-3000:]   # (late episode starts, timeouts, ...)
-    assert (tt.masks[:-1].sum(1) == 3).all()          # exactly 2 of 5 views missing at every tick
+    # tick by tick the same views as gym (the pattern's masks for this seed), every tick of the episode
+    n = len(gym_masks)
+    assert len(tt.ticks) == n, (len(tt.ticks), n)
+    np.testing.assert_array_equal(gym_masks, episode_mask(pattern, seed, 0, STEPS, len(VIEWS), rows=n)[:n])
+    np.testing.assert_array_equal(tt.masks, gym_masks, err_msg=node_lines[-3000:])
+    assert (tt.masks.sum(1) == 3).all()               # exactly 2 of 5 views missing at every tick
+    # the sensors announced every tick they skipped (issue 11): the belief node never waited wait_s for them
+    b = re.search(r"f2c-belief: (\d+) ticks, \d+ resets, (\d+) wait timeouts", out)
+    assert b and int(b.group(1)) == n and int(b.group(2)) == 0, node_lines[-3000:]
+    skips = dict(re.findall(r"\[belief\]\s+(\w+): received \d+, accepted \d+, missing ticks \d+, announced skips (\d+)",
+                            out))
+    assert {k: int(v) for k, v in skips.items()} == {v.name: int(n - gym_masks[:, i].sum())
+                                                     for i, v in enumerate(VIEWS)}, node_lines[-3000:]
     # the bytes the nodes published (the action by the policy node, or by the belief node hosting the policy)
     counts = assert_the_bag_holds_what_the_nodes_meant(tmp_path / "bag", models)
     print(f"read strictly: {counts}")

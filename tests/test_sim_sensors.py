@@ -136,7 +136,14 @@ def test_sensor_extracts_its_view_with_the_ticks_stamp():
 
 
 def _run(core: SensorCore, ticks) -> dict[int, np.ndarray]:
-    return {r.stamp_ns: r.values for t in ticks for r in core.on_observation(_obs(t), t * TICK_NS)}
+    """stamp -> values of the readings sent (skips left out)."""
+    return {r.stamp_ns: r.values for t in ticks for r in core.on_observation(_obs(t), t * TICK_NS)
+            if not r.skipped}
+
+
+def _outcomes(core: SensorCore, ticks) -> list[tuple[int, bool]]:
+    """(stamp, skipped) of everything the sensor sends, in order."""
+    return [(r.stamp_ns, r.skipped) for t in ticks for r in core.on_observation(_obs(t), t * TICK_NS)]
 
 
 def test_sensor_noise_and_dropout_are_seeded_per_tick():
@@ -153,6 +160,27 @@ def test_sensor_noise_and_dropout_are_seeded_per_tick():
     half = _run(_core("lidar", noise_seed=1, **kw), range(0, 400, 2))
     assert half and all(np.array_equal(half[k], a[k]) for k in half if k in a)
     assert set(half) <= set(a)
+
+
+def test_sensor_announces_every_tick_it_does_not_send():
+    """Each observation gives exactly one output, in stamp order: its reading, or a skip when the sensor
+    decided to send nothing for that tick (dropout, decimation), released after the same latency."""
+    for kw in ({"dropout": 0.4, "noise_seed": 3}, {"rate_hz": 25.0}, {"rate_hz": 10.0, "dropout": 0.3}):
+        core = _core("lidar", **kw)
+        out = _outcomes(core, range(60))
+        assert [s for s, _ in out] == [t * TICK_NS for t in range(60)], kw
+        sent = {s for s, skipped in out if not skipped}
+        assert sent == set(_run(_core("lidar", **kw), range(60))), kw
+        assert 0 < len(sent) < 60, kw
+        assert core.counters["skips"] == 60 - len(sent) == core.counters["dropped"] + core.counters["decimated"]
+    assert all(not skipped for _, skipped in _outcomes(_core("lidar"), range(10)))    # a perfect sensor
+    assert not _core("lidar").can_skip and _core("lidar", dropout=0.1).can_skip
+    core = _core("hull_velocity", latency_s=0.03, rate_hz=25.0)  # skips wait for the latency like readings
+    sent = []
+    for t in range(6):
+        sent += [(t, r.stamp_ns // TICK_NS, r.skipped) for r in core.on_clock(t * TICK_NS)]
+        sent += [(t, r.stamp_ns // TICK_NS, r.skipped) for r in core.on_observation(_obs(t), t * TICK_NS)]
+    assert sent == [(t + 2, t, t % 2 == 1) for t in range(4)]
 
 
 def test_sensor_decimates_by_sim_time():
@@ -172,11 +200,13 @@ def test_sensor_latency_keeps_stamps_and_order():
     assert core.on_clock(7 * TICK_NS)[0].stamp_ns == 4 * TICK_NS    # the clock alone releases too
 
 
-def _feed_episodes(cores: list[SensorCore], seed: int, episodes: int, T: int) -> list[dict[int, set[int]]]:
+def _feed_episodes(cores: list[SensorCore], seed: int, episodes: int, T: int
+                   ) -> tuple[list[dict[int, set[int]]], list[dict[int, set[int]]]]:
     """Run the simulator (zero actions) through tick_messages -> adapters -> each core; per core: episode ->
-    steps at which it sent a message."""
+    steps at which it sent a message, and episode -> steps at which it announced a skip."""
     sim = BipedalSim(seed=seed, episodes=episodes, max_episode_steps=T)
     sent: list[dict[int, set[int]]] = [{} for _ in cores]
+    skipped: list[dict[int, set[int]]] = [{} for _ in cores]
     tick = sim.start()
     while tick is not None:
         for role, msg in tick_messages(tick):
@@ -189,10 +219,10 @@ def _feed_episodes(cores: list[SensorCore], seed: int, episodes: int, T: int) ->
                     continue
                 for r in out:
                     ep, step = core.episode_of(r.stamp_ns)
-                    sent[i].setdefault(ep, set()).add(step)
+                    (skipped if r.skipped else sent)[i].setdefault(ep, set()).add(step)
         tick = sim.step(ZERO)
     sim.close()
-    return sent
+    return sent, skipped
 
 
 @pytest.mark.parametrize("pattern", ["random_k:2", "burst:0.2:3", "fixed:lidar"])
@@ -213,11 +243,13 @@ def test_sensor_pattern_masks_equal_missing_views(pattern):
         np.testing.assert_array_equal(episode_mask(pattern, seed, k, T, 5, rows=len(rows), view_names=SCEN.view_names),
                                       ref)
     cores = [_core(v, pattern=pattern, pattern_seed=seed, horizon=T) for v in SCEN.view_names]
-    sent = _feed_episodes(cores, seed, episodes, T)
+    sent, skipped = _feed_episodes(cores, seed, episodes, T)
     for i, _ in enumerate(SCEN.view_names):
         for k in range(episodes):
             want = set(np.flatnonzero(expected[k][:, i]).tolist())
             assert sent[i].get(k, set()) == want, (SCEN.view_names[i], k)
+            # every other tick of the episode is announced as skipped (the belief need not wait for it)
+            assert skipped[i].get(k, set()) == set(range(len(expected[k]))) - want, (SCEN.view_names[i], k)
     assert all(len(e) == T + 1 for e in expected)                # truncated: row T used the mask's second block
 
 
@@ -226,12 +258,12 @@ def test_sensor_holds_observations_until_their_episode_is_known():
     mask = episode_mask("random_k:1", 0, 0, 5, 5)
     assert core.on_observation(_obs(0), 0) == []                 # the observation overtook "start 0"
     out = core.on_episode(A.EpisodeEvent("start", 0, 0))
-    assert [r.stamp_ns for r in out] == ([0] if mask[0, 4] else [])
+    assert [(r.stamp_ns, r.skipped) for r in out] == [(0, not mask[0, 4])]      # the reading, or its skip
     core.on_episode(A.EpisodeEvent("end", 0, 0))                 # a one-tick episode
     assert core.on_observation(_obs(1), TICK_NS) == []           # after "end 0", before "start 1": held
     out = core.on_episode(A.EpisodeEvent("start", 1, TICK_NS))
     m1 = episode_mask("random_k:1", 0, 1, 5, 5)
-    assert [r.stamp_ns for r in out] == ([TICK_NS] if m1[0, 4] else [])
+    assert [(r.stamp_ns, r.skipped) for r in out] == [(TICK_NS, not m1[0, 4])]
     assert core.counters["held"] == 2 and core.counters["unknown_episode"] == 0
 
 
@@ -321,7 +353,7 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
 
     hv, lidar = SCEN.sensor("hull_velocity"), SCEN.sensor("lidar")
     col = MessageCollector(ctx, {hv.topic: TwistStamped, lidar.topic: LaserScan, topics.episode: Header,
-                                 topics.reward: Vector3Stamped},
+                                 topics.reward: Vector3Stamped, topics.skipped: Header},
                            qos=QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))  # matches all
     procs = []
     try:
@@ -344,11 +376,12 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         assert "f2c-sim: episode 0 return" in out and "timeouts 0" in out, out
         n = len(observations)
         mask = episode_mask(pattern, seed, 0, T, 5, rows=n)[:n, SCEN.view_index("lidar")]
-        col.wait_for({hv.topic: n, lidar.topic: int(mask.sum())}, timeout=5)
+        col.wait_for({hv.topic: n, lidar.topic: int(mask.sum()), topics.skipped: n - int(mask.sum())}, timeout=5)
         col.wait_quiet(0.3, timeout=5)
         for p, sent in zip(procs[:2], (n, int(mask.sum()))):
             rc, sensor_out = stop_node(p)
-            assert rc == 0 and f"received {n}," in sensor_out and f"sent {sent}," in sensor_out, sensor_out
+            assert rc == 0 and f"received {n}," in sensor_out and f"sent {sent}, skips {n - sent}," in sensor_out, \
+                sensor_out
         wall = time.monotonic() - t_start
         # the benchmarks' publish log: one (stamp, wall ns) row per lidar message, in publish order
         log = np.load(tmp_path / "lidar_publish_log.npy")
@@ -386,6 +419,10 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
     for m, (_, obs) in zip(msgs[hv.topic], observations):
         np.testing.assert_array_equal(A.from_msg(hv, m)[0], obs[[2, 3]])
     assert [A.from_msg(lidar, m)[1] for m in msgs[lidar.topic]] == [s for s, keep in zip(stamps, mask) if keep]
+    # ... and a skip announcement (the header its message would have had) at every masked tick; hull_velocity
+    # (no pattern, dropout or decimation) never skips
+    assert [A.skip_from_msg(m) for m in msgs[topics.skipped]] == [("lidar", s) for s, keep in zip(stamps, mask)
+                                                                  if not keep]
     # episode events and rewards: the end message carries the return
     events = [A.episode_from_msg(m) for m in msgs[topics.episode]]
     assert [(e.kind, e.index, e.stamp_ns) for e in events] == [("start", 0, 0), ("end", 0, stamps[-1])]
