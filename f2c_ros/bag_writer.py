@@ -1,73 +1,75 @@
 """Crash-tolerant rosbag2 (MCAP) writer for raw CDR messages.
 
-:class:`BagWriter` wraps the ``rosbags`` writer (``Writer(path, version=9,
-storage_plugin=StoragePlugin.MCAP)`` with the ROS 2 Jazzy typestore) and writes the bytes it is given
-as they are: no deserialisation, so a recorder can store what ``create_subscription(raw=True)``
-hands it.
+:class:`BagWriter` writes a rosbag2 directory (``metadata.yaml`` + one MCAP file) and stores the bytes it is
+given as they are: no deserialisation, so a recorder can store what ``create_subscription(raw=True)`` hands
+it. It owns the MCAP records it writes (``_McapRecords``, after the MCAP specification,
+https://mcap.dev/spec) and the rosbag2 metadata (version 9, what ROS 2 Jazzy's rosbag2 writes and reads);
+``rosbags`` is used only for message definitions (the typestore: the ``ros2msg`` schema text and the
+``RIHS01`` type hash). What it writes:
 
-What stock ``rosbags`` does, and why this module adds checkpoints
------------------------------------------------------------------
-``rosbags``' MCAP storage keeps the open chunk in memory and writes it only when it passes 1 MiB;
-the summary (schemas, channels, chunk indexes, statistics), the footer and ``metadata.yaml`` are
-written only by ``close()``. A recorder killed with SIGKILL therefore leaves an MCAP without footer
-(which neither ``rosbags`` nor ``mcap``'s seeking reader opens) and no ``metadata.yaml`` (so the
-directory is not a rosbag2 bag at all).
+* MCAP profile ``ros2``; one schema per message type (encoding ``ros2msg``, or ``ros2idl`` for an IDL
+  definition), one channel per topic (message encoding ``cdr``, channel metadata ``offered_qos_profiles``
+  (rosbag2's YAML string) and ``topic_type_hash`` when known);
+* Message records with ``log_time`` = the receive time the caller gives and ``publish_time`` = the source
+  time when the caller gives one (else the receive time, as rosbag2 does when it has none);
+* chunks (uncompressed, CRC32 of their contents), a message index per channel after each chunk, and a
+  summary section (schemas, channels, statistics, chunk indexes, metadata index, summary offsets) + footer
+  (with the summary CRC); a ``rosbag2`` metadata record (``serialized_metadata``) like rosbag2's MCAP
+  storage plugin;
+* ``metadata.yaml`` (rosbag2 version 9: topics with message counts, QoS as a list, type hashes, duration),
+  which rosbags' ``AnyReader`` and ``ros2 bag info`` read.
+
+Checkpoints: why a SIGKILL leaves a readable bag
+-------------------------------------------------
+A plain MCAP writer keeps the open chunk in memory and writes the summary and footer only when it closes; a
+recorder killed with SIGKILL then leaves an MCAP without footer (which neither ``rosbags`` nor ``mcap``'s
+seeking reader opens) and no ``metadata.yaml`` (so the directory is not a rosbag2 bag at all).
 
 :class:`BagWriter` instead *checkpoints*: when the open chunk reaches ``chunk_size`` bytes, or
-``flush_interval_s`` after the first message went into it (see :meth:`BagWriter.maybe_flush`, which
-a recorder calls from its spin loop), it
+``flush_interval_s`` after the first message went into it (see :meth:`BagWriter.maybe_flush`, which a
+recorder calls from its spin loop), it
 
-1. closes the chunk (with a CRC32 of its contents, which stock ``rosbags`` leaves at 0),
-2. writes chunk + message indexes + a complete summary section + footer in one ``write()`` at the
-   end of the data section, overwriting the previous checkpoint's summary, and flushes it to the OS
+1. closes the chunk (with a CRC32 of its contents),
+2. writes chunk + message indexes + metadata record + a complete summary section + footer in one write at
+   the end of the data section, overwriting the previous checkpoint's summary, and flushes it to the OS
    (``fsync`` optional),
-3. rewrites ``metadata.yaml`` atomically (temporary file + rename) with the topics and counts
-   contained in the file at that point.
+3. rewrites ``metadata.yaml`` atomically (temporary file + rename) with the topics and counts contained in
+   the file at that point.
 
-Between checkpoints the files on disk are a complete, valid, indexed rosbag2 bag; new messages live
-only in memory. So after SIGKILL what is recoverable is exactly every message up to the last
-checkpoint (at most ``flush_interval_s`` or ``chunk_size`` of data is lost), and the bag opens with
-``rosbags``' ``AnyReader`` and with ``mcap.reader.make_reader`` as it is. Only a kill *during* the
-checkpoint's single ``write()`` can leave a torn tail; the CRCs make that detectable and
-:func:`recover_bag` copies every intact message into a fresh bag.
+Between checkpoints the files on disk are a complete, valid, indexed rosbag2 bag; new messages live only in
+memory. So after SIGKILL what is recoverable is exactly every message up to the last checkpoint (at most
+``flush_interval_s`` or ``chunk_size`` of data is lost), and the bag opens with ``rosbags``' ``AnyReader``
+and with ``mcap.reader.make_reader`` as it is. Only a kill *during* the checkpoint's single write can leave a
+torn tail; the CRCs make that detectable and :func:`recover_bag` copies every intact message into a fresh
+bag.
 
-Layout cost: the summary is rewritten at every checkpoint; it grows by about 60 bytes + 10 bytes
-per channel for every chunk, i.e. ~200 kB for an hour of 1 s checkpoints.
+Layout cost: the summary is rewritten at every checkpoint; it grows by about 60 bytes + 10 bytes per channel
+for every chunk, i.e. ~200 kB for an hour of 1 s checkpoints.
+
+Speed (bench/README.md, "Recorder"): :meth:`BagWriter.write` appends one packed record header and the data to
+the open chunk and the (log time, offset) pair to a flat ``array('Q')`` per topic (no GC-tracked object per
+message); metadata.yaml and the metadata record are one libyaml dump per checkpoint.
 """
 
 from __future__ import annotations
 
 import array
-import contextlib
 import io
 import os
 import re
 import struct
 import sys
 import time
-from binascii import crc32
-from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any
+from zlib import crc32
 
-from rosbags.interfaces import Connection, Qos
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
-from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
-from rosbags.rosbag2.storage_mcap import (
-    McapWriter,
-    PendingChunk,
-    write_record,
-    write_string,
-    write_uint16,
-    write_uint32,
-    write_uint64,
-)
+import yaml
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
-from ruamel.yaml import YAML
 
 __all__ = [
     "BagExistsError",
@@ -76,6 +78,7 @@ __all__ = [
     "UnknownMessageTypeError",
     "dump_offered_qos",
     "load_ament_msg_types",
+    "qos_profile_dicts",
     "recover_bag",
 ]
 
@@ -84,8 +87,17 @@ DEFAULT_CHUNK_SIZE = 1 << 20
 DEFAULT_FLUSH_INTERVAL_S = 1.0
 """Longest time a message waits in memory before it is checkpointed to disk."""
 
+ROSBAG2_VERSION = 9
+"""rosbag2 metadata version written (ROS 2 Jazzy's)."""
+ROS_DISTRO = "jazzy"
+"""``ros_distro`` in metadata.yaml: the distribution whose message definitions the bag uses."""
+LIBRARY = "f2c_ros.bag_writer"
+"""The MCAP header's ``library`` field."""
 
-_NO_HASH = "RIHS01_" + "0" * 64
+_YAML_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+"""libyaml's dumper when PyYAML has it (~10x faster than the pure-Python one; a checkpoint's YAML dump runs on
+the recorder's callback thread, bench/README.md)."""
+_YAML_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class BagExistsError(FileExistsError):
@@ -99,17 +111,96 @@ class UnknownMessageTypeError(KeyError):
         return str(self.args[0])
 
 
-def dump_offered_qos(profiles: Sequence[Qos]) -> str:
-    """Serialise QoS profiles the way rosbag2 stores ``offered_qos_profiles`` (YAML list)."""
-    if not profiles:
-        return ""
-    stream = io.StringIO()
-    yaml = YAML(typ="safe")
-    yaml.default_flow_style = False
-    yaml.dump(dump_qos_v9(list(profiles)), stream)
-    return stream.getvalue().strip()
+# --------------------------------------------------------------------------------------------
+# QoS profiles (rosbag2's offered_qos_profiles)
+# --------------------------------------------------------------------------------------------
+_QOS_NAMES: dict[str, tuple[str, ...]] = {
+    # rmw enum values -> the names rosbag2 (version 9) writes; the rmw values index these tuples.
+    "history": ("system_default", "keep_last", "keep_all", "unknown"),
+    "reliability": ("system_default", "reliable", "best_effort", "unknown", "best_available"),
+    "durability": ("system_default", "transient_local", "volatile", "unknown", "best_available"),
+    "liveliness": ("system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown", "best_available"),
+}
+_QOS_TIMES = ("deadline", "lifespan", "liveliness_lease_duration")
+_QOS_KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+             "liveliness_lease_duration", "avoid_ros_namespace_conventions")
 
 
+def _qos_name(kind: str, value: Any) -> str:
+    """A policy value (an enum with ``.name``, its integer, or its name) as rosbag2's lower-case name."""
+    names = _QOS_NAMES[kind]
+    if isinstance(value, str):
+        return value.lower() if value.lower() in names else "unknown"
+    name = getattr(value, "name", None)
+    if isinstance(name, str):
+        return name.lower() if name.lower() in names else "unknown"
+    try:
+        index = int(value)
+    except (TypeError, ValueError):
+        return "unknown"
+    return names[index] if 0 <= index < len(names) else "unknown"
+
+
+def _qos_time(value: Any) -> dict[str, int]:
+    if isinstance(value, Mapping):
+        return {"sec": int(value["sec"]), "nsec": int(value["nsec"])}
+    return {"sec": int(value.sec), "nsec": int(value.nsec)}
+
+
+def qos_profile_dicts(profiles: str | Sequence[Any]) -> list[dict[str, Any]]:
+    """Offered QoS profiles in rosbag2's version-9 form (a list of dicts, policies by lower-case name).
+
+    Args:
+        profiles: rosbag2's ``offered_qos_profiles`` YAML string (version 9 names or older integer values),
+            or profile objects with the attributes of rosbag2's QoS (``history``, ``depth``, ``reliability``,
+            ``durability``, ``deadline``, ``lifespan``, ``liveliness``, ``liveliness_lease_duration`` (with
+            ``sec`` and ``nsec``), ``avoid_ros_namespace_conventions``; e.g. ``rosbags.interfaces.Qos``), or
+            such dicts.
+
+    Raises:
+        ValueError: A YAML string that is not a list of profiles.
+    """
+    if isinstance(profiles, str):
+        if not profiles.strip():
+            return []
+        try:
+            loaded = yaml.load(profiles, Loader=_YAML_LOADER)
+        except yaml.YAMLError as err:
+            raise ValueError(f"offered_qos_profiles is not YAML: {err}") from None
+        if not isinstance(loaded, list) or not all(isinstance(p, Mapping) for p in loaded):
+            raise ValueError(f"offered_qos_profiles is not a list of QoS profiles: {profiles!r}")
+        profiles = loaded
+    out = []
+    for p in profiles:
+        get = p.__getitem__ if isinstance(p, Mapping) else lambda key, p=p: getattr(p, key)
+        out.append({
+            "history": _qos_name("history", get("history")),
+            "depth": int(get("depth")),
+            "reliability": _qos_name("reliability", get("reliability")),
+            "durability": _qos_name("durability", get("durability")),
+            "deadline": _qos_time(get("deadline")),
+            "lifespan": _qos_time(get("lifespan")),
+            "liveliness": _qos_name("liveliness", get("liveliness")),
+            "liveliness_lease_duration": _qos_time(get("liveliness_lease_duration")),
+            "avoid_ros_namespace_conventions": bool(get("avoid_ros_namespace_conventions")),
+        })
+    return out
+
+
+def _dump_yaml(data: Any) -> str:
+    return yaml.dump(data, Dumper=_YAML_DUMPER, default_flow_style=False, sort_keys=False, allow_unicode=True)
+
+
+def dump_offered_qos(profiles: str | Sequence[Any]) -> str:
+    """Serialise QoS profiles the way rosbag2 stores ``offered_qos_profiles`` in an MCAP channel (a YAML list;
+    ``""`` for none). ``profiles`` as for :func:`qos_profile_dicts`."""
+    dicts = qos_profile_dicts(profiles)
+    return _dump_yaml(dicts).strip() if dicts else ""
+
+
+# --------------------------------------------------------------------------------------------
+# Message definitions (the only thing rosbags is used for)
+# --------------------------------------------------------------------------------------------
 def load_ament_msg_types(typestore: Typestore, msgtype: str, prefixes: Iterable[str] | None = None) -> bool:
     """Register ``msgtype`` (and its unknown dependencies) from ``.msg`` files of the ament index.
 
@@ -162,34 +253,41 @@ def _unknown_dependencies(typestore: Typestore, types: Mapping[str, Any]) -> set
     return found
 
 
-class _TailBuffer(io.BytesIO):
-    """In-memory stand-in for the bag file while a checkpoint's tail is assembled.
-
-    ``tell()`` reports absolute file offsets (``base`` + buffered bytes) so the offsets written into
-    chunk indexes and the footer are correct; ``close()`` does nothing (the real file stays open).
-    """
-
-    def __init__(self, base: int) -> None:
-        super().__init__()
-        self.base = base
-
-    def tell(self) -> int:
-        return self.base + super().tell()
-
-    def close(self) -> None:
-        """Keep the buffer readable after ``McapWriter.close`` "closes" it."""
-
-
+# --------------------------------------------------------------------------------------------
+# MCAP records (https://mcap.dev/spec): little-endian; a record is opcode u8, content length u64, content
+# --------------------------------------------------------------------------------------------
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = range(1, 8)
+_OP_CHUNK_INDEX, _OP_STATISTICS, _OP_METADATA, _OP_METADATA_INDEX, _OP_SUMMARY_OFFSET, _OP_DATA_END = (
+    0x08, 0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
+_RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")
-"""MCAP Message record header (what rosbags' ``write_record`` + ``write_uint*`` produce, in one pack)."""
+"""Record head + Message fields before the data: opcode 0x05, length, channel id u16, sequence u32, log time u64,
+publish time u64 (one pack per message)."""
+_MESSAGE_FIXED = _MESSAGE_HEADER.size - _RECORD_HEAD.size  # 22 bytes of fields before the data
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+_ID_OFFSET = struct.Struct("<HQ")  # one entry of a map<u16, u64>
+_NO_TIME = (1 << 64) - 1  # "no message yet" for a running minimum of log times
 
 
-def _new_chunk() -> PendingChunk:
-    """An empty open chunk whose message index per channel is ONE flat ``array('Q')`` of (log time, offset)
-    pairs instead of rosbags' list of tuples: a recorder at tens of thousands of msgs/s otherwise keeps that
-    many GC-tracked tuples alive per chunk, and the garbage collector's passes over them stalled its
-    callback thread long enough to overflow a reliable reader's queue (bench/README.md)."""
-    return PendingChunk(2**63 - 1, 0, io.BytesIO(), defaultdict(lambda: array.array("Q")))
+def _record(opcode: int, content: bytes) -> bytes:
+    return _RECORD_HEAD.pack(opcode, len(content)) + content
+
+
+def _string(text: str) -> bytes:
+    raw = text.encode("utf8")
+    return _U32.pack(len(raw)) + raw
+
+
+def _string_map(items: Mapping[str, str]) -> bytes:
+    body = b"".join(_string(k) + _string(v) for k, v in items.items())
+    return _U32.pack(len(body)) + body
+
+
+def _id_map(items: Iterable[tuple[int, int]]) -> bytes:
+    body = b"".join(_ID_OFFSET.pack(k, v) for k, v in items)
+    return _U32.pack(len(body)) + body
 
 
 def _little_endian(values: array.array) -> bytes:
@@ -200,212 +298,48 @@ def _little_endian(values: array.array) -> bytes:
     return swapped.tobytes()
 
 
-class _CheckpointMcapWriter(McapWriter):
-    """rosbags MCAP storage that chunks on demand and can write its summary without closing."""
-
-    def __init__(self, path: Path, compression: Any) -> None:
-        super().__init__(path, compression)
-        self.chunk = _new_chunk()
-        self.file: Any = self.bio
-        self.data_end = self.file.tell()
-        self.fsync = False
-        self.opened = True
-
-    # -- chunking -----------------------------------------------------------------------------
-    @property
-    def pending_bytes(self) -> int:
-        """Uncompressed bytes in the open chunk."""
-        return self.chunk.bio.tell()
-
-    @property
-    def pending_messages(self) -> int:
-        """Messages in the open chunk (not yet on disk)."""
-        return sum(len(v) for v in self.chunk.msgs.values()) // 2
-
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Append one message record to the open chunk (never closes the chunk by itself)."""
-        self.message_start_time = min(timestamp, self.message_start_time)
-        self.message_end_time = max(timestamp, self.message_end_time)
-        self.channel_stats[connection.id] += 1
-        chunk = self.chunk
-        chunk.message_start_time = min(timestamp, chunk.message_start_time)
-        chunk.message_end_time = max(timestamp, chunk.message_end_time)
-        bio = chunk.bio
-        index = chunk.msgs[connection.id]
-        index.append(timestamp)
-        index.append(bio.tell())
-        # Message record: opcode 0x05, u64 length, then channel id u16, sequence u32, log/publish time u64
-        bio.write(_MESSAGE_HEADER.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
-        bio.write(data)
-
-    def close_chunk(self) -> None:
-        """Write the open chunk, its message indexes, and remember its chunk index (with CRC)."""
-        chunk = self.chunk
-        if not chunk.msgs:  # only schema/channel records: times are 0 by the MCAP spec
-            chunk.message_start_time = 0
-            chunk.message_end_time = 0
-        raw = chunk.bio.getvalue()
-        compressed = self.compressor(raw)
-        rec = io.BytesIO()
-        write_uint64(rec, chunk.message_start_time)
-        write_uint64(rec, chunk.message_end_time)
-        write_uint64(rec, len(raw))
-        write_uint32(rec, crc32(raw))
-        write_string(rec, self.compression)
-        write_uint64(rec, len(compressed))
-        rec.write(compressed)
-        chunk_start = self.bio.tell()
-        write_record(self.bio, 0x06, rec)
-        chunk_end = self.bio.tell()
-
-        offsets: list[tuple[int, int]] = []
-        for cid, msgs in chunk.msgs.items():
-            offsets.append((cid, self.bio.tell()))
-            rec = io.BytesIO()
-            write_uint16(rec, cid)
-            write_uint32(rec, len(msgs) * 8)
-            rec.write(_little_endian(msgs))
-            write_record(self.bio, 0x07, rec)
-
-        rec = io.BytesIO()
-        write_uint64(rec, chunk.message_start_time)
-        write_uint64(rec, chunk.message_end_time)
-        write_uint64(rec, chunk_start)
-        write_uint64(rec, chunk_end - chunk_start)
-        write_uint32(rec, len(offsets) * 10)
-        for cid, offset in offsets:
-            write_uint16(rec, cid)
-            write_uint64(rec, offset)
-        write_uint64(rec, self.bio.tell() - chunk_end)
-        write_string(rec, self.compression)
-        write_uint64(rec, len(compressed))
-        write_uint64(rec, len(raw))
-        self.chunks.append(rec)
-        self.chunk = _new_chunk()
-
-    # -- checkpoints --------------------------------------------------------------------------
-    def begin_checkpoint(self) -> None:
-        """Redirect output into a tail buffer and move the open chunk (if it has messages) there."""
-        self.bio = _TailBuffer(self.data_end)
-        if self.pending_bytes:  # messages, or schema/channel records of topics added since
-            self.close_chunk()
-        self._tail_data_end = self.bio.tell()
-
-    def end_checkpoint(self) -> None:
-        """Write the assembled tail (chunk + summary + footer) over the old summary, in one write."""
-        tail = self.bio
-        assert isinstance(tail, _TailBuffer)
-        self.bio = self.file
-        self.file.seek(self.data_end)
-        self.file.write(tail.getbuffer())
-        self.file.truncate()
-        self.file.flush()
-        if self.fsync:
-            os.fsync(self.file.fileno())
-        self.data_end = self._tail_data_end
-        # Records written later (the next chunk) start where the summary starts now.
-        self.file.seek(self.data_end)
-
-    def close(self, version: int, metadata: str) -> None:
-        """Write summary and footer into the tail buffer, then the whole tail to disk.
-
-        ``Writer.close`` calls this before it writes metadata.yaml, so metadata.yaml never names
-        topics or messages that the MCAP file on disk does not hold yet.
-        """
-        super().close(version, metadata)
-        self.end_checkpoint()
-
-    def close_file(self) -> None:
-        """Close the real file (after a final checkpoint)."""
-        if self.opened:
-            self.file.close()
-            self.opened = False
-
-    def abort(self) -> None:
-        """Close the file without touching what is on disk (the last checkpoint stays valid)."""
-        self.bio = self.file
-        self.close_file()
+def _header_record(profile: str, library: str) -> bytes:
+    return _record(_OP_HEADER, _string(profile) + _string(library))
 
 
-class _CheckpointWriter(Writer):
-    """rosbags ``Writer`` that uses :class:`_CheckpointMcapWriter` for MCAP storage."""
-
-    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _CheckpointMcapWriter}
-
-    def checkpoint(self) -> None:
-        """Write chunk, summary, footer and metadata.yaml as if closing, but stay open."""
-        storage = self.storage
-        assert isinstance(storage, _CheckpointMcapWriter)
-        storage.begin_checkpoint()
-        try:
-            with _libyaml_dumps():
-                self.close()  # tail (chunk, summary, footer) to disk, then metadata.yaml
-        finally:
-            self.storage = storage
-
-    def write_fast(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """``Writer.write`` for a connection known to be registered here, without per-message compression
-        (this writer never compresses messages): the same storage call and counters, no list search."""
-        self.storage.write(connection, timestamp, data)  # type: ignore[union-attr]
-        self.counts[connection.id] += 1
-        if timestamp < self.min_timestamp:
-            self.min_timestamp = timestamp
-        if timestamp > self.max_timestamp:
-            self.max_timestamp = timestamp
+def _schema_record(schema_id: int, name: str, encoding: str, data: bytes) -> bytes:
+    return _record(_OP_SCHEMA, struct.pack("<H", schema_id) + _string(name) + _string(encoding)
+                   + _U32.pack(len(data)) + data)
 
 
-class _LibyamlSafeYAML:
-    """What ``rosbags.rosbag2.writer`` uses of ``ruamel.yaml.YAML(typ='safe')`` (``default_flow_style`` and
-    ``dump(data, stream)``), dumped by PyYAML's libyaml ``CSafeDumper`` in insertion order: the same YAML
-    document, written ~10x faster. A checkpoint dumps metadata twice; with ruamel that was ~10 ms of the
-    recorder's callback thread every checkpoint, long enough to overflow a reliable reader's queue at
-    30,000 msgs/s (bench/README.md)."""
-
-    def __init__(self, typ: str = "safe", **_: Any) -> None:
-        self.default_flow_style: bool | None = False
-
-    def dump(self, data: Any, stream: Any) -> None:
-        import yaml
-
-        yaml.dump(data, stream, Dumper=yaml.CSafeDumper, default_flow_style=self.default_flow_style,
-                  sort_keys=False, allow_unicode=True)
+def _channel_record(channel_id: int, schema_id: int, topic: str, encoding: str, metadata: Mapping[str, str]) -> bytes:
+    return _record(_OP_CHANNEL, struct.pack("<HH", channel_id, schema_id) + _string(topic) + _string(encoding)
+                   + _string_map(metadata))
 
 
-def _have_libyaml() -> bool:
-    try:
-        import yaml
-    except ImportError:
-        return False
-    return bool(getattr(yaml, "__with_libyaml__", False))
+def _summary_offset_record(opcode: int, start: int, length: int) -> bytes:
+    return _record(_OP_SUMMARY_OFFSET, struct.pack("<BQQ", opcode, start, length))
 
 
-_HAVE_LIBYAML = _have_libyaml()
-
-
-@contextlib.contextmanager
-def _libyaml_dumps() -> Any:
-    """Within: ``rosbags.rosbag2.writer`` dumps YAML with :class:`_LibyamlSafeYAML` (when libyaml exists)."""
-    if not _HAVE_LIBYAML:
-        yield
-        return
-    module = sys.modules[Writer.__module__]
-    saved = module.YAML
-    module.YAML = _LibyamlSafeYAML
-    try:
-        yield
-    finally:
-        module.YAML = saved
-
-
-@dataclass
+# --------------------------------------------------------------------------------------------
+# The writer
+# --------------------------------------------------------------------------------------------
+@dataclass(slots=True, eq=False)
 class TopicHandle:
-    """A topic registered in a :class:`BagWriter`."""
+    """A topic registered in a :class:`BagWriter` (pass it to :meth:`BagWriter.write` instead of the name).
+
+    Attributes:
+        name: Topic name.
+        msgtype: ROS 2 type name.
+        channel_id: The MCAP channel id.
+        type_hash: ``RIHS01_...`` type description hash, ``""`` when unknown.
+        offered_qos_profiles: The publishers' QoS in rosbag2's version-9 form (:func:`qos_profile_dicts`).
+        count: Messages written (including those not checkpointed yet).
+        index: (log time, offset) pairs of this topic's messages in the open chunk.
+    """
 
     name: str
     msgtype: str
-    connection: Connection
+    channel_id: int
+    type_hash: str = ""
+    offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
     count: int = 0
-    offered_qos_profiles: list[Qos] = field(default_factory=list)
+    index: array.array = field(default_factory=lambda: array.array("Q"), repr=False)
 
 
 class BagWriter:
@@ -443,13 +377,23 @@ class BagWriter:
         if flush_interval_s < 0:
             raise ValueError(f"flush_interval_s must be >= 0, got {flush_interval_s}")
         self.path = Path(path)
+        self.mcap_path = self.path / f"{self.path.name}.mcap"
         self.chunk_size = chunk_size
         self.flush_interval_s = flush_interval_s
         self.fsync = fsync
         self.typestore = typestore if typestore is not None else get_typestore(Stores.ROS2_JAZZY)
         self._clock = clock
-        self._writer: _CheckpointWriter | None = None
         self._topics: dict[str, TopicHandle] = {}
+        self._fd: int | None = None
+        self._chunk: io.BytesIO | None = None  # records of the open chunk; None while closed
+        self._chunk_lo = _NO_TIME
+        self._chunk_hi = 0
+        self._data_end = 0  # file offset where the next chunk goes (the last checkpoint's summary starts after it)
+        self._schemas: dict[str, tuple[int, bytes]] = {}  # msgtype -> (schema id, Schema record)
+        self._channel_records: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []  # ChunkIndex records of the chunks on disk
+        self._lo = _NO_TIME  # log time range of the messages on disk
+        self._hi = 0
         self._first_pending_at: float | None = None
         self._dirty = False
         self.checkpoints = 0
@@ -464,7 +408,7 @@ class BagWriter:
         Raises:
             BagExistsError: ``path`` exists already.
         """
-        if self._writer is not None:
+        if self._chunk is not None:
             raise RuntimeError(f"bag {self.path} is already open")
         if self.path.exists():
             raise BagExistsError(
@@ -473,39 +417,45 @@ class BagWriter:
             )
         if not self.path.parent.is_dir():
             raise FileNotFoundError(f"parent directory of output bag does not exist: {self.path.parent}")
-        writer = _CheckpointWriter(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         try:
-            writer.open()
-        except WriterError as err:
-            raise BagExistsError(str(err)) from err
-        assert isinstance(writer.storage, _CheckpointMcapWriter)
-        writer.storage.fsync = self.fsync
-        self._writer = writer
+            self.path.mkdir(mode=0o755)
+        except FileExistsError as err:
+            raise BagExistsError(f"output bag {str(self.path)!r} exists already; a bag is never overwritten") from err
+        fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
+        start = MCAP_MAGIC + _header_record("ros2", LIBRARY)
+        try:
+            _pwrite_all(fd, start, 0)
+        except BaseException:
+            os.close(fd)
+            raise
+        self._fd = fd
+        self._data_end = len(start)
+        self._chunk = io.BytesIO()
         self._checkpoint()  # an empty but readable bag right away
         return self
 
     @property
     def is_open(self) -> bool:
         """True between :meth:`open` and :meth:`close`."""
-        return self._writer is not None
+        return self._chunk is not None
 
     def close(self) -> None:
         """Write everything still in memory, the final summary and metadata.yaml; close the file."""
-        writer = self._require_open()
+        self._require_open()
         try:
             self._checkpoint()
         finally:
-            storage = writer.storage
-            assert isinstance(storage, _CheckpointMcapWriter)
-            storage.close_file()
-            writer.storage = None
-            self._writer = None
+            self._close_file()
 
     def abort(self) -> None:
         """Close without writing what is in memory; the last checkpoint stays on disk."""
-        if self._writer is not None:
-            self._writer.abort()
-            self._writer = None
+        if self._chunk is not None:
+            self._close_file()
+
+    def _close_file(self) -> None:
+        fd, self._fd, self._chunk = self._fd, None, None
+        if fd is not None:
+            os.close(fd)
 
     def __enter__(self) -> BagWriter:
         return self.open()
@@ -516,7 +466,7 @@ class BagWriter:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        if self._writer is not None:
+        if self._chunk is not None:
             self.close()
 
     # -- topics and messages ------------------------------------------------------------------
@@ -533,16 +483,14 @@ class BagWriter:
     @property
     def pending_messages(self) -> int:
         """Messages held in memory that a SIGKILL now would lose."""
-        writer = self._require_open()
-        storage = writer.storage
-        assert isinstance(storage, _CheckpointMcapWriter)
-        return storage.pending_messages
+        self._require_open()
+        return sum(len(t.index) for t in self._topics.values()) // 2
 
     def add_topic(
         self,
         name: str,
         msgtype: str,
-        offered_qos_profiles: str | Sequence[Qos] = "",
+        offered_qos_profiles: str | Sequence[Any] = "",
         type_hash: str | None = None,
         msgdef: str | None = None,
     ) -> TopicHandle:
@@ -552,15 +500,17 @@ class BagWriter:
             name: Topic name, e.g. ``/joint_states``.
             msgtype: ROS 2 type name, e.g. ``sensor_msgs/msg/JointState``.
             offered_qos_profiles: The publishers' QoS, as rosbag2's ``offered_qos_profiles`` YAML
-                string (see :func:`dump_offered_qos`) or as ``rosbags`` ``Qos`` tuples.
+                string (see :func:`dump_offered_qos`) or as QoS profile objects such as ``rosbags``
+                ``Qos`` tuples (see :func:`qos_profile_dicts`).
             type_hash: ``RIHS01_...`` hash seen on the graph; the typestore's hash when omitted.
-            msgdef: Full ``ros2msg`` definition; generated from the typestore when omitted.
+            msgdef: Full ``ros2msg`` (or ``ros2idl``) definition; generated from the typestore when omitted.
 
         Raises:
-            ValueError: The topic is registered already with another type.
+            ValueError: The topic is registered already with another type, or the QoS string is not
+                a list of profiles.
             UnknownMessageTypeError: No definition for ``msgtype`` could be found.
         """
-        writer = self._require_open()
+        chunk = self._require_open()
         if name in self._topics:
             existing = self._topics[name]
             if existing.msgtype != msgtype:
@@ -568,8 +518,7 @@ class BagWriter:
                     f"topic {name} is recorded as {existing.msgtype}; cannot add it again as {msgtype}"
                 )
             return existing
-        qos = parse_qos(offered_qos_profiles) if isinstance(offered_qos_profiles, str) else list(
-            offered_qos_profiles)
+        qos = qos_profile_dicts(offered_qos_profiles)
         if msgdef is None:
             if not load_ament_msg_types(self.typestore, msgtype):
                 raise UnknownMessageTypeError(
@@ -585,39 +534,61 @@ class BagWriter:
                 )
         if not type_hash or not re.fullmatch(r"RIHS\d\d_[0-9a-f]{64}", type_hash):
             type_hash = self.typestore.hash_rihs01(msgtype) if msgtype in self.typestore.fielddefs else ""
-        # rosbags insists on a hash; an unknown one is stored as "" (like rosbag2 does).
-        connection = writer.add_connection(
-            name, msgtype, msgdef=msgdef, rihs01=type_hash or _NO_HASH, offered_qos_profiles=qos
-        )
-        if not type_hash:
-            connection = connection._replace(digest="")
-            writer.connections[-1] = connection
-        handle = TopicHandle(name, msgtype, connection, 0, qos)
+        if msgtype not in self._schemas:
+            encoding = "ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg"
+            schema_id = len(self._schemas) + 1
+            record = _schema_record(schema_id, msgtype, encoding, msgdef.encode("utf8"))
+            self._schemas[msgtype] = (schema_id, record)
+            chunk.write(record)
+        schema_id = self._schemas[msgtype][0]
+        channel_id = len(self._topics) + 1
+        metadata = {"offered_qos_profiles": _dump_yaml(qos).strip() if qos else ""}
+        if type_hash:
+            metadata["topic_type_hash"] = type_hash
+        record = _channel_record(channel_id, schema_id, name, "cdr", metadata)
+        self._channel_records.append(record)
+        chunk.write(record)
+        handle = TopicHandle(name, msgtype, channel_id, type_hash, qos)
         self._topics[name] = handle
         self._dirty = True
         return handle
 
-    def write(self, topic: str | TopicHandle, log_time_ns: int, data: bytes | memoryview) -> None:
+    def write(self, topic: str | TopicHandle, log_time_ns: int, data: bytes | memoryview,
+              publish_time_ns: int | None = None) -> None:
         """Store one serialised (CDR, with encapsulation header) message as it is.
 
         Args:
             topic: Topic name or the handle :meth:`add_topic` returned.
             log_time_ns: Receive time in nanoseconds (rosbag2's log_time; playback follows it).
             data: Raw message bytes.
+            publish_time_ns: Source (publication) time in nanoseconds, the MCAP publish_time; the receive
+                time when omitted (what rosbag2 stores when the middleware reports none).
 
         Raises:
             KeyError: The topic was not registered.
         """
-        writer = self._require_open()
+        chunk = self._chunk
+        if chunk is None:
+            raise RuntimeError(f"bag {self.path} is not open")
         handle = topic if isinstance(topic, TopicHandle) else self._topics.get(topic)
         if handle is None:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (call add_topic first)")
-        writer.write_fast(handle.connection, log_time_ns, data)
+        offset = chunk.tell()
+        size = len(data)
+        chunk.write(_MESSAGE_HEADER.pack(_OP_MESSAGE, _MESSAGE_FIXED + size, handle.channel_id, 0, log_time_ns,
+                                         log_time_ns if publish_time_ns is None else publish_time_ns))
+        chunk.write(data)
+        index = handle.index
+        index.append(log_time_ns)
+        index.append(offset)
         handle.count += 1
-        self._dirty = True
+        if log_time_ns < self._chunk_lo:
+            self._chunk_lo = log_time_ns
+        if log_time_ns > self._chunk_hi:
+            self._chunk_hi = log_time_ns
         if self._first_pending_at is None:
             self._first_pending_at = self._clock()
-        if writer.storage.chunk.bio.tell() >= self.chunk_size or self.flush_interval_s == 0:  # type: ignore[union-attr]
+        if offset + _MESSAGE_HEADER.size + size >= self.chunk_size or self.flush_interval_s == 0:
             self._checkpoint()
 
     def maybe_flush(self) -> bool:
@@ -643,28 +614,177 @@ class BagWriter:
         self._checkpoint()
 
     # -- internals ----------------------------------------------------------------------------
-    def _require_open(self) -> _CheckpointWriter:
-        if self._writer is None:
+    def _require_open(self) -> io.BytesIO:
+        if self._chunk is None:
             raise RuntimeError(f"bag {self.path} is not open")
-        return self._writer
+        return self._chunk
+
+    def _metadata(self, lo: int, hi: int) -> dict[str, Any]:
+        """rosbag2 (version 9) metadata of the bag as the next checkpoint leaves it on disk."""
+        count = sum(t.count for t in self._topics.values())
+        start = lo if count else _NO_TIME >> 1  # rosbag2's "no message": time_point::max()
+        duration = hi - lo if count else 0
+        name = self.mcap_path.name
+        return {
+            "version": ROSBAG2_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.msgtype,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": t.offered_qos_profiles,
+                        "type_description_hash": t.type_hash,
+                    },
+                    "message_count": t.count,
+                }
+                for t in self._topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": count}],
+            "custom_data": None,
+            "ros_distro": ROS_DISTRO,
+        }
 
     def _checkpoint(self) -> None:
-        writer = self._require_open()
-        start = time.perf_counter()
-        writer.checkpoint()
-        self.checkpoint_max_s = max(self.checkpoint_max_s, time.perf_counter() - start)
+        """Write the open chunk, its message indexes, the metadata record, a summary and the footer in one
+        write over the previous summary, then metadata.yaml; the state changes only once both are written."""
+        chunk = self._require_open()
+        fd = self._fd
+        assert fd is not None
+        started = time.perf_counter()
+        pos = self._data_end
+        pieces: list[bytes] = []
+        chunk_index: bytes | None = None
+        has_messages = self._chunk_lo != _NO_TIME
+        lo, hi = self._lo, self._hi
+        if chunk.tell():  # messages, or schema/channel records of topics added since
+            raw = chunk.getvalue()
+            c_lo, c_hi = (self._chunk_lo, self._chunk_hi) if has_messages else (0, 0)  # spec: 0 without messages
+            chunk_head = (_RECORD_HEAD.pack(_OP_CHUNK, 40 + len(raw))
+                          + struct.pack("<QQQI", c_lo, c_hi, len(raw), crc32(raw)) + _string("") + _U64.pack(len(raw)))
+            pieces += [chunk_head, raw]  # (the records are copied once, into the tail)
+            chunk_length = len(chunk_head) + len(raw)
+            index_at = pos + chunk_length
+            offsets = []
+            for t in self._topics.values():
+                if t.index:
+                    offsets.append((t.channel_id, index_at))
+                    pairs = _little_endian(t.index)
+                    record = _RECORD_HEAD.pack(_OP_MESSAGE_INDEX, 6 + len(pairs)) + struct.pack(
+                        "<HI", t.channel_id, len(pairs)) + pairs
+                    pieces.append(record)
+                    index_at += len(record)
+            chunk_index = _record(_OP_CHUNK_INDEX, struct.pack("<QQQQ", c_lo, c_hi, pos, chunk_length)
+                                  + _id_map(offsets) + _U64.pack(index_at - pos - chunk_length)
+                                  + _string("") + struct.pack("<QQ", len(raw), len(raw)))
+            data_end = index_at
+            if has_messages:
+                lo, hi = min(lo, c_lo), max(hi, c_hi)
+        else:
+            data_end = pos
+        chunk_indexes = [*self._chunk_indexes, chunk_index] if chunk_index else self._chunk_indexes
+
+        info = self._metadata(lo, hi)
+        info_yaml = _dump_yaml(info)
+        meta_record = _record(_OP_METADATA,
+                              _string("rosbag2") + _string_map({"serialized_metadata": info_yaml.strip()}))
+        pieces.append(meta_record)
+        pieces.append(_record(_OP_DATA_END, _U32.pack(0)))
+        summary_start = data_end + len(meta_record) + _RECORD_HEAD.size + 4
+
+        groups: list[tuple[int, list[bytes]]] = [
+            (_OP_SCHEMA, [record for _id, record in self._schemas.values()]),
+            (_OP_CHANNEL, self._channel_records),
+            (_OP_STATISTICS, [self._statistics(len(chunk_indexes), lo, hi)]),
+            (_OP_CHUNK_INDEX, chunk_indexes),
+            (_OP_METADATA_INDEX, [_record(_OP_METADATA_INDEX, struct.pack("<QQ", data_end, len(meta_record))
+                                          + _string("rosbag2"))]),
+        ]
+        summary: list[bytes] = []
+        offsets_records: list[bytes] = []
+        at = summary_start
+        for opcode, records in groups:
+            if records:
+                length = sum(map(len, records))
+                summary.extend(records)
+                offsets_records.append(_summary_offset_record(opcode, at, length))
+                at += length
+        summary.extend(offsets_records)
+        summary_bytes = b"".join(summary)
+        footer_head = _RECORD_HEAD.pack(_OP_FOOTER, 20) + struct.pack("<QQ", summary_start, at)
+        summary_crc = crc32(footer_head, crc32(summary_bytes))
+        pieces += [summary_bytes, footer_head, _U32.pack(summary_crc), MCAP_MAGIC]
+
+        tail = b"".join(pieces)
+        _pwrite_all(fd, tail, pos)
+        os.ftruncate(fd, pos + len(tail))
+        if self.fsync:
+            os.fsync(fd)
+        _write_atomically(self.path / "metadata.yaml",
+                          "rosbag2_bagfile_information:\n" + _indent(info_yaml), self.fsync)
+
+        # Both files are written: the chunk is on disk.
+        self._data_end = data_end
+        self._chunk_indexes = chunk_indexes
+        self._lo, self._hi = lo, hi
+        if chunk.tell():
+            self._chunk = io.BytesIO()
+            for t in self._topics.values():
+                if t.index:
+                    t.index = array.array("Q")
+        self._chunk_lo, self._chunk_hi = _NO_TIME, 0
         self._first_pending_at = None
         self._dirty = False
         self.checkpoints += 1
+        self.checkpoint_max_s = max(self.checkpoint_max_s, time.perf_counter() - started)
+
+    def _statistics(self, chunk_count: int, lo: int, hi: int) -> bytes:
+        counts = [(t.channel_id, t.count) for t in self._topics.values()]
+        total = sum(n for _cid, n in counts)
+        return _record(_OP_STATISTICS, struct.pack(
+            "<QHIIIIQQ", total, len(self._schemas), len(self._topics), 0, 1, chunk_count,
+            lo if total else 0, hi if total else 0) + _id_map(counts))
+
+
+def _indent(text: str, prefix: str = "  ") -> str:
+    """Every line of a block-style YAML document indented: the same document nested one level deeper."""
+    return "".join(prefix + line if line.strip() else line for line in text.splitlines(keepends=True))
+
+
+def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
+    view = memoryview(data)
+    while view:
+        written = os.pwrite(fd, view, offset)
+        view = view[written:]
+        offset += written
+
+
+def _write_atomically(path: Path, text: str, fsync: bool) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf8") as f:
+        f.write(text)
+        if fsync:
+            f.flush()
+            os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def recover_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> dict[str, int]:
     """Copy every intact message of a damaged bag (or bare ``.mcap`` file) into a new bag.
 
-    Reads the MCAP records front to back with the ``mcap`` stream reader, CRC-checking chunks, and
-    stops at the first torn or corrupt record (a recorder killed in the middle of a checkpoint
-    write). Topics, types, definitions and QoS come from the MCAP schema/channel records, type
-    hashes from ``metadata.yaml`` when it exists.
+    Reads the MCAP records front to back with the ``mcap`` stream reader, CRC-checking chunks (all or
+    nothing per chunk), and stops at the first torn or corrupt record (a recorder killed in the middle of a
+    checkpoint write). Topics, types, definitions and QoS come from the MCAP schema/channel records, type
+    hashes from the channels' ``topic_type_hash`` or ``metadata.yaml`` when it exists; log and publish times
+    are kept.
 
     Args:
         src: Damaged bag directory or ``.mcap`` file.
@@ -674,8 +794,8 @@ def recover_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> dic
         Messages recovered per topic.
     """
     from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
 
     src = Path(src)
     mcap_path = src
@@ -688,7 +808,7 @@ def recover_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> dic
         meta = src / "metadata.yaml"
         if meta.is_file():
             try:
-                info = YAML(typ="safe").load(meta.read_text(encoding="utf8"))["rosbag2_bagfile_information"]
+                info = yaml.load(meta.read_text(encoding="utf8"), Loader=_YAML_LOADER)["rosbag2_bagfile_information"]
                 for item in info.get("topics_with_message_count", []):
                     tm = item["topic_metadata"]
                     if tm.get("type_description_hash"):
@@ -716,20 +836,17 @@ def recover_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> dic
                         channel.topic,
                         schema.name if schema else "",
                         channel.metadata.get("offered_qos_profiles", ""),
-                        type_hash=hashes.get(channel.topic),
+                        type_hash=channel.metadata.get("topic_type_hash") or hashes.get(channel.topic),
                         msgdef=schema.data.decode() if schema else None,
                     )
-                out.write(channel.topic, record.log_time, record.data)
+                out.write(channel.topic, record.log_time, record.data, record.publish_time)
                 recovered[channel.topic] = recovered.get(channel.topic, 0) + 1
 
         try:
-            for record in StreamReader(stream, emit_chunks=True, validate_crcs=False).records:
-                if isinstance(record, Chunk):
-                    # breakup_chunk raises on a CRC mismatch: all-or-nothing per chunk.
-                    for inner in list(breakup_chunk(record, validate_crc=True)):
-                        handle(inner)
-                else:
-                    handle(record)
-        except (McapError, EOFError, ValueError, KeyError, IndexError, UnicodeDecodeError, OSError):
+            # validate_crcs: a chunk whose CRC does not match raises before any of its records is handed out.
+            for record in StreamReader(stream, validate_crcs=True).records:
+                handle(record)
+        except (McapError, EOFError, ValueError, KeyError, IndexError, UnicodeDecodeError, OSError,
+                struct.error):
             pass  # the torn tail: everything before it is in the new bag
     return recovered

@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
-# Creates .venv (if missing) and installs the pinned dependencies. Idempotent: a second run is fast.
-# torch is pinned FIRST so no later requirement pulls a CUDA build (see README, "Set-up").
+# Creates .venv (if missing) and installs the pinned dependencies. Idempotent: a second run is fast (it does nothing
+# while its stamp is newer than requirements.txt, constraints.txt and setup.py).
+# torch is pinned FIRST so no later requirement pulls a CUDA build (see README, "Set-up"); requirements.txt holds the
+# direct dependencies, constraints.txt the version of every package of the tested environment.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${F2C_VENV:-$here/.venv}"
 stamp="$venv/.f2c-installed"
 req="$here/requirements.txt"
-if [ -f "$stamp" ] && [ "$stamp" -nt "$req" ] && [ "$stamp" -nt "$here/setup.py" ]; then
+constraints="$here/constraints.txt"
+if [ -f "$stamp" ] && [ "$stamp" -nt "$req" ] && [ "$stamp" -nt "$constraints" ] && [ "$stamp" -nt "$here/setup.py" ]; then
   exit 0
 fi
 python3 -m venv "$venv"
 pip() { "$venv/bin/python" -m pip --disable-pip-version-check -q "$@"; }
 echo "[f2c] installing into $venv (torch first, then requirements.txt)" >&2
 pip install torch==2.13.0
-pip install -r "$req"
+pip install -r "$req" -c "$constraints"
 pip install -e "$here" --no-deps
 touch "$stamp"

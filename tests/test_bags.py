@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
-from ruamel.yaml import YAML
 
 from f2c_ros.bag_writer import BagExistsError, BagWriter, dump_offered_qos, recover_bag
 from f2c_ros.player import BagMessage, PlaybackSchedule
@@ -93,7 +93,7 @@ def mcap_counts(bag: Path) -> dict[str, int]:
 
 
 def metadata(bag: Path) -> dict[str, Any]:
-    return YAML(typ="safe").load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
 
 
 def metadata_topics(bag: Path) -> dict[str, dict[str, Any]]:
@@ -174,18 +174,27 @@ while True:
 
 
 def test_sigkilled_writer_leaves_readable_bag(tmp_path: Path) -> None:
-    """No ROS here: a plain writer process is SIGKILLed between checkpoints."""
+    """No ROS here: a plain writer process is SIGKILLed between checkpoints. What it wrote up to its last
+    checkpoint reads back, strictly and in order, with both libraries, and metadata.yaml counts it."""
     proc = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(tmp_path / "bag"), str(ROOT)],
                             stdout=subprocess.PIPE, text=True, cwd=ROOT)
     assert proc.stdout is not None
-    assert proc.stdout.readline().startswith("checkpointed")
+    line = proc.stdout.readline()
+    assert line.startswith("checkpointed")
+    on_disk = int(line.split()[1])  # messages written when the 4th checkpoint returned
     time.sleep(0.03)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=5)
     counts = read_counts(tmp_path / "bag")
-    assert counts["/js"] > 0
+    assert counts["/js"] >= on_disk > 0
     assert mcap_counts(tmp_path / "bag") == counts
-    assert metadata_topics(tmp_path / "bag")["/js"]["message_count"] == counts["/js"]
+    with AnyReader([tmp_path / "bag"]) as reader:
+        got = [(t, TS.deserialize_cdr(bytes(d), c.msgtype).data) for c, t, d in reader.messages()]
+    assert got == [(1_000 + i, str(i)) for i in range(counts["/js"])]  # a prefix of what was written
+    info = metadata(tmp_path / "bag")
+    assert metadata_topics(tmp_path / "bag")["/js"]["message_count"] == counts["/js"] == info["message_count"]
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 1_000
+    assert info["duration"]["nanoseconds"] == counts["/js"] - 1
 
 
 def test_recover_torn_tail(tmp_path: Path) -> None:
@@ -276,6 +285,14 @@ def test_record_cli_errors_and_help(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------------------------
 # Player scheduling (no graph)
 # --------------------------------------------------------------------------------------------
+def _bag_messages(bag: Path) -> Any:
+    """A ``read`` callable for PlaybackSchedule over a bag (rosbags' AnyReader), as the player reads it."""
+    def read() -> Any:
+        with AnyReader([bag]) as reader:
+            yield from (BagMessage(c.topic, t, bytes(d)) for c, t, d in reader.messages())
+    return read
+
+
 def _msgs(spec: list[tuple[str, int]]) -> Any:
     return lambda: iter(BagMessage(topic, t, b"") for topic, t in spec)
 
@@ -495,8 +512,15 @@ def test_player_replays_with_topic_excluded(ctx: Any, tmp_path: Path) -> None:
     assert counts["/js"] == n and counts["/arr"] == 0, (counts, out)
     assert positions == [float(i) for i in range(n)]
     assert "excluded: /arr" in out
-    # rate 2: 0.58 s of bag time take ~0.29 s of wall time.
-    assert 0.2 < js_times[-1] - js_times[0] < 0.6, js_times[-1] - js_times[0]
-    assert len(stamps) >= 5 and stamps == sorted(stamps)
-    assert 1_000_000_000 <= stamps[0] and stamps[-1] <= 1_000_000_000 + (n - 1) * 20_000_000 + 1
+    # rate 2 at 50 /clock ticks per wall second: each tick (20 ms of wall time) advances the bag time by 40 ms,
+    # so the 0.58 s of the bag take 15 ticks (at rate 1 they would take 30, 20 ms apart). The player publishes
+    # exactly the schedule's ticks; the test's subscriber gets every one after its /clock subscription matched
+    # (the player waits for subscribers of the bag's topics only), in order.
+    end = 1_000_000_000 + (n - 1) * 20_000_000 + 1
+    schedule = PlaybackSchedule(1_000_000_000, end, rate=2.0, clock_hz=50.0, exclude={"/arr"})
+    ticks = [e.bag_time_ns for e in schedule.events(_bag_messages(bag)) if e.is_clock]
+    assert ticks == [1_000_000_000 + k * 40_000_000 for k in range(15)]
+    assert f"/clock ticks: {len(ticks)}" in out
+    assert len(stamps) >= 5 and stamps == ticks[len(ticks) - len(stamps):], stamps
+    assert len(js_times) == n  # (their receive times are not asserted: a loaded machine delays them)
     print(f"player: {counts}, clock ticks {len(stamps)}, elapsed {elapsed:.2f} s")

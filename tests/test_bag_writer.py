@@ -1,0 +1,240 @@
+"""What f2c_ros.bag_writer puts on disk, read by the libraries that read rosbag2 / MCAP (no ROS graph needed).
+
+* rosbags: ``AnyReader`` opens the bag, every message deserialises strictly (typestore ``deserialize_cdr``) to
+  the values written, and ``rosbags.rosbag2.Reader`` reads metadata.yaml;
+* mcap: the seeking reader with CRCs checked and the ``mcap_ros2`` decoder, the stream reader front to back;
+  profile ``ros2``, schemas ``ros2msg``, channels ``cdr``, log_time = receive time, publish_time = source time,
+  summary CRC;
+* metadata.yaml (rosbag2 version 9): counts, topics, QoS, type hashes, duration, start, files, and the same
+  document in the MCAP ``rosbag2`` metadata record.
+
+(The SIGKILL test is in test_bags.py, with the recorder's.)
+"""
+from __future__ import annotations
+
+import struct
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.records import Footer
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from f2c_ros.bag_writer import BagWriter, dump_offered_qos, qos_profile_dicts, recover_bag
+
+from .ros_helpers import ROOT
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+T = TS.types
+JS, ARR, STR = "sensor_msgs/msg/JointState", "std_msgs/msg/Float32MultiArray", "std_msgs/msg/String"
+INF = QosTime(9223372036, 854775807)
+RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, INF, INF,
+               QosLiveliness.AUTOMATIC, INF, False)
+BEST_EFFORT = RELIABLE._replace(reliability=QosReliability.BEST_EFFORT, depth=5)
+T0 = 1_700_000_000_000_000_000
+N = 60
+
+
+def _message(topic: str, i: int) -> Any:
+    if topic == "/js":
+        return T[JS](T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](i, 7), "base"), ["hip", "knee"],
+                     np.array([float(i), -i / 3]), np.array([], np.float64), np.array([0.5, i], np.float64))
+    if topic == "/arr":
+        return T[ARR](T["std_msgs/msg/MultiArrayLayout"]([], 0), np.arange(i % 7, dtype=np.float32))
+    return T[STR](f"message {i} " + "x" * (i % 5))
+
+
+TOPICS = {"/js": JS, "/arr": ARR, "/str": STR}
+
+
+def _tree(obj: Any) -> Any:
+    """A message as plain Python, whoever decoded it (rosbags dataclass or mcap_ros2 object)."""
+    if isinstance(obj, (bool, int, float, str)) or obj is None:
+        return obj
+    if isinstance(obj, (np.ndarray, list, tuple)):
+        return [_tree(x) for x in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    names = getattr(type(obj), "__dataclass_fields__", None) or getattr(type(obj), "__slots__", None) or vars(obj)
+    return {n: _tree(getattr(obj, n)) for n in names if not n.startswith("_") and not n.isupper()}
+
+
+def write_bag(path: Path) -> list[tuple[str, int, int, bytes]]:
+    """Three topics, interleaved, several chunks; returns (topic, log_time, publish_time, data) as written."""
+    written = []
+    with BagWriter(path, chunk_size=1500) as bag:
+        handles = {"/js": bag.add_topic("/js", JS, [RELIABLE]),
+                   "/arr": bag.add_topic("/arr", ARR, dump_offered_qos([BEST_EFFORT])),
+                   "/str": bag.add_topic("/str", STR)}
+        for i in range(N):
+            for k, topic in enumerate(TOPICS):
+                log = T0 + i * 10_000_000 + k * 1000
+                source = log - 250_000 - k           # publish_time: the source time, before the receive time
+                data = bytes(TS.serialize_cdr(_message(topic, i), TOPICS[topic]))
+                if topic == "/js":
+                    bag.write(handles[topic], log, data, publish_time_ns=source)
+                else:
+                    bag.write(topic, log, memoryview(data), source)
+                written.append((topic, log, source, data))
+        assert bag.checkpoints > 3  # several chunks
+    return written
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[tuple[str, int, int, bytes]]]:
+    path = tmp_path_factory.mktemp("w") / "bag"
+    return path, write_bag(path)
+
+
+def test_rosbags_reads_every_message_strictly(bag: tuple[Path, list]) -> None:
+    path, written = bag
+    assert sorted(p.name for p in path.iterdir()) == ["bag.mcap", "metadata.yaml"]
+    with AnyReader([path], default_typestore=TS) as reader:
+        got = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+        assert {c.topic: c.msgtype for c in reader.connections} == TOPICS
+    assert got == [(topic, log, data) for topic, log, _src, data in written]  # in log_time order, byte for byte
+    for topic, log, raw in got:
+        strict = TS.deserialize_cdr(raw, TOPICS[topic])  # raises on a size mismatch
+        i = (log - T0) // 10_000_000
+        assert _tree(strict) == _tree(_message(topic, i))
+
+
+def test_mcap_reader_and_ros2_decoder(bag: tuple[Path, list]) -> None:
+    path, written = bag
+    with open(path / "bag.mcap", "rb") as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == set(TOPICS.values())
+        for name, schema in schemas.items():
+            assert schema.encoding == "ros2msg"
+            assert schema.data.decode() == TS.generate_msgdef(name, ros_version=2)[0]
+        channels = {c.topic: c for c in summary.channels.values()}
+        assert {t: summary.schemas[c.schema_id].name for t, c in channels.items()} == TOPICS
+        assert {c.message_encoding for c in channels.values()} == {"cdr"}
+        assert qos_profile_dicts(channels["/js"].metadata["offered_qos_profiles"]) == qos_profile_dicts([RELIABLE])
+        assert channels["/js"].metadata["topic_type_hash"] == TS.hash_rihs01(JS)
+        stats = summary.statistics
+        assert stats is not None and stats.message_count == len(written) and stats.chunk_count == len(
+            summary.chunk_indexes) > 3
+        assert {channels[t].id: n for t, n in {"/js": N, "/arr": N, "/str": N}.items()} == stats.channel_message_counts
+        assert (stats.message_start_time, stats.message_end_time) == (written[0][1], written[-1][1])
+        got = []
+        for _schema, channel, message, decoded in reader.iter_decoded_messages():
+            got.append((channel.topic, message.log_time, message.publish_time, bytes(message.data)))
+            i = (message.log_time - T0) // 10_000_000
+            assert _tree(decoded) == _tree(_message(channel.topic, i))
+    assert got == written  # log_time = receive time, publish_time = source time, data as written
+
+    data = (path / "bag.mcap").read_bytes()
+    with open(path / "bag.mcap", "rb") as f:  # front to back: every record, chunk CRCs, up to the footer
+        records = list(StreamReader(f, validate_crcs=True).records)
+    footer = records[-1]
+    assert isinstance(footer, Footer) and footer.summary_crc != 0
+    footer_fields = data[-8 - 29:-8 - 4]  # opcode + length + summary_start + summary_offset_start
+    assert zlib.crc32(data[footer.summary_start:-8 - 29] + footer_fields) == footer.summary_crc
+    assert struct.unpack("<BQ", footer_fields[:9]) == (0x02, 20)
+
+
+def test_metadata_yaml(bag: tuple[Path, list]) -> None:
+    path, written = bag
+    doc = yaml.safe_load((path / "metadata.yaml").read_text())
+    info = doc["rosbag2_bagfile_information"]
+    start, end = written[0][1], written[-1][1]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap" and info["ros_distro"] == "jazzy"
+    assert info["message_count"] == 3 * N
+    assert info["duration"] == {"nanoseconds": end - start}
+    assert info["starting_time"] == {"nanoseconds_since_epoch": start}
+    assert info["relative_file_paths"] == ["bag.mcap"]
+    assert info["files"] == [{"path": "bag.mcap", "starting_time": {"nanoseconds_since_epoch": start},
+                              "duration": {"nanoseconds": end - start}, "message_count": 3 * N}]
+    assert info["compression_format"] == "" and info["compression_mode"] == ""
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    assert {name: t["message_count"] for name, t in topics.items()} == {"/js": N, "/arr": N, "/str": N}
+    for name, t in topics.items():
+        meta = t["topic_metadata"]
+        assert meta["type"] == TOPICS[name] and meta["serialization_format"] == "cdr"
+        assert meta["type_description_hash"] == TS.hash_rihs01(TOPICS[name])
+    assert topics["/js"]["topic_metadata"]["offered_qos_profiles"] == [{
+        "history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile",
+        "deadline": {"sec": 9223372036, "nsec": 854775807}, "lifespan": {"sec": 9223372036, "nsec": 854775807},
+        "liveliness": "automatic", "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
+        "avoid_ros_namespace_conventions": False}]
+    assert topics["/arr"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"] == "best_effort"
+    assert topics["/str"]["topic_metadata"]["offered_qos_profiles"] == []
+    with open(path / "bag.mcap", "rb") as f:  # the MCAP's rosbag2 metadata record holds the same document
+        (record,) = make_reader(f).iter_metadata()
+    assert record.name == "rosbag2" and yaml.safe_load(record.metadata["serialized_metadata"]) == info
+    with Reader(path) as reader:  # rosbags' rosbag2 reader parses it (QoS included)
+        assert reader.message_count == 3 * N and reader.duration == end - start + 1  # rosbags counts inclusively
+        assert reader.start_time == start and set(reader.topics) == set(TOPICS)
+        conn = next(c for c in reader.connections if c.topic == "/js")
+        assert conn.ext.offered_qos_profiles == [RELIABLE] and conn.digest == TS.hash_rihs01(JS)
+
+
+def test_empty_bag_and_topic_without_messages(tmp_path: Path) -> None:
+    with BagWriter(tmp_path / "empty"):
+        pass
+    info = yaml.safe_load((tmp_path / "empty" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == 0 and info["duration"] == {"nanoseconds": 0}
+    assert info["topics_with_message_count"] == []
+    bag = BagWriter(tmp_path / "quiet", flush_interval_s=3600).open()
+    bag.add_topic("/str", STR)
+    assert bag.maybe_flush()  # a new topic is checkpointed without waiting for a message
+    with AnyReader([tmp_path / "quiet"]) as reader:
+        assert [c.topic for c in reader.connections] == ["/str"] and list(reader.messages()) == []
+    with open(tmp_path / "quiet" / "quiet.mcap", "rb") as f:
+        assert [c.topic for c in make_reader(f, validate_crcs=True).get_summary().channels.values()] == ["/str"]
+    bag.close()
+
+
+def test_recover_keeps_times_topics_and_hashes(bag: tuple[Path, list], tmp_path: Path) -> None:
+    path, written = bag
+    assert recover_bag(path, tmp_path / "copy") == {"/js": N, "/arr": N, "/str": N}
+    with open(tmp_path / "copy" / "copy.mcap", "rb") as f:
+        got = [(c.topic, m.log_time, m.publish_time, bytes(m.data)) for _s, c, m in make_reader(f).iter_messages()]
+    assert got == written
+    info = yaml.safe_load((tmp_path / "copy" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+            for t in info["topics_with_message_count"]} == {t: TS.hash_rihs01(m) for t, m in TOPICS.items()}
+
+
+def test_qos_profiles_in_every_form() -> None:
+    as_dicts = qos_profile_dicts([RELIABLE, BEST_EFFORT])
+    assert [d["reliability"] for d in as_dicts] == ["reliable", "best_effort"] and as_dicts[1]["depth"] == 5
+    text = dump_offered_qos([RELIABLE, BEST_EFFORT])
+    assert qos_profile_dicts(text) == as_dicts == qos_profile_dicts(as_dicts)
+    assert yaml.safe_load(text) == as_dicts
+    older = yaml.safe_dump([{**as_dicts[0], "history": 1, "reliability": 2, "durability": 1, "liveliness": 3}])
+    assert qos_profile_dicts(older)[0] == {**as_dicts[0], "reliability": "best_effort",
+                                                 "durability": "transient_local", "liveliness": "manual_by_topic"}
+    assert dump_offered_qos([]) == "" and qos_profile_dicts("") == []
+    with pytest.raises(ValueError, match="list of QoS profiles"):
+        qos_profile_dicts("just a string")
+
+
+def test_writer_uses_rosbags_only_for_message_definitions() -> None:
+    code = ("import sys, f2c_ros.bag_writer; "
+            "print(sorted({m.split('.')[0] + '.' + m.split('.')[1] for m in sys.modules "
+            "if m.startswith('rosbags.') and m.count('.') >= 1}))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    used = set(eval(out))  # noqa: S307 - our own printed list
+    assert "rosbags.rosbag2" not in used and "rosbags.highlevel" not in used
+    assert used <= {"rosbags.typesys", "rosbags.interfaces", "rosbags.serde"}, used
+    out = subprocess.run([sys.executable, "-c", "import sys, f2c_ros.bag_writer; print('ruamel' in str(sys.modules))"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=60, check=True).stdout
+    assert out.strip() == "False"
