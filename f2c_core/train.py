@@ -12,6 +12,7 @@ import argparse
 import copy
 import json
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -97,6 +98,15 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def yaml_value(text: str) -> Any:
+    """A ``--set key=value`` value parsed as YAML, except that a number in exponent notation without a dot
+    (``6e-4``, which YAML 1.1 reads as a string) is a float."""
+    value = yaml.safe_load(text)
+    if isinstance(value, str) and re.fullmatch(r"[-+]?\d+(\.\d*)?[eE][-+]?\d+", value.strip()):
+        return float(value)
+    return value
+
+
 def load_config(path: str | Path = DEFAULT_CONFIG, presets: Sequence[str] = (),
                 overrides: Sequence[str] = ()) -> TrainConfig:
     """``defaults`` + named presets (in order) + ``key=value`` overrides (YAML values, dotted keys)."""
@@ -116,7 +126,7 @@ def load_config(path: str | Path = DEFAULT_CONFIG, presets: Sequence[str] = (),
         *parents, leaf = key.split(".")
         for p in parents:
             node = node.setdefault(p, {})
-        node[leaf] = yaml.safe_load(value)
+        node[leaf] = yaml_value(value)
     try:
         return TrainConfig.from_dict(cfg)
     except (TypeError, ValueError) as e:  # a field of the wrong type (coerce_fields, ModelConfig)

@@ -154,3 +154,14 @@ def test_evaluate_reads_bags_like_train(tmp_path, capsys):
     assert out.count(f"[bag] {BAG}: 1 episodes, 400 steps") == 2 and "Table 3" in out
     (entry,) = json.loads((tmp_path / "ev" / "missing_view_eval.json").read_text()).values()
     assert len(entry["fixed_subsets"]) == 2 ** 5 - 2        # the bag's five views
+
+
+def test_set_values_in_exponent_notation_are_numbers():
+    """YAML 1.1 reads 6e-4 (no dot) as a string; --set reads it as the number a user means."""
+    from experiments.bipedal.protocol import parse_set
+    from f2c_core.train import yaml_value
+
+    assert yaml_value("6e-4") == 6e-4 and yaml_value("1.5E3") == 1500.0 and yaml_value("-2e+1") == -20.0
+    assert yaml_value("3") == 3 and yaml_value("x1e3") == "x1e3" and yaml_value("[1, 2]") == [1, 2]
+    assert parse_set("policy.ppo.learning_rate=6e-4") == (["policy", "ppo", "learning_rate"], 6e-4)
+    assert load_config(overrides=["lr=6e-4"]).lr == 6e-4

@@ -56,11 +56,14 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def parse_set(item: str) -> tuple[list[str], Any]:
-    """``section.key=value`` -> (["section", "key"], YAML-parsed value)."""
+    """``section.key=value`` -> (["section", "key"], YAML-parsed value; a number in exponent notation without a
+    dot, such as ``6e-4``, which YAML 1.1 reads as a string, is a float)."""
     key, sep, value = item.partition("=")
     if not sep or not key:
         raise ValueError(f"override {item!r} must look like section.key=value")
-    return key.split("."), yaml.safe_load(value)
+    from f2c_core.train import yaml_value
+
+    return key.split("."), yaml_value(value)
 
 
 def load_protocol(path: str | Path = DEFAULT_PROTOCOL_CONFIG, name: str | None = None,
