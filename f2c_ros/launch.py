@@ -228,6 +228,9 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
         sup.stop_all(last="recorder" if plan.record else None)
         if mon is not None:
             mon.stop()
+    if mon is not None:
+        for line in mon.summary_lines():
+            print(line, flush=True)
     if plan.record is not None and plot:
         from f2c_ros.run_plot import plot_run
         out = plot_run(plan.record, plan.scenario)

@@ -22,6 +22,9 @@ class Monitor:
         self.ret = 0.0
         self.present: dict[str, bool] = {}
         self.returns: list[float] = []
+        self.episodes: list[dict] = []          # per finished episode: number, return, fraction missing per view
+        self._diag_updates = 0                  # /diagnostics messages of the running episode ...
+        self._missing = dict.fromkeys(self.views, 0)   # ... and in how many of them each view was not OK
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -43,16 +46,35 @@ class Monitor:
         parts = msg.frame_id.split()
         if parts and parts[0] == "start" and len(parts) > 1:
             self.episode = int(parts[1])
+            self._diag_updates, self._missing = 0, dict.fromkeys(self.views, 0)
         elif parts and parts[0] == "end" and len(parts) > 2:
             self.returns.append(float(parts[2]))
+            n = max(self._diag_updates, 1)
+            self.episodes.append({"episode": int(parts[1]), "return": float(parts[2]),
+                                  "missing": {v: c / n for v, c in self._missing.items()}})
             print(f"[monitor] episode {parts[1]} finished: return {float(parts[2]):.1f}", flush=True)
 
     def _on_diagnostics(self, msg) -> None:
+        seen = False
         for st in msg.status:
             for v in self.views:
                 if st.name.endswith(v) or st.name == v:
                     level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
                     self.present[v] = level == 0  # DiagnosticStatus.OK
+                    seen = True
+        if seen:
+            self._diag_updates += 1
+            for v in self.views:
+                self._missing[v] += not self.present.get(v, False)
+
+    def summary_lines(self) -> list[str]:
+        """One line per finished episode: its return and which views were missing for how much of it."""
+        out = []
+        for e in self.episodes:
+            gone = [f"{v} missing {100 * f:.0f} % of the time" for v, f in e["missing"].items() if f > 0]
+            out.append(f"[launch] episode {e['episode']}: return {e['return']:.1f} "
+                       f"({', '.join(gone) if gone else 'every view present'})")
+        return out
 
     def status_line(self) -> str:
         views = " ".join(f"{v}:{'ok' if self.present.get(v) else '--'}" for v in self.views)
