@@ -6,20 +6,28 @@ acting sees:
 
 * ticks are the stamps of the simulator's reward messages (one per tick); an episode runs from its
   ``start`` event to its ``end`` event, and its rows are its ticks except the terminal one;
-* a view is present at tick t iff a message of it is stamped in (t - window, t] (the scenario's
-  ``belief.window_s``); the newest such message is used, otherwise the view is masked;
+* which views are present at a tick is the belief node's rule, :class:`f2c_ros.presence.Presence`
+  (the same code): the bag's ``/clock``, episode starts and sensor messages are replayed in log-time
+  (arrival) order; a message is rejected as ``late``, ``duplicate``, ``future`` or ``out_of_order`` as
+  the node rejects it, else it replaces its view's buffered message; a view is present at tick t iff
+  its buffered stamp is in (t - window, t] (the scenario's ``belief.window_s``), and its values are
+  that message's; an episode start drops the messages stamped before it;
+* tick t is taken (its mask read) once the bag shows the simulator past it: at the first ``/clock``
+  or reward message with a later sim time (in lockstep every message of tick t arrives before that;
+  free-running, it is when the belief node's next ``/clock`` preempts a tick still waiting for a view),
+  or at the end of the bag;
 * headerless messages (the contacts array) are stamped with the sim time of the last ``/clock``
   logged before them, as the belief node stamps them on receipt;
 * row t pairs o_t with a_t, the action stamped with tick t (the action that answered it), and r_t, the
   reward published at tick t+1; :class:`f2c_core.dataset.SequenceDataset` then feeds
   prev_action[t] = a_{t-1} to the prior, as at acting time;
-* messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing.
+* messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
+  are the ones the presence rule rejects (``stats``: ``<view>/<reason>``).
 
 Messages are deserialised with rclpy's type support (no ROS graph or network is involved).
 """
 from __future__ import annotations
 
-from bisect import bisect_right
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,6 +42,7 @@ from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
 
 from . import adapters
+from .presence import Presence
 from .scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 
 
@@ -41,13 +50,17 @@ class BagDatasetError(UserError, ValueError):
     """The bag cannot be turned into trajectories (not a bag, unreadable, missing topics, no complete episode)."""
 
 
-def _read(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, bytes, str]]]:
+def _read(bag: Path, topics: set[str]) -> tuple[dict[str, list[tuple[int, bytes, str]]], list[tuple[int, str, int]]]:
+    """(topic -> [(log_ns, raw, msgtype)], [(log_ns, topic, index into that topic's list)] in log-time order)."""
     out: dict[str, list[tuple[int, bytes, str]]] = {t: [] for t in topics}
+    order: list[tuple[int, str, int]] = []
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         conns = [c for c in reader.connections if c.topic in topics]
         for conn, log_ns, raw in reader.messages(connections=conns):
+            order.append((log_ns, conn.topic, len(out[conn.topic])))
             out[conn.topic].append((log_ns, bytes(raw), conn.msgtype))
-    return out
+    order.sort(key=lambda e: e[0])   # stable: equal log times keep the bag's order
+    return out, order
 
 
 def _deserialize(raw: bytes, msgtype: str):
@@ -62,7 +75,7 @@ class TickTable:
 
     scenario: Scenario
     ticks: np.ndarray                       # [T] tick stamps (ns), sorted
-    masks: np.ndarray                       # [T, V] view present in (t - window, t]
+    masks: np.ndarray                       # [T, V] view present at the tick (f2c_ros.presence)
     values: dict[str, np.ndarray]           # view -> [T, *shape] (zeros where masked)
     actions: np.ndarray                     # [T, A] action stamped with the tick (zeros if none)
     has_action: np.ndarray                  # [T]
@@ -84,24 +97,19 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
     tp = sc.topics
     sensor_topics = {v.name: sc.sensor(v.name).topic for v in sc.views}
     try:
-        msgs = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, tp.belief, *sensor_topics.values()})
+        msgs, order = _read(bag, {tp.clock, tp.reward, tp.episode, tp.action, tp.belief, *sensor_topics.values()})
     except (AnyReaderError, ReaderError) as e:
         raise BagDatasetError(f"{bag}: unreadable bag ({e})") from e
     for name in ("reward", "episode"):
         if not msgs[getattr(tp, name)]:
             raise BagDatasetError(f"{bag}: no messages on the {name} topic {getattr(tp, name)!r}; "
                                   "record the whole scenario (f2c launch --record, or f2c record --all)")
-    clock_log = sorted((log, adapters.clock_from_msg(_deserialize(raw, t))) for log, raw, t in msgs[tp.clock])
-    clock_logs = [c[0] for c in clock_log]
-
-    def sim_time_at(log_ns: int) -> int | None:
-        i = bisect_right(clock_logs, log_ns)
-        return clock_log[i - 1][1] if i else None
-
     rewards: dict[int, tuple[float, float]] = {}
+    reward_stamps = []
     for _, raw, t in msgs[tp.reward]:
         m = _deserialize(raw, t)
-        rewards[adapters.stamp_to_ns(m.header.stamp)] = (float(m.vector.x), float(m.vector.y))
+        reward_stamps.append(stamp := adapters.stamp_to_ns(m.header.stamp))
+        rewards[stamp] = (float(m.vector.x), float(m.vector.y))
     actions: dict[int, np.ndarray] = {}
     for _, raw, t in msgs[tp.action]:
         a, stamp = adapters.action_from_msg(_deserialize(raw, t))
@@ -110,33 +118,7 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
     episodes = [(e.index, e.stamp_ns, ends.get(e.index)) for e in events if e.kind == "start"]
     ticks = np.asarray(sorted(rewards), np.int64)
-    window = int(round(sc.belief.window_s * 1e9))
-    masks = np.zeros((len(ticks), len(sc.views)), bool)
-    values = {}
-    for k, v in enumerate(sc.views):
-        spec = sc.sensor(v.name)
-        items = []
-        for log, raw, t in msgs[sensor_topics[v.name]]:
-            try:
-                vals, stamp = adapters.from_msg(spec, _deserialize(raw, t))
-            except adapters.AdapterError as e:
-                stats[f"{v.name}/{e.reason}"] += 1
-                continue
-            if stamp is None:
-                stamp = sim_time_at(log)
-                if stamp is None:
-                    stats[f"{v.name}/before_clock"] += 1
-                    continue
-            items.append((stamp, vals))
-        items.sort(key=lambda x: x[0])
-        stamps = np.asarray([st for st, _ in items], np.int64)
-        j = np.searchsorted(stamps, ticks, side="right") - 1
-        ok = (j >= 0) & (stamps[np.maximum(j, 0)] > ticks - window) if len(stamps) else np.zeros(len(ticks), bool)
-        masks[:, k] = ok
-        arr = np.zeros((len(ticks), *v.shape), np.float32)
-        for i in np.flatnonzero(ok):
-            arr[i] = items[j[i]][1]
-        values[v.name] = arr
+    masks, values = _replay_presence(sc, msgs, order, ticks, reward_stamps, events, stats)
     A = len(next(iter(actions.values()))) if actions else 4
     acts = np.zeros((len(ticks), A), np.float32)
     has = np.zeros(len(ticks), bool)
@@ -152,6 +134,62 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
     return TickTable(sc, ticks, masks, values, acts, has, np.asarray([rewards[int(t)][0] for t in ticks]),
                      np.asarray([rewards[int(t)][1] for t in ticks]), episodes,
                      np.asarray([b[0] for b in bel], np.int64), np.asarray([b[1] for b in bel]))
+
+
+def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]], order: list[tuple[int, str, int]],
+                     ticks: np.ndarray, reward_stamps: list[int], episode_events: list,
+                     stats: Counter) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The belief node's presence at every tick of ``ticks`` (sorted): the bag's messages in arrival order
+    through :class:`f2c_ros.presence.Presence` (module docstring) -> (masks [T, V], view -> values [T, *shape])."""
+    tp = sc.topics
+    views = list(sc.views)
+    presence = Presence(len(views), sc.belief.window_s, sc.belief.max_future_s)
+    view_of = {sc.sensor(v.name).topic: k for k, v in enumerate(views)}
+    specs = [sc.sensor(v.name) for v in views]
+    masks = np.zeros((len(ticks), len(views)), bool)
+    values = {v.name: np.zeros((len(ticks), *v.shape), np.float32) for v in views}
+    buf: list[np.ndarray | None] = [None] * len(views)
+    tick_list = ticks.tolist()
+    nxt = 0                          # index of the next tick to take
+    now: int | None = None           # sim time: the latest /clock
+
+    def take_ticks_before(sim_ns: int | None) -> None:
+        """Take every tick not taken yet that the simulator is past (all of them for None: the bag's end)."""
+        nonlocal nxt
+        while nxt < len(tick_list) and (sim_ns is None or tick_list[nxt] < sim_ns):
+            row = presence.tick(tick_list[nxt], masks[nxt])
+            for k in np.flatnonzero(row):
+                values[views[k].name][nxt] = buf[k]
+            nxt += 1
+
+    for _log, topic, j in order:
+        if topic == tp.clock:
+            t = adapters.clock_from_msg(_deserialize(*msgs[topic][j][1:]))
+            take_ticks_before(t)
+            if now is not None and t < now:
+                presence.time_jump()     # the belief node forgets the old time line (BeliefCore.time_jump)
+            now = t
+        elif topic == tp.reward:
+            take_ticks_before(reward_stamps[j])
+        elif topic == tp.episode:
+            ev = episode_events[j]
+            if ev.kind == "start" and (presence.last_tick_ns is None or presence.last_tick_ns < ev.stamp_ns):
+                presence.start_episode(ev.stamp_ns)   # BeliefCore.reset(start_ns); a start after its tick
+                                                     # was fused keeps the buffers (start_after_fused)
+        elif topic in view_of:
+            k = view_of[topic]
+            try:
+                vals, stamp = adapters.from_msg(specs[k], _deserialize(*msgs[topic][j][1:]))
+            except adapters.AdapterError as e:
+                stats[f"{views[k].name}/{e.reason}"] += 1
+                continue
+            reason, _ = presence.offer(k, stamp, now)
+            if reason is not None:
+                stats[f"{views[k].name}/{reason}"] += 1
+                continue
+            buf[k] = vals
+    take_ticks_before(None)
+    return masks, values
 
 
 def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | None = None,

@@ -2,11 +2,12 @@
 
 :class:`BeliefCore` holds at most the NEWEST accepted message of each view. At a tick ``t`` (sim time,
 integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - window, t]``
-(``config/bipedal_ros.yaml`` ``belief.window_s``); the present views and the transition prior are fused
-by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or :meth:`f2c_core.mvssm.MVSSM.step` through
-:class:`TorchBeliefFilter` when the model has image views), with the previous action ``a_{t-1}`` as the
-gym wrapper :class:`sim_bridges.bipedal_env.BeliefObservation` feeds it: zeros after :meth:`BeliefCore.reset`,
-then the last action received. A tick with no view present is a pure prediction of the prior.
+(``config/bipedal_ros.yaml`` ``belief.window_s``). That rule, with the stamp checks below, is
+:class:`f2c_ros.presence.Presence`, which :mod:`f2c_ros.bag_dataset` applies to bags too. The present views
+and the transition prior are fused by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or
+:meth:`f2c_core.mvssm.MVSSM.step` through :class:`TorchBeliefFilter` when the model has image views), with the
+previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal_env.BeliefObservation` feeds it:
+zeros after :meth:`BeliefCore.reset`, then the last action received. A tick with no view present is a pure prediction of the prior.
 
 Validation (:meth:`BeliefCore.on_view`): a message is REJECTED, counted per view and reason, and the
 reason returned (never raised) when
@@ -27,7 +28,8 @@ reason              when
 ``out_of_order``    older than the view's last accepted (buffered) message
 ==================  =================================================================================
 
-Checks run in that order; the first failing one is the reason. Headerless messages (``stamp_ns=None``)
+Checks run in that order; the first failing one is the reason (the stamp checks, ``no_clock`` on, are
+:meth:`f2c_ros.presence.Presence.check`). Headerless messages (``stamp_ns=None``)
 are stamped with the current sim time at receipt. Unknown view names are counted in
 :attr:`BeliefCore.unknown_views`.
 
@@ -46,7 +48,6 @@ changes what is present: presence is the window rule above, nothing else.
 """
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
@@ -56,6 +57,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from f2c_core.views import ViewSpec
+
+from .presence import Presence
 
 __all__ = [
     "BeliefCore",
@@ -274,14 +277,11 @@ class BeliefCore:
         names = [v.name for v in self.views]
         if names != list(self.filter.view_names):
             raise ValueError(f"the filter's views {list(self.filter.view_names)} differ from the core's views {names}")
-        if not (window_s > 0 and math.isfinite(window_s)):
-            raise ValueError(f"window_s must be a positive number of seconds, got {window_s}")
-        if not (max_future_s >= 0 and math.isfinite(max_future_s)):
-            raise ValueError(f"max_future_s must be >= 0, got {max_future_s}")
+        self.presence = Presence(len(names), window_s, max_future_s)   # the window and the stamp checks
         self.names = names
         self.index = {n: i for i, n in enumerate(names)}
-        self.window_ns = int(round(window_s * _NS))
-        self.max_future_ns = int(round(max_future_s * _NS))
+        self.window_ns = self.presence.window_ns
+        self.max_future_ns = self.presence.max_future_ns
         self.action_dim = int(action_dim if action_dim is not None else self.filter.action_dim)
         self.action_clip = None if action_clip is None or action_clip <= 0 else float(action_clip)
         waited = names if waited_views is None else list(waited_views)
@@ -296,9 +296,7 @@ class BeliefCore:
         self._kind = [v.kind for v in self.views]
         self._shape = [tuple(v.shape) for v in self.views]
         self._size = [int(v.size) for v in self.views]
-        self._buf: list[np.ndarray | None] = [None] * V     # newest accepted values per view
-        self._stamp: list[int | None] = [None] * V          # their stamps (None = nothing buffered)
-        self._last_stamp: list[int | None] = [None] * V     # last accepted stamp (duplicate / order checks)
+        self._buf: list[np.ndarray | None] = [None] * V     # newest accepted values per view (stamps: presence)
         self._fresh = [False] * V                           # accepted since the last tick
         self._skip: list[int | None] = [None] * V           # stamp of the newest announced skip not yet settled
         self._waitable = [n in waited for n in names]
@@ -317,7 +315,6 @@ class BeliefCore:
         self.action_accepted = 0
         self.action_rejected: dict[str, int] = {}
 
-        self.last_tick_ns: int | None = None
         self.episode_start_ns: int | None = None
         self.ticks = 0
         self.ticks_in_episode = 0
@@ -326,6 +323,16 @@ class BeliefCore:
         self._latency_us: deque[float] = deque(maxlen=int(latency_window))
         self._reported = {n: (0, 0) for n in names}           # (missing_ticks, rejected) at the last report
         self.filter.reset()
+
+    @property
+    def last_tick_ns(self) -> int | None:
+        """The last fused tick (sim ns); None before any and after a :meth:`time_jump`."""
+        return self.presence.last_tick_ns
+
+    @property
+    def _stamp(self) -> list[int | None]:
+        """Stamps of the buffered messages per view (None = nothing buffered)."""
+        return self.presence.stamps
 
     # ------------------------------------------------------------------ inputs
     def on_view(self, view: str, values: Any, stamp_ns: int | None, receive_ns: int,
@@ -351,7 +358,7 @@ class BeliefCore:
         try:
             if checked:
                 arr = values
-                reason, stamp = self._check_stamp(i, stamp_ns, now_sim_ns)
+                reason, stamp = self.presence.check(i, stamp_ns, now_sim_ns)
             else:
                 reason, arr, stamp = self._validate(i, values, stamp_ns, now_sim_ns)
         except Exception:  # malformed input must never take the node down
@@ -366,7 +373,7 @@ class BeliefCore:
         else:
             buf[...] = arr
         self._view_arrived(i, self._buf[i])
-        self._stamp[i] = self._last_stamp[i] = stamp
+        self.presence.accept(i, stamp)
         self._fresh[i] = True
         self._expected[i] = self._waitable[i]
         h.accepted += 1
@@ -390,19 +397,7 @@ class BeliefCore:
             self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
             return "unknown_view"
         h = self.health[view]
-        if stamp_ns is None:
-            if now_sim_ns is None:
-                h.skips_ignored += 1
-                return "no_clock"
-            stamp_ns = now_sim_ns
-        stamp = int(stamp_ns)
-        reason = None
-        if stamp < 0:
-            reason = "bad_stamp"
-        elif now_sim_ns is not None and stamp > now_sim_ns + self.max_future_ns:
-            reason = "future"
-        elif self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
-            reason = "late"
+        reason, stamp = self.presence.check_skip(stamp_ns, now_sim_ns)
         if reason is not None:
             h.skips_ignored += 1
             return reason
@@ -439,29 +434,8 @@ class BeliefCore:
             arr = arr.reshape(-1)
             if not np.isfinite(arr).all():
                 return "non_finite", None, None
-        reason, stamp = self._check_stamp(i, stamp_ns, now_sim_ns)
+        reason, stamp = self.presence.check(i, stamp_ns, now_sim_ns)
         return reason, (None if reason else arr), stamp
-
-    def _check_stamp(self, i: int, stamp_ns: int | None, now_sim_ns: int | None) -> tuple[str | None, int | None]:
-        """(rejection reason or None, the message's stamp) for view ``i``."""
-        if stamp_ns is None:
-            if now_sim_ns is None:
-                return "no_clock", None
-            stamp = int(now_sim_ns)
-        else:
-            stamp = int(stamp_ns)
-            if stamp < 0:
-                return "bad_stamp", None
-            if now_sim_ns is not None and stamp > now_sim_ns + self.max_future_ns:
-                return "future", None
-        last = self._last_stamp[i]
-        if last is not None and stamp == last:
-            return "duplicate", None
-        if self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
-            return "late", None
-        if last is not None and stamp < last:
-            return "out_of_order", None
-        return None, stamp
 
     def on_action(self, action: Any, stamp_ns: int | None) -> str | None:
         """Keep ``action`` (the policy's answer to tick ``stamp_ns``) as a_{t-1} of the next tick.
@@ -526,10 +500,10 @@ class BeliefCore:
         self._action_fresh = False
         if start_ns is not None:
             self.episode_start_ns = int(start_ns)
-            for i, s in enumerate(self._stamp):
-                if s is not None and s < start_ns:
-                    self._buf[i], self._stamp[i] = None, None
-                    self._fresh[i] = False
+            for i in self.presence.start_episode(start_ns):
+                self._buf[i] = None
+                self._fresh[i] = False
+            for i in range(len(self.names)):
                 if self._skip[i] is not None and self._skip[i] < start_ns:
                     self._skip[i] = None
         else:
@@ -556,10 +530,10 @@ class BeliefCore:
         the last tick, so the new time line is not rejected as late or out of order. The filter is kept."""
         self.settle()
         V = len(self.names)
-        self._buf, self._stamp, self._last_stamp = [None] * V, [None] * V, [None] * V
+        self.presence.time_jump()
+        self._buf = [None] * V
         self._fresh = [False] * V
         self._skip = [None] * V
-        self.last_tick_ns = None
         self.episode_start_ns = None
         self._action_stamp = None
         self.time_jumps += 1
@@ -567,21 +541,16 @@ class BeliefCore:
     # ------------------------------------------------------------------ ticks
     def present(self, t_ns: int) -> np.ndarray:
         """Mask [V] (spec order): which buffered messages lie inside (t - window, t]."""
-        lo = t_ns - self.window_ns
-        for i, s in enumerate(self._stamp):
-            self._mask[i] = s is not None and lo < s <= t_ns
-        return self._mask.copy()
+        return self.presence.mask(t_ns, self._mask).copy()
 
     def waiting_for(self, t_ns: int) -> list[str]:
         """Lockstep: what tick ``t_ns`` still waits for (expected views with neither a fresh message nor an
         announced skip inside the window, and ``action`` when the previous tick's answer has not arrived)."""
-        lo = t_ns - self.window_ns
+        inside = self.presence.inside
         out = []
         for i, name in enumerate(self.names):
             if self._expected[i]:
-                s, k = self._stamp[i], self._skip[i]
-                if not ((self._fresh[i] and s is not None and lo < s <= t_ns)
-                        or (k is not None and lo < k <= t_ns)):
+                if not ((self._fresh[i] and inside(self._stamp[i], t_ns)) or inside(self._skip[i], t_ns)):
                     out.append(name)
         if self._action_needed() and not self._action_answered():
             out.append("action")
@@ -622,10 +591,10 @@ class BeliefCore:
         t_ns = int(t_ns)
         if self.last_tick_ns is not None and t_ns < self.last_tick_ns:
             self.time_jump()
-        mask = self.present(t_ns)
         if self._action_needed() and not self._action_answered():
             self._action_expected = False      # the policy did not answer the last tick: stop waiting for it
         self._action_fresh = False
+        mask = self.presence.tick(t_ns, self._mask).copy()     # t_ns becomes the last tick
         a = self._action if prev_action is None else np.asarray(prev_action, _F32).reshape(self.action_dim)
         values = self._values
         for i, name in enumerate(self.names):
@@ -633,7 +602,6 @@ class BeliefCore:
         mean, logvar = self.filter.step_views(a, values, mask)
         mean = np.array(mean, dtype=_F32)
         var = np.exp(np.asarray(logvar, np.float64))
-        self.last_tick_ns = t_ns
         self.ticks += 1
         self.ticks_in_episode += 1
         self._latency_us.append((self.clock_ns() - start) / 1000.0)
@@ -648,12 +616,12 @@ class BeliefCore:
         if mask is None:
             return
         t_ns = self.last_tick_ns
-        lo = t_ns - self.window_ns
+        inside = self.presence.inside
         for i, name in enumerate(self.names):
             h = self.health[name]
             s = self._stamp[i]
             k = self._skip[i]
-            announced = k is not None and lo < k <= t_ns   # its sensor said it sends nothing for this tick
+            announced = inside(k, t_ns)   # its sensor said it sends nothing for this tick
             h.age_s = None if s is None else (t_ns - s) / _NS
             if mask[i]:
                 h.present_ticks += 1
