@@ -15,7 +15,9 @@ acting sees:
 * tick t is taken (its mask read) once the bag shows the simulator past it: at the first ``/clock``
   or reward message with a later sim time (in lockstep every message of tick t arrives before that;
   free-running, it is when the belief node's next ``/clock`` preempts a tick still waiting for a view),
-  or at the end of the bag;
+  or a view message stamped s > t + ``max_future_s`` that is not from the future (the node accepts it
+  only when its clock is >= s - max_future_s, so it had fused t already; this keeps a bag whose
+  recorder logged the ``/clock`` late, as at start-up, in order), or at the end of the bag;
 * headerless messages (the contacts array) are stamped with the sim time of the last ``/clock``
   logged before them, as the belief node stamps them on receipt;
 * row t pairs o_t with a_t, the action stamped with tick t (the action that answered it), and r_t, the
@@ -183,6 +185,11 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
             except adapters.AdapterError as e:
                 stats[f"{views[k].name}/{e.reason}"] += 1
                 continue
+            if stamp is not None and (now is None or stamp <= now + presence.max_future_ns):
+                # not from the future: the sim clock was >= stamp - max_future when it arrived, so the belief
+                # node had fused every tick before that (its /clock preempts them), even when the bag logged
+                # that /clock later (a recorder that matched the clock topic late, or stalled)
+                take_ticks_before(stamp - presence.max_future_ns)
             reason, _ = presence.offer(k, stamp, now)
             if reason is not None:
                 stats[f"{views[k].name}/{reason}"] += 1

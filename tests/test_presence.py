@@ -171,6 +171,26 @@ def test_the_belief_core_and_bag_dataset_see_the_same_views(tmp_path, window_s):
     assert masks.sum() == masks.size - (5 if window_s < 0.02 else 2)
 
 
+def test_a_recorder_that_logged_the_clock_late_changes_nothing(tmp_path):
+    """At start-up the recorder may match the clock topic after the sensor topics: the first ticks' /clock,
+    reward and episode messages are logged after their views. The views are still taken at their ticks (a
+    stamped view shows the sim was past the earlier ticks); only the headerless contacts cannot be stamped."""
+    events = event_stream()
+    burst = 3
+    first = next(i for i, ev in enumerate(events) if ev == ("clock", _t(burst)))
+    late = [ev for ev in events[:first] if ev[0] != "view"]
+    logged = [ev for ev in events[:first] if ev[0] == "view"] + late + events[first:]
+    ticks, masks, steps, _ = through_the_core(SC0, events)          # what the belief node received
+    write_bag(tmp_path / "b", SC0, logged)                          # what the recorder logged
+    stats = Counter()
+    tt = read_ticks(tmp_path / "b", SC0, stats)
+    co = NAMES.index("contacts")
+    np.testing.assert_array_equal(tt.ticks, ticks)
+    np.testing.assert_array_equal(np.delete(tt.masks, co, 1), np.delete(masks, co, 1))
+    np.testing.assert_array_equal(tt.masks[burst:, co], masks[burst:, co])
+    assert not tt.masks[:burst, co].any() and stats["contacts/no_clock"] == burst
+
+
 def test_presence_rule_in_order():
     p = Presence(2, 0.015, 0.005)
     assert STAMP_REASONS == ("no_clock", "bad_stamp", "future", "duplicate", "late", "out_of_order")
