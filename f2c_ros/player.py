@@ -12,6 +12,17 @@ Timing follows log_time (receive time at recording), like ``ros2 bag play``: a m
 ``--loop`` pass ``k`` is shifted by ``k`` bag durations. ``--clock HZ`` publishes
 ``rosgraph_msgs/Clock`` with the bag time that corresponds to the wall clock, at ``HZ`` ticks per
 wall second, so nodes started with ``use_sim_time`` follow the bag.
+
+Replaying through the fusion (``--sensors-only``): a bag of a scenario run also holds what the graph's
+nodes computed (``/f2c/belief``, ``/diagnostics``, the simulator's ground truth). To feed a FRESH belief
+node, replay only its inputs from the recorded world: the scenario's sensor topics, the sensors' skip
+announcements, the episode events, the recorded actions (a_{t-1} of the belief: the commands the run
+applied) and ONE clock, the recorded simulator ``/clock`` (sim time, the time base of every stamp in the
+bag). ``--exclude VIEW`` (a view name or its topic) then plays the run with that sensor dead: its messages
+and its skip announcements are left out. Two clocks on ``/clock`` are refused (:class:`PlayError`):
+``--clock`` with a bag whose ``/clock`` is replayed, and ``--clock`` instead of a recorded sim ``/clock``
+(the log times are wall time, the stamps sim time: every view would be late). The summary says what was
+left out.
 """
 
 from __future__ import annotations
@@ -19,6 +30,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import textwrap
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -28,13 +40,20 @@ from typing import Any
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
-from f2c_core.errors import exit_with_error, one_line
+from f2c_core.errors import UserError, exit_with_error, one_line, run_command
 from f2c_ros.ros_env import ensure_ros_env, get_message_class
 
-__all__ = ["BagMessage", "PlaybackEvent", "PlaybackSchedule", "Player", "main"]
+__all__ = ["BagMessage", "PlayError", "PlaybackEvent", "PlaybackSchedule", "Player", "ReplayPlan", "main",
+           "plan_replay"]
 
 DEFAULT_CLOCK_HZ = 40.0
 """``--clock`` without a value: ticks per wall second (rosbag2's default)."""
+
+CLOCK_TOPIC = "/clock"
+
+
+class PlayError(UserError, ValueError):
+    """A replay that cannot do what was asked (two clocks, no recorded clock for --sensors-only, ...)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -176,10 +195,102 @@ class PlaybackSchedule:
             yield event
 
 
-def read_bag(reader: AnyReader, exclude: Iterable[str] = ()) -> Callable[[], Iterator[BagMessage]]:
+@dataclass
+class ReplayPlan:
+    """What a replay publishes: see :func:`plan_replay`.
+
+    Attributes:
+        exclude: Every topic not replayed.
+        left_out: Topic -> why (``--sensors-only`` / ``--exclude``), for the summary.
+        excluded_views: Views whose sensor topic is excluded (their skip announcements are dropped too).
+        skipped_topic: The topic of the skip announcements (std_msgs/Header, frame_id = the view).
+        clock: ``recorded`` (the bag's /clock is replayed), ``generated`` (``--clock``) or ``none``.
+    """
+
+    exclude: set[str]
+    left_out: dict[str, str]
+    excluded_views: set[str]
+    skipped_topic: str | None
+    clock: str
+
+    def drops(self, msg: BagMessage) -> bool:
+        """True for a message of a replayed topic that is still not published: a skip announcement of an
+        excluded view (a dead sensor announces nothing)."""
+        return (bool(self.excluded_views) and msg.topic == self.skipped_topic
+                and header_frame_id(msg.data) in self.excluded_views)
+
+
+def plan_replay(topic_counts: dict[str, int], *, exclude: Iterable[str] = (), sensors_only: bool = False,
+                clock_hz: float = 0.0, scenario: Any = None) -> ReplayPlan:
+    """Decide which topics of a bag (``topic_counts``: topic -> recorded messages) are replayed.
+
+    ``exclude`` holds topics or view names of ``scenario`` (a :class:`f2c_ros.scenario.Scenario`; needed for
+    ``sensors_only`` and view names). With ``sensors_only`` only the belief node's inputs are replayed: the
+    scenario's sensor topics, skip announcements, episode events, actions and the recorded /clock.
+
+    Raises:
+        PlayError: Two clocks (``clock_hz`` with a bag that has /clock, replayed or excluded: the bag's stamps
+            are its sim time, not the log time ``--clock`` publishes), ``sensors_only`` without a recorded
+            /clock (or with /clock excluded), or a view name that the scenario does not have.
+    """
+    known = set(topic_counts)
+    sensor_topics = {} if scenario is None else {s.topic: name for name, s in scenario.sensors.items()}
+    left_out: dict[str, str] = {}
+    views: set[str] = set()
+    for item in exclude:
+        topic = item
+        if not item.startswith("/"):
+            if scenario is None or item not in scenario.sensors:
+                names = [] if scenario is None else list(scenario.sensors)
+                raise PlayError(f"--exclude {item}: not a topic (they start with /) nor a view of the scenario "
+                                f"{names}")
+            topic = scenario.sensors[item].topic
+        left_out[topic] = "--exclude"
+        if topic in sensor_topics:
+            views.add(sensor_topics[topic])
+    has_clock = topic_counts.get(CLOCK_TOPIC, 0) > 0
+    if clock_hz > 0 and has_clock:
+        if CLOCK_TOPIC in left_out:
+            raise PlayError(f"--clock with --exclude {CLOCK_TOPIC}: the bag records the simulator's {CLOCK_TOPIC} "
+                            "(sim time, the time base of its stamps) and --clock would publish its log times "
+                            f"(wall time): every view would be late; drop both and the recorded {CLOCK_TOPIC} "
+                            "is replayed")
+        raise PlayError(f"--clock: the bag has its own {CLOCK_TOPIC} ({topic_counts[CLOCK_TOPIC]} messages), which "
+                        f"is replayed; two clocks on {CLOCK_TOPIC} make sim-time nodes tick twice; drop --clock "
+                        f"(the recorded sim time is the right clock)")
+    if sensors_only:
+        if scenario is None:
+            raise PlayError("--sensors-only needs the scenario (its sensor topics)")
+        if not has_clock:
+            raise PlayError(f"--sensors-only replays the bag's recorded {CLOCK_TOPIC} (sim time) and this bag "
+                            f"has none; replay it without --sensors-only (with --clock for log-time /clock)")
+        if CLOCK_TOPIC in left_out:
+            raise PlayError(f"--sensors-only with --exclude {CLOCK_TOPIC}: nodes on sim time would get no clock")
+        t = scenario.topics
+        inputs = set(sensor_topics) | {t.skipped, t.episode, t.action, CLOCK_TOPIC}
+        for topic in sorted(known - inputs):
+            left_out.setdefault(topic, "--sensors-only")
+    clock = "recorded" if has_clock and CLOCK_TOPIC not in left_out else ("generated" if clock_hz > 0 else "none")
+    return ReplayPlan(set(left_out), left_out, views, None if scenario is None else scenario.topics.skipped, clock)
+
+
+def header_frame_id(data: bytes) -> str | None:
+    """The frame_id of a serialised ``std_msgs/Header`` (CDR: encapsulation, stamp, string); None if unreadable."""
+    if len(data) < 16:
+        return None
+    order = "little" if data[1] & 1 else "big"
+    n = int.from_bytes(data[12:16], order)
+    if n < 1 or 16 + n > len(data):
+        return None
+    return data[16:16 + n - 1].decode("utf-8", "replace")
+
+
+def read_bag(reader: AnyReader, exclude: Iterable[str] = (),
+             drop: Callable[[BagMessage], bool] | None = None) -> Callable[[], Iterator[BagMessage]]:
     """A ``read`` callable for :class:`PlaybackSchedule` over an open ``AnyReader``.
 
-    Excluded topics are filtered out before their messages are even read from the file.
+    Excluded topics are filtered out before their messages are even read from the file; messages for which
+    ``drop`` is true are read and left out.
     """
     skip = set(exclude)
     connections = [c for c in reader.connections if c.topic not in skip]
@@ -188,7 +299,9 @@ def read_bag(reader: AnyReader, exclude: Iterable[str] = ()) -> Callable[[], Ite
         if not connections:
             return
         for conn, timestamp, data in reader.messages(connections=connections):
-            yield BagMessage(conn.topic, timestamp, bytes(data))
+            msg = BagMessage(conn.topic, timestamp, bytes(data))
+            if drop is None or not drop(msg):
+                yield msg
 
     return read
 
@@ -201,7 +314,9 @@ class Player:
 
     Args:
         bag: rosbag2 directory (metadata.yaml + .mcap / .db3).
-        rate, start_offset_s, exclude, loop, clock_hz: see :class:`PlaybackSchedule`.
+        rate, start_offset_s, loop, clock_hz: see :class:`PlaybackSchedule`.
+        exclude, sensors_only: see :func:`plan_replay` (``exclude`` may name views of ``scenario``).
+        scenario: Scenario YAML or :class:`f2c_ros.scenario.Scenario` (topic names; default the package's).
         qos_depth: Keep-last depth of the publishers (reliable; transient-local when every recorded
             publisher of the topic was).
         context: rclpy context (the default one when ``None``).
@@ -220,18 +335,33 @@ class Player:
         max_loops: int | None = None,
         context: Any = None,
         node_name: str = "f2c_player",
+        sensors_only: bool = False,
+        scenario: Any = None,
     ) -> None:
         self.bag = Path(bag)
         if not (self.bag / "metadata.yaml").is_file():
             raise FileNotFoundError(f"not a rosbag2 directory (no metadata.yaml): {self.bag}")
-        self.exclude = set(exclude)
+        exclude = list(exclude)
         self.qos_depth = qos_depth
         self.context = context
         self.node_name = node_name
         self.reader = AnyReader([self.bag])
         self.reader.open()
-        known = {c.topic for c in self.reader.connections}
-        self.unknown_excludes = sorted(self.exclude - known)
+        try:
+            counts: dict[str, int] = {}
+            for c in self.reader.connections:
+                counts[c.topic] = counts.get(c.topic, 0) + int(c.msgcount)
+            scen = (_scenario(scenario, needed=sensors_only or any(not e.startswith("/") for e in exclude))
+                    if sensors_only or exclude or scenario is not None else None)
+            self.plan = plan_replay(counts, exclude=exclude, sensors_only=sensors_only, clock_hz=clock_hz,
+                                    scenario=scen)
+        except BaseException:
+            self.reader.close()
+            raise
+        self.exclude = self.plan.exclude
+        self.unknown_excludes = sorted(t for t, why in self.plan.left_out.items()
+                                       if why == "--exclude" and t not in counts)
+        self.skips_dropped = 0
         self.schedule = PlaybackSchedule(
             self.reader.start_time,
             max(self.reader.start_time, self.reader.end_time - 1),
@@ -247,6 +377,12 @@ class Player:
         self.clock_publisher: Any = None
         self.counts: dict[str, int] = {}
         self.clock_ticks = 0
+
+    def _drops(self, msg: BagMessage) -> bool:
+        if self.plan.drops(msg):
+            self.skips_dropped += 1
+            return True
+        return False
 
     def open(self) -> Any:
         """Create the node and its publishers; returns the node."""
@@ -293,7 +429,7 @@ class Player:
         if self.node is None:
             self.open()
         t0 = time.monotonic_ns()
-        for event in self.schedule.events(read_bag(self.reader, self.exclude)):
+        for event in self.schedule.events(read_bag(self.reader, self.exclude, self._drops)):
             if not _sleep_until(t0 + event.wall_offset_ns, stop):
                 break
             if event.topic is None:
@@ -323,12 +459,37 @@ class Player:
 
     def summary(self) -> str:
         """Human-readable per-topic counts."""
+        plan = self.plan
         lines = [f"played {sum(self.counts.values())} messages from {self.bag}"]
         lines += [f"  {topic}: {n}" for topic, n in sorted(self.counts.items())]
-        lines += [f"  excluded: {topic}" for topic in sorted(self.exclude)]
+        lines += [f"  excluded: {topic}" for topic, why in sorted(plan.left_out.items()) if why == "--exclude"]
+        rest = sorted(t for t, why in plan.left_out.items() if why == "--sensors-only")
+        if rest:
+            lines.append(f"  left out (--sensors-only, not inputs of the fusion): {', '.join(rest)}")
+        if plan.excluded_views and plan.skipped_topic in self.counts:
+            views = ", ".join(sorted(plan.excluded_views))
+            lines.append(f"  left out: {self.skips_dropped} skip announcements of {views} on {plan.skipped_topic} "
+                         "(an excluded sensor announces nothing)")
         if self.clock_publisher is not None:
-            lines.append(f"  /clock ticks: {self.clock_ticks}")
+            lines.append(f"  /clock ticks: {self.clock_ticks} (generated from log time, --clock)")
+        else:
+            lines.append(f"  clock: {'the recorded ' + CLOCK_TOPIC if plan.clock == 'recorded' else 'none'}")
         return "\n".join(lines)
+
+
+def _scenario(scenario: Any, needed: bool) -> Any:
+    """The :class:`f2c_ros.scenario.Scenario` of ``scenario`` (a path, a Scenario or None = the default one);
+    None when not ``needed`` and the default one cannot be loaded."""
+    from f2c_ros.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        return scenario
+    if scenario is not None or needed:
+        return load_scenario(scenario or DEFAULT_SCENARIO)
+    try:
+        return load_scenario(DEFAULT_SCENARIO)
+    except (UserError, OSError):
+        return None
 
 
 def _sleep_until(deadline_ns: int, stop: Callable[[], bool]) -> bool:
@@ -349,26 +510,47 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``f2c-play`` argument parser."""
     parser = argparse.ArgumentParser(
         prog="f2c-play",
-        description=(
+        description="\n\n".join(textwrap.fill(p, 100) for p in (
             "Replay a rosbag2 bag (MCAP or sqlite3) with its recorded timing (log_time). Messages "
-            "are published as the raw bytes that were recorded, on publishers of the recorded types."
-        ),
+            "are published as the raw bytes that were recorded, on publishers of the recorded types.",
+            "To replay a scenario run through a fresh belief node (f2c-belief), with a view dropped, use "
+            "--sensors-only: only the belief node's inputs are replayed (the scenario's sensor topics, skip "
+            "announcements, episode events, the recorded actions) with one clock, the bag's recorded sim "
+            "/clock; what the recorded nodes computed (/f2c/belief, /diagnostics, the simulator's ground "
+            "truth, ...) is left out, so nothing doubles the fresh nodes' output. Add --exclude /f2c/action "
+            "when a fresh policy node answers the replayed beliefs.",
+            "Clocks: a bag recorded from the simulator has its own /clock (sim time, the time base of every "
+            "stamp) and it is replayed like any topic. --clock publishes the bag's log times (wall time at "
+            "recording) as /clock instead, for bags without one; with a bag that has /clock it is refused "
+            "(exit status 2): replayed, there would be two clocks; excluded, every stamp would be late.",
+        )),
         epilog=(
             "examples:\n"
-            "  f2c-play bags/run1\n"
-            "  f2c-play bags/run1 --rate 2 --clock 100       # twice as fast, /clock at 100 Hz\n"
-            "  f2c-play bags/run1 --exclude /lidar --loop   # drop a view, forever"
+            "  f2c-play bags/run1 --sensors-only --exclude lidar   # the run through a fresh f2c-belief, lidar dead\n"
+            "  f2c-play bags/run1 --sensors-only --exclude /f2c/sensors/lidar --rate 2   # the same, twice as fast\n"
+            "  f2c-play bags/run1                                  # everything, as recorded\n"
+            "  f2c-play bags/other --rate 2 --clock 100            # a bag without /clock: /clock at 100 Hz\n"
+            "  f2c-play bags/run1 --exclude /lidar --loop          # drop a topic, forever"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("bag", type=Path, help="rosbag2 directory (with metadata.yaml)")
     parser.add_argument("-r", "--rate", type=float, default=1.0,
                         help="speed factor: 2 plays twice as fast, 0.5 half as fast (default 1)")
+    parser.add_argument("--sensors-only", action="store_true",
+                        help="replay only the belief node's inputs (sensor topics, skip announcements, episode "
+                             "events, actions) and the bag's recorded /clock; the summary lists what was left "
+                             "out")
+    parser.add_argument("--scenario", type=Path, default=None, metavar="YAML",
+                        help="scenario whose topics --sensors-only and view names in --exclude refer to (default "
+                             "config/bipedal_ros.yaml)")
     parser.add_argument("--clock", type=float, nargs="?", const=DEFAULT_CLOCK_HZ, default=0.0, metavar="HZ",
-                        help="publish /clock (rosgraph_msgs/Clock) from bag time at HZ ticks per wall "
-                             f"second (default {DEFAULT_CLOCK_HZ:g} when given without a value)")
-    parser.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC",
-                        help="topics not to replay (e.g. drop one view)")
+                        help="publish /clock (rosgraph_msgs/Clock) from the bag's log time at HZ ticks per wall "
+                             f"second (default {DEFAULT_CLOCK_HZ:g} when given without a value); only for bags "
+                             "without a recorded /clock (refused otherwise)")
+    parser.add_argument("--exclude", nargs="+", default=[], metavar="TOPIC_OR_VIEW",
+                        help="topics not to replay, or view names of the scenario (their sensor topic; the view's "
+                             "skip announcements are left out too: a dead sensor announces nothing)")
     parser.add_argument("-l", "--loop", action="store_true", help="start over at the end, until stopped")
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
                         help="skip the first S seconds of the bag")
@@ -379,9 +561,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+def parse_args(argv: Sequence[str] | None = None, parser: argparse.ArgumentParser | None = None
+               ) -> argparse.Namespace:
     """Parse and check ``f2c-play`` arguments."""
-    parser = build_parser()
+    parser = parser or build_parser()
     args = parser.parse_args(argv)
     if not args.rate > 0:
         parser.error("--rate must be > 0")
@@ -396,21 +579,26 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``f2c-play``; returns the exit status."""
-    args = parse_args(argv)
+    """Entry point of ``f2c-play``; returns the exit status (bad input: one stderr line, status 2)."""
+    parser = build_parser()
+    args = parse_args(argv, parser)
+    return run_command(parser, _play, args)
+
+
+def _play(args: argparse.Namespace) -> int:
     ensure_ros_env()
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    try:
+        player = Player(args.bag, rate=args.rate, start_offset_s=args.start_offset, exclude=args.exclude,
+                        loop=args.loop, clock_hz=args.clock, qos_depth=args.qos_depth,
+                        sensors_only=args.sensors_only, scenario=args.scenario)
+    except (UserError, ValueError, FileNotFoundError, AnyReaderError, ReaderError) as err:
+        raise PlayError(f"{args.bag}: {one_line(err)}") from err
     stopped: list[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda s, _f: stopped.append(s))
-    try:
-        player = Player(args.bag, rate=args.rate, start_offset_s=args.start_offset, exclude=args.exclude,
-                        loop=args.loop, clock_hz=args.clock, qos_depth=args.qos_depth)
-    except (ValueError, FileNotFoundError, AnyReaderError, ReaderError) as err:
-        print(f"f2c-play: error: {args.bag}: {one_line(err)}", file=sys.stderr)
-        return 2
     for topic in player.unknown_excludes:
         print(f"f2c-play: warning: --exclude {topic}: no such topic in the bag", file=sys.stderr)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
