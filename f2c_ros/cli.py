@@ -3,7 +3,7 @@
 
   f2c launch    start a scenario's ROS 2 graph (sim, sensors, belief, policy, recorder), --drop a sensor
   f2c record    record topics into a rosbag2 (MCAP) bag        (same as f2c-record)
-  f2c play      replay a bag with timing, /clock, exclusions    (same as f2c-play)
+  f2c play      replay a bag; --sensors-only --exclude VIEW: through fresh nodes, a view dead (f2c-play)
 """
 from __future__ import annotations
 
