@@ -7,7 +7,8 @@ integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - win
 and the transition prior are fused by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or
 :meth:`f2c_core.mvssm.MVSSM.step` through :class:`TorchBeliefFilter` when the model has image views), with the
 previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal_env.BeliefObservation` feeds it:
-zeros after :meth:`BeliefCore.reset`, then the last action received. A tick with no view present is a pure prediction of the prior.
+zeros after :meth:`BeliefCore.reset`, then the last action received. A tick with no view present is a pure
+prediction of the prior.
 
 Validation (:meth:`BeliefCore.on_view`): a message is REJECTED, counted per view and reason, and the
 reason returned (never raised) when
