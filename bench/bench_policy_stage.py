@@ -12,9 +12,8 @@ env step's time goes:
     logging          SB3's log dumps (TensorBoard)
     other            the rest: VecNormalize, rollout buffer, GAE, callbacks, checkpoints
 
-Paths: ``fast`` = today's defaults (MultiViewVecEnv, 16 envs x 512 steps, minibatch 256, fused Adam);
-``before`` = the settings before it (DummyVecEnv of per-env wrapper stacks, 4 envs x 2,048, minibatch 64,
-foreach Adam). Prints a table (steps/s, ratio to the raw simulator, microseconds per env step per part) and
+Paths: see :data:`PATHS` (``default``, ``before``, ``mb256``). Prints a table (steps/s, ratio to the raw
+simulator, microseconds per env step per part) and
 draws bench/out/policy_stage.png.
 
     python bench/bench_policy_stage.py --timesteps 65536 --methods f2c vanilla --k 2
@@ -46,10 +45,13 @@ from experiments.bipedal.collect import ZOO_PPO  # noqa: E402
 from experiments.bipedal.policy import PolicyConfig, train_policy  # noqa: E402
 
 PATHS: dict[str, dict[str, Any]] = {
-    "fast": {},
+    "default": {},
     "before": {"vec_env": "dummy", "n_envs": 4, "fused_adam": False, "ppo": dict(ZOO_PPO)},
+    "mb256": {"n_envs": 16, "ppo": {**ZOO_PPO, "n_steps": 512, "batch_size": 256}},
 }
-"""Overrides of PolicyConfig per path (``fast`` = the defaults)."""
+"""Overrides of PolicyConfig per path: ``default`` = the stage's defaults (MultiViewVecEnv, RL Zoo PPO, fused
+Adam); ``before`` = the path before MultiViewVecEnv (DummyVecEnv of per-env wrapper stacks, foreach Adam);
+``mb256`` = minibatches of 256 over 16 envs x 512 steps (same rollout size; faster, but learns slower)."""
 PARTS = ("simulator", "views+repr", "policy forward", "PPO update", "logging", "other")
 TARGET_RATIO = 0.5
 
@@ -191,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timesteps", type=int, default=65536, help="PPO timesteps per run (default 65536)")
     p.add_argument("--methods", nargs="+", default=["f2c", "vanilla"], help="methods (default f2c vanilla)")
     p.add_argument("--k", type=int, nargs="+", default=[2], help="missing views per step (default 2)")
-    p.add_argument("--paths", nargs="+", default=list(PATHS), choices=list(PATHS), help="default: fast before")
+    p.add_argument("--paths", nargs="+", default=list(PATHS), choices=list(PATHS),
+                   help="default: " + " ".join(PATHS))
     p.add_argument("--checkpoint", type=Path, default=ROOT / "models" / "bipedal_f2c.pt",
                    help="MV-SSM used as every representation method's checkpoint (default: the shipped F2C)")
     p.add_argument("--raw-steps", type=int, default=20000, help="steps of each raw simulator measurement")

@@ -41,7 +41,7 @@ defaults:
     seeds: [0, 1, 2, 3, 4]         # policy seed s uses the representation pretrained with seed s (paper D.1)
     workers: 1                     # policy units trained in parallel processes (protocol.py only)
     timesteps: 3000000             # PPO timesteps per policy (paper: 3M)
-    n_envs: 16                     # simulator copies in one process (one rollout = n_envs * ppo.n_steps samples)
+    n_envs: 4                      # simulator copies in one process (one rollout = n_envs * ppo.n_steps samples)
     vec_env: batched               # batched = MultiViewVecEnv (views, masks, belief computed once for all envs);
                                    # dummy = SB3 DummyVecEnv over per-env wrapper stacks (same observations, slower)
     fused_adam: true               # torch's fused Adam for the PPO optimiser (same update, faster)
@@ -55,11 +55,10 @@ defaults:
     normalize_obs: true            # VecNormalize on the policy input (the latent or the raw views)
     normalize_reward: true         # VecNormalize reward scaling (gamma = PPO gamma), as the RL Zoo does
     policy_kwargs: {}              # SB3 MlpPolicy kwargs (default 64-64 tanh; e.g. {net_arch: [64, 64]})
-    ppo:                           # SB3 PPO kwargs; defaults = policy.POLICY_PPO: the RL Zoo BipedalWalker-v3
-                                   # entry (collect.ZOO_PPO) with the same 8,192-sample rollout over 16 envs and
-                                   # 4x larger minibatches (bench/README.md "Policy stage"; the zoo: 2048 and 64)
-      n_steps: 512                 #   rollout length per env
-      batch_size: 256              #   minibatch size
+    ppo:                           # SB3 PPO kwargs; defaults = RL Zoo BipedalWalker-v3 (collect.ZOO_PPO). Minibatch
+                                   # 256 over 16 envs x 512 steps is ~2x faster but learns slower (bench/README.md)
+      n_steps: 2048                #   rollout length per env
+      batch_size: 64               #   minibatch size
       gae_lambda: 0.95
       gamma: 0.999
       n_epochs: 10                 #   passes over a rollout per update

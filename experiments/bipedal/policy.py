@@ -20,9 +20,11 @@ dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at
 step, then k random views (:class:`RandomKPerStep`), so one policy sees every k.
 
 PPO: SB3 PPO with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
-(``experiments.bipedal.collect.ZOO_PPO``) with a larger minibatch over more envs (:data:`POLICY_PPO`), fused Adam,
-and the envs in one :class:`sim_bridges.multiview_vec_env.MultiViewVecEnv` (views, masks and the representation
-batched over envs), all configurable in ``config/bipedal_protocol.yaml`` (``policy:``).
+(``experiments.bipedal.collect.ZOO_PPO``), fused Adam (the same update), and the envs in one
+:class:`sim_bridges.multiview_vec_env.MultiViewVecEnv` (views, masks and the representation batched over envs),
+all configurable in ``config/bipedal_protocol.yaml`` (``policy:``). Larger minibatches (256 over 16 envs x 512
+steps) make the stage about twice as fast but learn measurably slower at 0.5M and 1M steps (bench/README.md,
+"Policy stage"), so they are not the default.
 Rerunning the same command resumes from the latest checkpoint for the remaining timesteps only
 (``reset_num_timesteps=False``; the partial rollout since that checkpoint is not restored) and skips a unit that
 is done.
@@ -42,11 +44,6 @@ import numpy as np
 from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint, tqdm_progress
 from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 from f2c_core.missing import MissingPattern, RandomK
-
-POLICY_PPO: dict[str, Any] = {**ZOO_PPO, "n_steps": 512, "batch_size": 256}
-"""Stage-3 PPO defaults: the RL Zoo BipedalWalker-v3 entry (ZOO_PPO) with the rollout of 8,192 samples spread over
-16 envs x 512 steps instead of 4 x 2,048, and minibatches of 256 instead of 64 (same 10 epochs): a quarter of the
-gradient steps, which made the update the largest cost of the policy stage (bench/README.md, "Policy stage")."""
 
 REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
 """Methods whose policy observes a pretrained representation (RUN/pretrain/<method>_s<seed>/best.pt)."""
@@ -112,7 +109,7 @@ class PolicyConfig:
 
     timesteps: int = 3_000_000
     """PPO timesteps per policy (paper D.1: 3M)."""
-    n_envs: int = 16
+    n_envs: int = 4
     """Simulator copies stepped in one process (one rollout = n_envs * ppo.n_steps samples)."""
     vec_env: str = "batched"
     """``batched``: sim_bridges.multiview_vec_env.MultiViewVecEnv (views, masks and the representation computed
@@ -135,8 +132,8 @@ class PolicyConfig:
     """VecNormalize reward scaling (gamma = PPO gamma)."""
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
     """SB3 MlpPolicy kwargs."""
-    ppo: dict[str, Any] = field(default_factory=lambda: dict(POLICY_PPO))
-    """SB3 PPO kwargs (default: POLICY_PPO)."""
+    ppo: dict[str, Any] = field(default_factory=lambda: dict(ZOO_PPO))
+    """SB3 PPO kwargs (default: RL Zoo BipedalWalker-v3, ZOO_PPO)."""
     progress: bool = True
     """tqdm progress bar."""
     views: str = "config/bipedal.yaml"
@@ -152,7 +149,7 @@ class PolicyConfig:
         unknown = set(sec) - names
         if unknown:
             raise ValueError(f"unknown policy config field(s) {sorted(unknown)}; known: {sorted(names)}")
-        sec["ppo"] = {**POLICY_PPO, **dict(sec.get("ppo") or {})}
+        sec["ppo"] = {**ZOO_PPO, **dict(sec.get("ppo") or {})}
         sec["views"] = repo_path(proto.get("views", cls.views))
         return cls(**sec)
 
