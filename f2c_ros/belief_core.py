@@ -310,6 +310,7 @@ class BeliefCore:
 
         self._action = np.zeros(self.action_dim, _F32)
         self._action_stamp: int | None = None
+        self._early_actions: list[tuple[int, np.ndarray]] = []   # answers to ticks not fused yet (a replay)
         self._action_fresh = False
         self._action_expected = False
         self.action_received = 0
@@ -471,17 +472,32 @@ class BeliefCore:
         stamp = stamp_ns if stamp_ns is not None else (self.last_tick_ns or 0)
         if self.episode_start_ns is not None and stamp < self.episode_start_ns:
             return "previous_episode"
-        if self._action_stamp is not None and stamp < self._action_stamp:
+        last = self._early_actions[-1][0] if self._early_actions else self._action_stamp
+        if last is not None and stamp < last:
             return "out_of_order"
         if self.action_clip is not None:
             np.clip(a, -self.action_clip, self.action_clip, out=a)
+        if self.last_tick_ns is not None and stamp > self.last_tick_ns:
+            # the answer to a tick not fused yet (a bag replayed without waiting for the belief): it becomes
+            # a_{t-1} once its tick is fused, not before (it must not stand in for the answer to the tick before)
+            self._early_actions.append((int(stamp), a.copy()))
+            return None
+        self._keep_action(a, int(stamp))
+        return None
+
+    def _keep_action(self, a: np.ndarray, stamp: int) -> None:
         self._action[:] = a
-        self._action_stamp = int(stamp)
+        self._action_stamp = stamp
         self._action_fresh = True
         self._action_expected = True
         if self.last_tick_ns is not None and stamp >= self.last_tick_ns:
             self._action_known(self._action)   # the answer to the last fused tick: its successor's prior
-        return None
+
+    def _promote_early_actions(self, up_to_ns: int) -> None:
+        """Keep the early actions that answer ticks up to ``up_to_ns`` (the last of them is a_{t-1})."""
+        while self._early_actions and self._early_actions[0][0] <= up_to_ns:
+            stamp, a = self._early_actions.pop(0)
+            self._keep_action(a, stamp)
 
     # ------------------------------------------------------------------ episode / time
     def reset(self, start_ns: int | None = None) -> None:
@@ -498,6 +514,7 @@ class BeliefCore:
         self.filter.reset()
         self._action[:] = 0.0
         self._action_stamp = None
+        self._early_actions.clear()
         self._action_fresh = False
         if start_ns is not None:
             self.episode_start_ns = int(start_ns)
@@ -537,6 +554,7 @@ class BeliefCore:
         self._skip = [None] * V
         self.episode_start_ns = None
         self._action_stamp = None
+        self._early_actions.clear()
         self.time_jumps += 1
 
     # ------------------------------------------------------------------ ticks
@@ -592,6 +610,7 @@ class BeliefCore:
         t_ns = int(t_ns)
         if self.last_tick_ns is not None and t_ns < self.last_tick_ns:
             self.time_jump()
+        self._promote_early_actions(t_ns - 1)        # answers to ticks before this one
         if self._action_needed() and not self._action_answered():
             self._action_expected = False      # the policy did not answer the last tick: stop waiting for it
         self._action_fresh = False
@@ -607,6 +626,7 @@ class BeliefCore:
         self.ticks_in_episode += 1
         self._latency_us.append((self.clock_ns() - start) / 1000.0)
         self._unsettled = mask
+        self._promote_early_actions(t_ns)            # an answer to this tick that came before it was fused
         return mean, var, mask
 
     def settle(self) -> None:

@@ -749,3 +749,30 @@ def test_numpy_adapter_encodes_unannounced_views_at_the_tick(model):
         np.testing.assert_array_equal(got[0], expected[0])
         np.testing.assert_array_equal(got[1], expected[1])
         adapter.action_known(rng.normal(size=model.action_dim).astype(np.float32))   # a prior for another action
+
+
+def test_an_action_that_comes_before_its_tick_waits_for_it(model):
+    """A replay that runs ahead of the belief can deliver the answer to tick t before tick t is fused: it must
+    not stand in for a_{t-1} at tick t, and becomes a_t once tick t is fused. Same beliefs as causal order."""
+    rng = np.random.default_rng(9)
+    actions = rng.uniform(-1, 1, (6, A)).astype(np.float32)
+    causal, ahead = _core(model), _core(model)
+    for k in range(6):
+        t = T0 + k * TICK
+        state = rng.bit_generator.state
+        _send_all(causal, t, rng)
+        rng.bit_generator.state = state
+        _send_all(ahead, t, rng)
+        if k >= 1:
+            assert ahead.on_action(actions[k], t) is None          # early: the answer to the tick about to be fused
+            np.testing.assert_array_equal(ahead.prev_action, actions[k - 1])
+        m1, v1, _ = causal.tick(t)
+        m2, v2, _ = ahead.tick(t)
+        np.testing.assert_array_equal(m1, m2)
+        np.testing.assert_array_equal(v1, v2)
+        causal.on_action(actions[k], t)
+        if k == 0:
+            ahead.on_action(actions[k], t)
+        np.testing.assert_array_equal(ahead.prev_action, actions[k])
+        assert ahead.ready(t + TICK) == causal.ready(t + TICK)
+    assert ahead.on_action(actions[0], T0) == "out_of_order"
