@@ -98,7 +98,7 @@ def instrument(acc: dict[str, float]) -> Iterator[Callable[[Any, Any], None]]:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     undo = [_timed(ActorCriticPolicy, "forward", acc, "policy forward"), _timed(PPO, "train", acc, "PPO update"),
-            _timed(PPO, "_dump_logs", acc, "logging")]
+            _timed(PPO, "dump_logs", acc, "logging")]
 
     def hook(model: Any, venv: Any) -> None:
         inner = venv.venv                                   # VecNormalize -> the vectorised env
