@@ -1,21 +1,35 @@
-"""The shipped models: a seeded evaluation of the F2C MV-SSM + latent policy gives the returns written in
-models/bipedal_latent_ppo.json (same seeds, deterministic actions; tolerance for float differences)."""
+"""The shipped models: a seeded evaluation of the F2C MV-SSM + latent policy under the demo's missing-view
+conditions (experiments/bipedal/shipped.py CONDITIONS) gives the returns written in models/bipedal_latent_ppo.json
+(same seeds, deterministic actions; tolerance for float differences). Whether they meet the demo's goals
+(shipped.GOALS) is reported in models/README.md: today's policy does not under lidar loss."""
 import json
 from pathlib import Path
 
 import pytest
 
-from experiments.bipedal.shipped import MODELS, evaluate_shipped
+from experiments.bipedal.shipped import CONDITIONS, GOALS, MODELS, evaluate_shipped
 
-TOLERANCE = 1.0  # return units; identical on this machine, small slack for other CPUs / BLAS
+TOLERANCE = 1.0   # return units per episode; identical on this machine, slack for other CPUs / BLAS
+EPISODES = 2      # of the recorded 10 per condition
 
 
-@pytest.mark.skipif(not (MODELS / "bipedal_latent_ppo.json").exists(), reason="no latent policy shipped yet")
-def test_shipped_policy_return_matches_models_readme():
-    info = json.loads((MODELS / "bipedal_latent_ppo.json").read_text())
-    rec = info["evaluation"]["by_k"]["0"]
-    got = evaluate_shipped(ks=[0], episodes=2)["0"]
-    assert got["returns"] == pytest.approx(rec["returns"][:2], abs=TOLERANCE)
+def _recorded() -> dict:
+    return json.loads((MODELS / "bipedal_latent_ppo.json").read_text())["evaluation"]
+
+
+def test_recorded_evaluation_covers_the_demo_conditions():
+    rec = _recorded()
+    assert set(rec["by_condition"]) == set(CONDITIONS) == set(GOALS) and rec["episodes"] >= 10
+    assert rec["goals"] == GOALS
+    for name, r in rec["by_condition"].items():
+        assert r["pattern"] == CONDITIONS[name] and len(r["returns"]) == rec["episodes"]
+
+
+@pytest.mark.parametrize("condition", list(CONDITIONS))
+def test_shipped_pair_reproduces_its_recorded_returns(condition):
+    rec = _recorded()["by_condition"][condition]
+    got = evaluate_shipped(conditions=[condition], episodes=EPISODES)[condition]
+    assert got["returns"] == pytest.approx(rec["returns"][:EPISODES], abs=TOLERANCE)
 
 
 def test_shipped_files_are_loadable():

@@ -1,12 +1,15 @@
 """Ship a trained latent policy into models/ and check the shipped models' returns.
 
-    python -m experiments.bipedal.shipped export --unit runs/bipedal/policy/f2c_k0_s0 --episodes 5
+    python -m experiments.bipedal.shipped export --unit runs/shipped_demo/policy/f2c_krandom_s0 \
+        --baseline runs/shipped_demo/policy/vanilla_krandom_s0 --episodes 10
     python -m experiments.bipedal.shipped evaluate            # re-run the recorded seeded evaluation
 
 ``export`` copies the unit's latest PPO checkpoint (+ VecNormalize statistics) to
 ``models/bipedal_latent_ppo.zip`` / ``_vecnormalize.pkl``, and writes ``models/bipedal_latent_ppo.json`` with
-the commands that produced it and a seeded evaluation of the shipped pair (``models/bipedal_f2c.pt`` +
-policy) at k = 0, 1, 2 views missing per step. ``evaluate`` re-runs that evaluation and compares.
+the commands that produced it and a seeded evaluation of the shipped pair (``models/bipedal_f2c.pt`` + policy)
+under the demo's four conditions (:data:`CONDITIONS`: every view, lidar missing for the whole episode, 1 and 2
+views missing at random per step), against the goals of :data:`GOALS`, and of a baseline policy unit (Vanilla-RL
+trained the same way) on the same episodes. ``evaluate`` re-runs the shipped pair's evaluation and compares.
 The ROS demo (config/bipedal_ros.yaml) uses exactly these files.
 """
 from __future__ import annotations
@@ -16,8 +19,9 @@ import json
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,11 +29,20 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
 VIEWS = ROOT / "config" / "bipedal.yaml"
 EVAL_SEED = 424242
+CONDITIONS: dict[str, str] = {"all views": "none", "lidar missing": "fixed:lidar",
+                              "1 missing per step": "random_k:1", "2 missing per step": "random_k:2"}
+"""The demo's evaluation conditions: name -> missing-view pattern (f2c_core.missing)."""
+GOALS: dict[str, float] = {"all views": 250.0, "lidar missing": 200.0, "1 missing per step": 150.0,
+                           "2 missing per step": 100.0}
+"""Mean return over the seeded episodes that the shipped pair must reach under each condition."""
 
 
-def evaluate_shipped(models: Path = MODELS, ks: Sequence[int] = (0, 1, 2), episodes: int = 3,
-                     seed: int = EVAL_SEED, max_episode_steps: int | None = None) -> dict[str, dict]:
-    """Deterministic returns of the shipped F2C MV-SSM + latent policy, ``episodes`` seeded episodes per k."""
+def evaluate_policy(policy_zip: Path, vecnormalize: Path, representation: str | Path,
+                    fill: Mapping[str, np.ndarray] | None = None, conditions: Sequence[str] = tuple(CONDITIONS),
+                    episodes: int = 3, seed: int = EVAL_SEED, max_episode_steps: int | None = None
+                    ) -> dict[str, dict]:
+    """Deterministic returns of a policy on a representation (a checkpoint or ``vanilla``): ``episodes`` seeded
+    episodes per condition; condition i's episode e starts from seed + 1000 i + e (simulator and masks)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -37,16 +50,17 @@ def evaluate_shipped(models: Path = MODELS, ks: Sequence[int] = (0, 1, 2), episo
     from sim_bridges.bipedal_env import make_bipedal_env
 
     torch.set_num_threads(1)
-    policy = PPO.load(str(models / "bipedal_latent_ppo.zip"), device="cpu")
+    policy = PPO.load(str(policy_zip), device="cpu")
     out: dict[str, dict] = {}
-    for k in ks:
-        env = make_bipedal_env(VIEWS, f"random_k:{k}", seed=seed, representation=models / "bipedal_f2c.pt",
+    for name in conditions:
+        i = list(CONDITIONS).index(name)
+        env = make_bipedal_env(VIEWS, CONDITIONS[name], seed=seed, representation=representation, fill=fill,
                                max_episode_steps=max_episode_steps)
-        vn = VecNormalize.load(str(models / "bipedal_latent_ppo_vecnormalize.pkl"), DummyVecEnv([lambda env=env: env]))
+        vn = VecNormalize.load(str(vecnormalize), DummyVecEnv([lambda env=env: env]))
         vn.training, vn.norm_reward = False, False
         returns = []
         for ep in range(episodes):
-            obs, _ = env.reset(seed=seed + 1000 * k + ep)
+            obs, _ = env.reset(seed=seed + 1000 * i + ep)
             ret, done = 0.0, False
             while not done:
                 action, _ = policy.predict(vn.normalize_obs(np.asarray(obs)[None]), deterministic=True)
@@ -55,11 +69,37 @@ def evaluate_shipped(models: Path = MODELS, ks: Sequence[int] = (0, 1, 2), episo
                 done = bool(term or trunc)
             returns.append(round(ret, 3))
         env.close()
-        out[str(k)] = {"returns": returns, "mean": float(np.mean(returns)), "std": float(np.std(returns))}
+        out[name] = {"pattern": CONDITIONS[name], "returns": returns, "mean": float(np.mean(returns)),
+                     "std": float(np.std(returns))}
     return out
 
 
-def export(unit: Path, episodes: int, models: Path = MODELS) -> dict:
+def evaluate_shipped(models: Path = MODELS, conditions: Sequence[str] = tuple(CONDITIONS), episodes: int = 3,
+                     seed: int = EVAL_SEED, max_episode_steps: int | None = None) -> dict[str, dict]:
+    """:func:`evaluate_policy` of the shipped F2C MV-SSM + latent policy."""
+    return evaluate_policy(models / "bipedal_latent_ppo.zip", models / "bipedal_latent_ppo_vecnormalize.pkl",
+                           models / "bipedal_f2c.pt", None, conditions, episodes, seed, max_episode_steps)
+
+
+def evaluate_unit(unit: Path, episodes: int, seed: int = EVAL_SEED) -> dict[str, dict]:
+    """:func:`evaluate_policy` of a finished policy unit (its representation and Vanilla-RL fill values)."""
+    from experiments.bipedal.policy import latest_policy, resolve_in_run, train_fill
+
+    ckpt = latest_policy(unit)
+    meta = json.loads((unit / "run.json").read_text())
+    run_dir = unit.parent.parent
+    fill = train_fill(Path(resolve_in_run(meta["data"], run_dir)), int(meta["seed"]), float(meta["val_fraction"]))
+    return evaluate_policy(ckpt.zip_path, ckpt.vecnormalize_path, resolve_in_run(meta["representation"], run_dir),
+                           fill, episodes=episodes, seed=seed)
+
+
+def _summary(ev: Mapping[str, dict], goals: Mapping[str, float] | None = None) -> str:
+    return "; ".join(f"{n}: {r['mean']:.1f} +- {r['std']:.1f}" + ("" if goals is None else
+                     f" (goal {goals[n]:.0f}: {'met' if r['mean'] >= goals[n] else 'NOT met'})")
+                     for n, r in ev.items())
+
+
+def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path = MODELS) -> dict[str, Any]:
     from experiments.bipedal.policy import latest_policy
 
     ckpt = latest_policy(unit)
@@ -68,18 +108,24 @@ def export(unit: Path, episodes: int, models: Path = MODELS) -> dict:
     shutil.copyfile(ckpt.vecnormalize_path, models / "bipedal_latent_ppo_vecnormalize.pkl")
     t0 = time.perf_counter()
     ev = evaluate_shipped(models, episodes=episodes)
-    info = {
+    run_dir = unit.parent.parent
+    info: dict[str, Any] = {
         "what": "SB3 PPO on the frozen F2C belief mean (models/bipedal_f2c.pt) for BipedalWalker-v3",
-        "unit": str(unit), "timesteps": int(ckpt.steps), "train_missing_views": meta.get("k"),
+        "unit": str(unit), "timesteps": int(ckpt.steps), "train_missing_views": meta.get("pattern"),
         "commands": [
-            "python -m experiments.bipedal.collect --run-dir runs/bipedal --timesteps 3000000 --n-envs 4",
-            "python -m experiments.bipedal.pretrain --run-dir runs/bipedal --methods f2c --seeds 0 --preset fast",
-            f"python -m experiments.bipedal.policy --run-dir runs/bipedal --method f2c --k {meta.get('k')} --seed 0",
-            f"python -m experiments.bipedal.shipped export --unit {unit} --episodes {episodes}",
+            f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k {meta.get('k')} --seed "
+            f"{meta.get('seed')} --timesteps {ckpt.steps}  (RUN/pretrain/f2c_s0/best.pt = models/bipedal_f2c.pt)",
+            f"python -m experiments.bipedal.shipped export --unit {unit}"
+            + (f" --baseline {baseline}" if baseline else "") + f" --episodes {episodes}",
         ],
-        "evaluation": {"seed": EVAL_SEED, "episodes": episodes, "deterministic": True, "by_k": ev,
-                       "seconds": round(time.perf_counter() - t0, 1)},
+        "evaluation": {"seed": EVAL_SEED, "episodes": episodes, "deterministic": True, "by_condition": ev,
+                       "goals": GOALS, "seconds": round(time.perf_counter() - t0, 1)},
     }
+    if baseline is not None:
+        bmeta = json.loads((baseline / "run.json").read_text())
+        info["baseline"] = {"unit": str(baseline), "method": bmeta["method"], "pattern": bmeta.get("pattern"),
+                            "timesteps": int(latest_policy(baseline).steps),
+                            "by_condition": evaluate_unit(baseline, episodes)}
     (models / "bipedal_latent_ppo.json").write_text(json.dumps(info, indent=1) + "\n")
     return info
 
@@ -88,23 +134,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("export", help="copy a policy unit's latest checkpoint into models/ and evaluate it")
-    e.add_argument("--unit", type=Path, required=True, help="RUN/policy/<unit> directory")
-    e.add_argument("--episodes", type=int, default=5)
+    e.add_argument("--unit", type=Path, required=True, help="RUN/policy/<unit> directory of the F2C policy")
+    e.add_argument("--baseline", type=Path, default=None, help="RUN/policy/<unit> of a baseline evaluated beside it")
+    e.add_argument("--episodes", type=int, default=10)
     v = sub.add_parser("evaluate", help="re-run the recorded evaluation of the shipped models")
     v.add_argument("--episodes", type=int, help="default: as recorded")
+    v.add_argument("--write", action="store_true",
+                   help="write this evaluation into models/bipedal_latent_ppo.json (the demo's conditions)")
     args = p.parse_args(argv)
     if args.cmd == "export":
-        info = export(args.unit, args.episodes)
-        for k, r in info["evaluation"]["by_k"].items():
-            print(f"k={k}: mean return {r['mean']:.1f} +- {r['std']:.1f} over {len(r['returns'])} episodes")
+        info = export(args.unit, args.episodes, args.baseline)
+        print("F2C (shipped): " + _summary(info["evaluation"]["by_condition"], GOALS))
+        if "baseline" in info:
+            print(f"{info['baseline']['method']} (baseline): " + _summary(info["baseline"]["by_condition"]))
         print(f"wrote {MODELS / 'bipedal_latent_ppo.json'}")
         return 0
-    recorded = json.loads((MODELS / "bipedal_latent_ppo.json").read_text())["evaluation"]
+    info = json.loads((MODELS / "bipedal_latent_ppo.json").read_text())
+    recorded = info["evaluation"]
     n = args.episodes or recorded["episodes"]
+    t0 = time.perf_counter()
     ev = evaluate_shipped(episodes=n)
-    for k, r in ev.items():
-        rec = recorded["by_k"].get(k, {}).get("mean")
-        print(f"k={k}: mean return {r['mean']:.1f} +- {r['std']:.1f} (recorded {rec})")
+    if args.write:
+        info["evaluation"] = {"seed": EVAL_SEED, "episodes": n, "deterministic": True, "by_condition": ev,
+                              "goals": GOALS, "seconds": round(time.perf_counter() - t0, 1)}
+        info["commands"] = [*info.get("commands", []), f"python -m experiments.bipedal.shipped evaluate --episodes {n} "
+                            "--write"]
+        (MODELS / "bipedal_latent_ppo.json").write_text(json.dumps(info, indent=1) + "\n")
+    for name, r in ev.items():
+        rec = recorded.get("by_condition", {}).get(name, {}).get("mean")
+        print(f"{name}: mean return {r['mean']:.1f} +- {r['std']:.1f} (recorded {rec}, goal {GOALS[name]:.0f})")
     return 0
 
 
