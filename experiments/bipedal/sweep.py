@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from experiments.bipedal.evaluate import _read_json, _write_json
+
 __all__ = ["main", "run_sweep", "sweep_dir"]
 
 EVAL_SEED = 200_000
@@ -34,17 +36,6 @@ EVAL_SEED = 200_000
 def sweep_dir(run_dir: Path, value: float) -> Path:
     """``RUN/sweep/decoder_std_<value>``: a run directory of its own (pretrain/, policy/, eval/)."""
     return run_dir / "sweep" / f"decoder_std_{value:g}"
-
-
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text()) if path.exists() else None
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1) + "\n")
-    tmp.replace(path)
 
 
 def _link_data(run_dir: Path, d: Path) -> Path:
