@@ -337,6 +337,15 @@ class BeliefCore:
         return self.presence.stamps
 
     # ------------------------------------------------------------------ inputs
+    def _view_index(self, view: str) -> int | None:
+        """Settle the last tick's bookkeeping, then the spec index of ``view`` (None, counted, for an unknown one)."""
+        if self._unsettled is not None:
+            self.settle()
+        i = self.index.get(view)
+        if i is None:
+            self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
+        return i
+
     def on_view(self, view: str, values: Any, stamp_ns: int | None, receive_ns: int,
                 now_sim_ns: int | None = None, checked: bool = False) -> str | None:
         """Validate and buffer one message of ``view``; returns None when accepted, else the rejection reason.
@@ -349,11 +358,8 @@ class BeliefCore:
         entries (what :meth:`f2c_ros.raw_views.RawViewDecoder.decode` returns): only the stamp is checked.
         Never raises.
         """
-        if self._unsettled is not None:
-            self.settle()
-        i = self.index.get(view)
+        i = self._view_index(view)
         if i is None:
-            self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
             return "unknown_view"
         h = self.health[view]
         h.received += 1
@@ -392,11 +398,8 @@ class BeliefCore:
         stamp checks of :meth:`on_view` (``no_clock``, ``bad_stamp``, ``future``, ``late``). A taken skip
         answers the wait of the tick whose window holds ``stamp_ns`` (:meth:`waiting_for`) and makes the view
         expected again; presence is unchanged. Never raises."""
-        if self._unsettled is not None:
-            self.settle()
-        i = self.index.get(view)
+        i = self._view_index(view)
         if i is None:
-            self.unknown_views[view] = self.unknown_views.get(view, 0) + 1
             return "unknown_view"
         h = self.health[view]
         reason, stamp = self.presence.check_skip(stamp_ns, now_sim_ns)
