@@ -46,12 +46,16 @@ from experiments.bipedal.policy import PolicyConfig, train_policy  # noqa: E402
 
 PATHS: dict[str, dict[str, Any]] = {
     "default": {},
-    "before": {"vec_env": "dummy", "n_envs": 4, "fused_adam": False, "ppo": dict(ZOO_PPO)},
-    "mb256": {"n_envs": 16, "ppo": {**ZOO_PPO, "n_steps": 512, "batch_size": 256}},
+    "sb3": {"algo": "sb3"},
+    "before": {"vec_env": "dummy", "n_envs": 4, "fused_adam": False, "algo": "sb3", "ppo": dict(ZOO_PPO)},
+    "mb256": {"n_envs": 16, "algo": "sb3", "ppo": {**ZOO_PPO, "n_steps": 512, "batch_size": 256}},
+    "sbx": {"algo": "sbx"},
 }
-"""Overrides of PolicyConfig per path: ``default`` = the stage's defaults (MultiViewVecEnv, RL Zoo PPO, fused
-Adam); ``before`` = the path before MultiViewVecEnv (DummyVecEnv of per-env wrapper stacks, foreach Adam);
-``mb256`` = minibatches of 256 over 16 envs x 512 steps (same rollout size; faster, but learns slower)."""
+"""Overrides of PolicyConfig per path: ``default`` = the stage's defaults (MultiViewVecEnv, RL Zoo PPO run by
+NumpyPPO); ``sb3`` = the same with SB3's own torch PPO (fused Adam); ``before`` = the path before
+MultiViewVecEnv (DummyVecEnv of per-env wrapper stacks, SB3 PPO, foreach Adam); ``mb256`` = SB3 PPO with
+minibatches of 256 over 16 envs x 512 steps (same rollout size; faster, but learns slower); ``sbx`` = sbx-rl's
+JAX PPO (needs ``pip install sbx-rl``, not part of the project's environment)."""
 PARTS = ("simulator", "views+repr", "policy forward", "PPO update", "logging", "other")
 TARGET_RATIO = 0.5
 
@@ -99,6 +103,14 @@ def instrument(acc: dict[str, float]) -> Iterator[Callable[[Any, Any], None]]:
 
     undo = [_timed(ActorCriticPolicy, "forward", acc, "policy forward"), _timed(PPO, "train", acc, "PPO update"),
             _timed(PPO, "dump_logs", acc, "logging")]
+    from f2c_core.numpy_ppo import NumpyPPO
+
+    undo += [_timed(NumpyPPO, "sample_actions", acc, "policy forward"), _timed(NumpyPPO, "train", acc, "PPO update")]
+    with contextlib.suppress(ImportError):          # sbx-rl: the same PPO in JAX (PolicyConfig.algo = "sbx")
+        from sbx import PPO as SbxPPO
+        from sbx.ppo.policies import PPOPolicy
+
+        undo += [_timed(PPOPolicy, "predict_all", acc, "policy forward"), _timed(SbxPPO, "train", acc, "PPO update")]
 
     def hook(model: Any, venv: Any) -> None:
         inner = venv.venv                                   # VecNormalize -> the vectorised env

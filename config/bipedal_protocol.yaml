@@ -44,7 +44,10 @@ defaults:
     n_envs: 4                      # simulator copies in one process (one rollout = n_envs * ppo.n_steps samples)
     vec_env: batched               # batched = MultiViewVecEnv (views, masks, belief computed once for all envs);
                                    # dummy = SB3 DummyVecEnv over per-env wrapper stacks (same observations, slower)
-    fused_adam: true               # torch's fused Adam for the PPO optimiser (same update, faster)
+    fused_adam: true               # torch's fused Adam for the PPO optimiser (same update, faster; algo sb3)
+    algo: numpy                    # PPO code: numpy = f2c_core.numpy_ppo.NumpyPPO (SB3's PPO, numpy arithmetic,
+                                   # ~7x cheaper updates, same parameters to ~1e-7); sb3 = stable_baselines3.PPO;
+                                   # sbx = sbx-rl's JAX PPO (pip install sbx-rl). Checkpoints are SB3's either way
     checkpoint_every: 100000       # checkpoint RUN/policy/<unit>/ppo_<steps>_steps.zip (+ VecNormalize) interval;
                                    # a rerun resumes from the latest for the remaining timesteps
     max_episode_steps: null        # env step limit (null = 1600); small for smoke runs

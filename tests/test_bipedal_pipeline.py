@@ -168,7 +168,7 @@ def test_policy_checkpoints_resume_and_skip(policies):
     assert "already done" in skip.stdout
     more = _run("policy", "--method", "f2c", "--k", "random", "--seed", "1", "--run-dir", str(policies),
                 "--protocol", "smoke", "--timesteps", "384", "--no-progress")
-    assert "resuming from ppo_256_steps.zip for 128 more timesteps" in more.stdout
+    assert "resuming from ppo_256_steps.zip (256 timesteps) for 128 more" in more.stdout
     assert json.loads((policies / "policy" / "f2c_krandom_s1" / "final.json").read_text())["timesteps"] == 384
     bad = _run("policy", "--method", "f2c", "--k", "random", "--seed", "1", "--run-dir", str(policies),
                "--protocol", "smoke", "--timesteps", "512", "--set", "ppo.n_epochs=3", "--no-progress", ok=False)

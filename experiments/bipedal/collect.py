@@ -32,9 +32,7 @@ checkpoints are included on purpose so the data covers falls.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import re
 import shutil
 import sys
 import time
@@ -46,7 +44,16 @@ from typing import Any
 import numpy as np
 
 from experiments.bipedal.training_log import list_parts, load_training_log, prune_after, training_logger
+from experiments.rl_training import (
+    Checkpoint,
+    Unit,
+    list_checkpoints,
+    read_json,
+    train_unit,
+    write_json,
+)
 from f2c_core.dataset import Trajectories
+from f2c_core.errors import run_command
 from sim_bridges.bipedal_env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
 
 ZOO_PPO: dict[str, Any] = {
@@ -67,7 +74,6 @@ ZOO_SOURCE = ("DLR-RM/rl-baselines3-zoo hyperparams/ppo.yml, entry BipedalWalker
               "208b6fd); VecNormalize gamma = PPO gamma as in rl_zoo3's ExperimentManager; other PPO settings are "
               "SB3 defaults")
 
-CKPT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
 
 
 # ---------------------------------------------------------------------------------------------- config
@@ -106,6 +112,9 @@ class CollectConfig:
     """Changes to ZOO_PPO (e.g. n_steps for smoke runs); recorded in run.json."""
     threads: int = 1
     """torch intra-op threads."""
+    algo: str = "numpy"
+    """PPO code (experiments.rl_training.ppo_class): numpy = f2c_core.numpy_ppo.NumpyPPO (SB3's PPO, numpy
+    arithmetic, ~7x cheaper updates), sb3 = stable_baselines3.PPO. The checkpoints are SB3's either way."""
     progress: bool = True
     """Show a tqdm progress bar while training."""
     views: Path = DEFAULT_SCENARIO
@@ -118,47 +127,6 @@ class CollectConfig:
         return {**ZOO_PPO, **self.ppo_overrides}
 
 
-@dataclass(frozen=True, order=True)
-class Checkpoint:
-    """One saved PPO checkpoint: model zip and VecNormalize statistics."""
-
-    steps: int
-    zip_path: Path
-    vecnormalize_path: Path
-
-    @property
-    def name(self) -> str:
-        return f"ppo_{self.steps}_steps"
-
-
-def checkpoint_paths(ppo_dir: Path, steps: int) -> Checkpoint:
-    return Checkpoint(steps, ppo_dir / f"ppo_{steps}_steps.zip", ppo_dir / f"ppo_{steps}_steps_vecnormalize.pkl")
-
-
-def list_checkpoints(ppo_dir: str | Path) -> list[Checkpoint]:
-    """Complete checkpoints (zip AND VecNormalize statistics present) sorted by timesteps."""
-    ppo_dir = Path(ppo_dir)
-    out = []
-    if ppo_dir.is_dir():
-        for p in ppo_dir.iterdir():
-            m = CKPT_RE.match(p.name)
-            if m:
-                c = checkpoint_paths(ppo_dir, int(m.group(1)))
-                if c.vecnormalize_path.exists():
-                    out.append(c)
-    return sorted(out)
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
-
-
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text()) if path.exists() else None
-
-
 # ---------------------------------------------------------------------------------------------- training
 def make_train_env(env_id: str, n_envs: int, seed: int, max_episode_steps: int | None) -> Any:
     """DummyVecEnv of ``n_envs`` Monitor-wrapped copies of the plain (full-state) env."""
@@ -169,140 +137,30 @@ def make_train_env(env_id: str, n_envs: int, seed: int, max_episode_steps: int |
     return make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=env_kwargs)
 
 
-def save_checkpoint(model: Any, ppo_dir: Path) -> Checkpoint:
-    """Save model + VecNormalize statistics atomically (statistics first: the zip marks completeness)."""
-    ckpt = checkpoint_paths(ppo_dir, int(model.num_timesteps))
-    vn = model.get_vec_normalize_env()
-    if vn is None:
-        raise RuntimeError("the PPO env has no VecNormalize wrapper")
-    tmp_pkl = ppo_dir / f".tmp_{ckpt.name}_vecnormalize.pkl"
-    vn.save(str(tmp_pkl))
-    os.replace(tmp_pkl, ckpt.vecnormalize_path)
-    tmp_zip = ppo_dir / f".tmp_{ckpt.name}.zip"
-    model.save(str(tmp_zip))
-    os.replace(tmp_zip, ckpt.zip_path)
-    return ckpt
-
-
-def tqdm_progress(total: int, progress: bool, desc: str) -> Any:
-    """An SB3 callback: a tqdm bar over ``total`` timesteps, postfix = mean return of the last 100 episodes."""
-    from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm import tqdm
-
-    class TqdmProgress(BaseCallback):
-        """tqdm bar over all timesteps of the run (SB3's own bar needs rich); postfix = mean episode return."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.bar: Any = None
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", unit_scale=True,
-                            dynamic_ncols=True, mininterval=1.0, desc=desc, disable=not progress, file=sys.stderr)
-
-        def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_rollout_end(self) -> None:
-            buf = self.model.ep_info_buffer
-            if buf:
-                self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buf]):.1f}", refresh=False)
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    return TqdmProgress()
-
-
-def _callbacks(total: int, ppo_dir: Path, every: int, progress: bool) -> list[Any]:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class PeriodicCheckpoint(BaseCallback):
-        """Checkpoint at the first rollout start (i.e. after a PPO update) at or past each multiple of ``every``."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.next_due: int | None = None
-            self.saved: list[int] = []
-
-        def _on_training_start(self) -> None:
-            n = self.model.num_timesteps  # from scratch: save the untrained policy too; resumed: the next multiple
-            self.next_due = 0 if n == 0 else (n // every + 1) * every
-
-        def _on_rollout_start(self) -> None:
-            assert self.next_due is not None
-            if self.model.num_timesteps >= self.next_due:
-                self.saved.append(save_checkpoint(self.model, ppo_dir).steps)
-                self.next_due = (self.model.num_timesteps // every + 1) * every
-
-        def _on_step(self) -> bool:
-            return True
-
-    return [PeriodicCheckpoint(), tqdm_progress(total, progress, "PPO")]
-
-
 def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Train (or continue training) the full-state PPO expert up to ``cfg.timesteps``. Returns a summary."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
-
     ppo_dir = cfg.run_dir / "ppo"
-    ppo_dir.mkdir(parents=True, exist_ok=True)
     hp = cfg.ppo_hyperparameters
     run_meta = {"env": scen.env_id, "n_envs": cfg.n_envs, "seed": cfg.seed, "max_episode_steps": cfg.max_episode_steps,
                 "ppo": hp, "vecnormalize": {"norm_obs": True, "norm_reward": True, "gamma": hp["gamma"]},
                 "policy": "MlpPolicy", "hyperparameter_source": ZOO_SOURCE}
-    old = _read_json(ppo_dir / "run.json")
-    if old is not None:
-        diff = {k: (old.get(k), v) for k, v in run_meta.items() if k != "hyperparameter_source" and old.get(k) != v}
-        if diff:
-            raise SystemExit(f"error: {ppo_dir} was started with different settings "
-                             f"{ {k: f'{a!r} -> {b!r}' for k, (a, b) in diff.items()} }; "
-                             "rerun with the original flags or use a new --run-dir")
-    else:
-        _write_json(ppo_dir / "run.json", run_meta)
-
     ckpts = list_checkpoints(ppo_dir)
     start = ckpts[-1].steps if ckpts else 0
-    info: dict[str, Any] = {"timesteps_target": cfg.timesteps, "resumed_from": start if ckpts else None}
-    if start >= cfg.timesteps:
-        log(f"[train] already done: latest checkpoint has {start} >= {cfg.timesteps} timesteps, skipping training")
-        info.update(timesteps_done=start, trained_this_run=0, train_wall_s=0.0, train_steps_per_s=None)
-        return info
-
-    venv = make_train_env(scen.env_id, cfg.n_envs, cfg.seed + start, cfg.max_episode_steps)
-    tb = str(cfg.run_dir / "tb")
-    if ckpts:
-        last = ckpts[-1]
-        log(f"[train] resuming from {last.zip_path.name} ({start} timesteps) for {cfg.timesteps - start} more")
-        venv = VecNormalize.load(str(last.vecnormalize_path), venv)
-        venv.training, venv.norm_reward = True, True
-        model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
-        model.set_random_seed(cfg.seed + start)
-    else:
-        log(f"[train] PPO from scratch for {cfg.timesteps} timesteps, {cfg.n_envs} envs, hyperparameters {hp}")
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hp["gamma"])
-        model = PPO("MlpPolicy", venv, seed=cfg.seed, device="cpu", tensorboard_log=tb, verbose=0, **hp)
-    callbacks = _callbacks(cfg.timesteps, ppo_dir, cfg.checkpoint_every, cfg.progress)
-    if cfg.log_training:
+    callbacks = []
+    if cfg.log_training and start < cfg.timesteps:
         log_dir = cfg.run_dir / "data" / "training_log"
         removed = prune_after(log_dir, start)
         if removed:
             log(f"[train] training log: removed {len(removed)} part(s) written after {start} timesteps")
         callbacks.append(training_logger(log_dir, scen.views, cfg.log_chunk_steps))
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
-                tb_log_name="ppo", progress_bar=False)
-    wall = time.perf_counter() - t0
-    final = save_checkpoint(model, ppo_dir)
-    venv.close()
-    done = final.steps - start
-    rate = done / wall if wall > 0 else None
-    log(f"[train] {done} timesteps in {wall:.1f} s ({rate:.0f} env steps/s); checkpoint {final.zip_path.name}")
-    info.update(timesteps_done=final.steps, trained_this_run=done, train_wall_s=round(wall, 3),
-                train_steps_per_s=round(rate, 1) if rate else None)
-    return info
+    unit = Unit(unit_dir=ppo_dir, meta=run_meta, timesteps=cfg.timesteps, seed=cfg.seed, ppo=hp, algo=cfg.algo,
+                make_venv=lambda s: make_train_env(scen.env_id, cfg.n_envs, cfg.seed + s, cfg.max_episode_steps),
+                checkpoint_every=cfg.checkpoint_every, tb_dir=cfg.run_dir / "tb", progress=cfg.progress,
+                name="train", meta_unchecked=("hyperparameter_source",))
+    res = train_unit(unit, log=log, callbacks=callbacks)
+    return {"timesteps_target": cfg.timesteps, "resumed_from": start if ckpts else None,
+            "timesteps_done": res["timesteps"], "trained_this_run": res["trained_this_run"],
+            "train_wall_s": res["wall_s"], "train_steps_per_s": res["steps_per_s"]}
 
 
 # ---------------------------------------------------------------------------------------------- policies
@@ -342,15 +200,15 @@ def export_policy(run_dir: str | Path, dest: str | Path, steps: int | None = Non
     out = {"zip": Path(f"{dest}.zip"), "vecnormalize": Path(f"{dest}_vecnormalize.pkl"), "json": Path(f"{dest}.json")}
     shutil.copyfile(ckpt.zip_path, out["zip"])
     shutil.copyfile(ckpt.vecnormalize_path, out["vecnormalize"])
-    summary = _read_json(run_dir / "collect_summary.json") or {}
+    summary = read_json(run_dir / "collect_summary.json") or {}
     returns = [r for r in summary.get("record", {}).get("checkpoints", []) if r.get("steps") == ckpt.steps]
-    _write_json(out["json"], {
+    write_json(out["json"], {
         "what": "SB3 PPO data-collection policy for BipedalWalker-v3 on the full 24-float state (paper D.1 step 1)",
         "load": "experiments.bipedal.collect.load_policy(zip) -> (model, vecnormalize); "
                 "model.predict(vecnormalize.normalize_obs(obs))",
         "timesteps": ckpt.steps,
         "source_checkpoint": str(ckpt.zip_path),
-        "run": _read_json(run_dir / "ppo" / "run.json"),
+        "run": read_json(run_dir / "ppo" / "run.json"),
         "recorded_returns": returns[0] if returns else None,
         "command": summary.get("command"),
     })
@@ -453,7 +311,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
     if log_parts:
         request["training_log"] = [p.name for _, p in log_parts]
     out_path = data_dir / "trajectories.npz"
-    manifest = _read_json(data_dir / "manifest.json")
+    manifest = read_json(data_dir / "manifest.json")
     if out_path.exists() and manifest is not None and manifest.get("request") == request:
         log(f"[record] already complete: {out_path} ({manifest['n_steps']} steps, {manifest['n_episodes']} episodes)")
         for r in manifest["checkpoints"]:
@@ -468,7 +326,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
     for c in ckpts:
         part_path = parts_dir / f"{c.name}.npz"
         meta_path = parts_dir / f"{c.name}.json"
-        meta = _read_json(meta_path)
+        meta = read_json(meta_path)
         if part_path.exists() and meta is not None and meta.get("request") == part_request:
             traj = Trajectories.load(part_path)
             returns, lengths = meta["returns"], meta["lengths"]
@@ -477,7 +335,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
             traj, returns, lengths = record_checkpoint(c, scen, cfg.episodes_per_checkpoint, cfg.seed,
                                                        cfg.max_episode_steps, cfg.deterministic, cfg.record_noise)
             _save_traj(traj, part_path)
-            _write_json(meta_path, {"request": part_request, "steps": c.steps, "returns": returns, "lengths": lengths})
+            write_json(meta_path, {"request": part_request, "steps": c.steps, "returns": returns, "lengths": lengths})
             how = "recorded"
         row = {"steps": c.steps, "episodes": len(returns), "mean_return": float(np.mean(returns)),
                "std_return": float(np.std(returns)), "min_return": float(np.min(returns)),
@@ -498,7 +356,7 @@ def record_dataset(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str
     manifest = {"request": request, "path": str(out_path), "n_steps": len(traj), "n_episodes": len(traj.episodes()),
                 "training_log_steps": len(logged) if logged is not None else 0, "checkpoints": rows,
                 "record_wall_s": round(wall, 3)}
-    _write_json(data_dir / "manifest.json", manifest)
+    write_json(data_dir / "manifest.json", manifest)
     log(f"[record] wrote {out_path}: {len(traj)} steps, {len(traj.episodes())} episodes in {wall:.1f} s")
     return {**manifest, "skipped": False}
 
@@ -580,7 +438,7 @@ def run(cfg: CollectConfig, log: Callable[[str], None] = print, argv: Sequence[s
     scen = load_scenario(cfg.views)
     cfg.run_dir.mkdir(parents=True, exist_ok=True)
     summary_path = cfg.run_dir / "collect_summary.json"
-    summary: dict[str, Any] = _read_json(summary_path) or {}
+    summary: dict[str, Any] = read_json(summary_path) or {}
     t0 = time.perf_counter()
     if cfg.stage in ("all", "train"):
         train = train_expert(cfg, scen, log)
@@ -602,7 +460,7 @@ def run(cfg: CollectConfig, log: Callable[[str], None] = print, argv: Sequence[s
         "command": "python -m experiments.bipedal.collect " + " ".join(argv if argv is not None else sys.argv[1:]),
         "wall_s_last_invocation": round(time.perf_counter() - t0, 3),
     })
-    _write_json(summary_path, summary)
+    write_json(summary_path, summary)
     if cfg.export is not None:
         out = export_policy(cfg.run_dir, cfg.export)
         log(f"[export] {out['zip']}, {out['vecnormalize']}, {out['json']}")
@@ -611,9 +469,9 @@ def run(cfg: CollectConfig, log: Callable[[str], None] = print, argv: Sequence[s
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    run(config_from_args(args), argv=argv)
-    return 0
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return run_command(parser, lambda: run(config_from_args(args), argv=argv) and 0)
 
 
 if __name__ == "__main__":

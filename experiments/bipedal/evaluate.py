@@ -309,7 +309,8 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
 def record_held_out(run_dir: Path, cfg: EvalConfig, log: Callable[[str], None] = print) -> Path | None:
     """New complete-view episodes from the same expert checkpoints as the training data, another seed
     (RUN/data/held_out.npz); None when there are no expert checkpoints (data supplied by hand)."""
-    from experiments.bipedal.collect import checkpoint_paths, record_checkpoint
+    from experiments.bipedal.collect import record_checkpoint
+    from experiments.rl_training import checkpoint_paths
     from f2c_core.dataset import Trajectories
     from sim_bridges.bipedal_env import load_scenario
 

@@ -19,8 +19,10 @@ dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at
 (``random_k:K``, the paper's protocol: one policy per k); ``--k random`` draws k uniformly in 0..V-1 at every
 step, then k random views (:class:`RandomKPerStep`), so one policy sees every k.
 
-PPO: SB3 PPO with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
-(``experiments.bipedal.collect.ZOO_PPO``), fused Adam (the same update), and the envs in one
+PPO: SB3's PPO algorithm, run by :class:`f2c_core.numpy_ppo.NumpyPPO` (SB3's PPO with the MLP forward, backward
+and Adam in numpy: the same parameters to ~1e-7 after an update, ~7x cheaper minibatches; ``algo: sb3`` runs SB3's
+own), with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
+(``experiments.bipedal.collect.ZOO_PPO``), and the envs in one
 :class:`sim_bridges.multiview_vec_env.MultiViewVecEnv` (views, masks and the representation batched over envs),
 all configurable in ``config/bipedal_protocol.yaml`` (``policy:``). Larger minibatches (256 over 16 envs x 512
 steps) make the stage about twice as fast but learn measurably slower at 0.5M and 1M steps (bench/README.md,
@@ -33,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -41,8 +42,10 @@ from typing import Any
 
 import numpy as np
 
-from experiments.bipedal.collect import ZOO_PPO, Checkpoint, list_checkpoints, save_checkpoint, tqdm_progress
+from experiments.bipedal.collect import ZOO_PPO
 from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+from experiments.rl_training import Checkpoint, Unit, list_checkpoints, read_json, train_unit, write_json
+from f2c_core.errors import UserError, one_line
 from f2c_core.missing import MissingPattern, RandomK
 
 REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
@@ -115,7 +118,12 @@ class PolicyConfig:
     """``batched``: sim_bridges.multiview_vec_env.MultiViewVecEnv (views, masks and the representation computed
     once for all envs); ``dummy``: SB3 DummyVecEnv over per-env wrapper stacks. Same observations either way."""
     fused_adam: bool = True
-    """torch's fused Adam kernel for the PPO optimiser (the same update, about half the optimiser time)."""
+    """torch's fused Adam kernel for the PPO optimiser (the same update, about half the optimiser time; sb3 only)."""
+    algo: str = "numpy"
+    """PPO implementation: ``numpy`` (f2c_core.numpy_ppo.NumpyPPO: SB3's PPO with the MLP arithmetic in numpy,
+    parameters equal to SB3's to ~1e-7 after an update, ~7x cheaper minibatches), ``sb3`` (stable_baselines3.PPO)
+    or ``sbx`` (sbx-rl's JAX PPO; not installed by default: ``pip install sbx-rl``). numpy and sb3 checkpoints are
+    the same SB3 files, so a unit may resume under either."""
     checkpoint_every: int = 100_000
     """Checkpoint at the first PPO update past every multiple of this many timesteps."""
     max_episode_steps: int | None = None
@@ -156,7 +164,7 @@ class PolicyConfig:
     def run_meta(self, method: str, k: int | str, seed: int, representation: str, pattern: str) -> dict[str, Any]:
         """What a unit's run.json records; a resumed unit must match it (progress/threads excluded)."""
         d = {k_: v for k_, v in asdict(self).items() if k_ not in ("progress", "threads", "checkpoint_every",
-                                                                     "timesteps", "vec_env", "fused_adam")}
+                                                                     "timesteps", "vec_env", "fused_adam", "algo")}
         return {"method": method, "k": k, "seed": seed, "representation": representation, "pattern": pattern, **d}
 
 
@@ -222,55 +230,7 @@ def env_seed(seed: int, steps: int) -> int:
     return int(np.random.SeedSequence([seed, steps, 0xB1FED]).generate_state(1)[0] % (2**31 - 1000))
 
 
-# ---------------------------------------------------------------------------------------------- callbacks
-def _callbacks(total: int, unit_dir: Path, every: int, progress: bool, desc: str) -> list[Any]:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class PeriodicCheckpoint(BaseCallback):
-        """Checkpoint at the first rollout start (after a PPO update) at or past each multiple of ``every``."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.next_due = 0
-
-        def _on_training_start(self) -> None:
-            n = self.model.num_timesteps
-            self.next_due = (n // every + 1) * every
-
-        def _on_rollout_start(self) -> None:
-            if self.model.num_timesteps >= self.next_due:
-                save_checkpoint(self.model, unit_dir)
-                self.next_due = (self.model.num_timesteps // every + 1) * every
-
-        def _on_step(self) -> bool:
-            return True
-
-    class EpisodicReturn(BaseCallback):
-        """``charts/episodic_return`` / ``charts/episodic_length`` (cleanrl's keys): the mean over the episodes that
-        ended since the last log dump (Monitor's raw, unnormalised returns), written with SB3's logger."""
-
-        def _on_step(self) -> bool:
-            for info in self.locals.get("infos", ()):
-                ep = info.get("episode")
-                if ep is not None:
-                    self.logger.record_mean("charts/episodic_return", float(ep["r"]))
-                    self.logger.record_mean("charts/episodic_length", float(ep["l"]))
-            return True
-
-    return [PeriodicCheckpoint(), EpisodicReturn(), tqdm_progress(total, progress, desc)]
-
-
 # ---------------------------------------------------------------------------------------------- training
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text()) if path.exists() else None
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    tmp.replace(path)
-
-
 def _rel(path: str | Path, run_dir: Path) -> str:
     """``path`` relative to the run directory when it lies inside (run.json stays valid if RUN moves)."""
     if str(path) == "vanilla":
@@ -300,8 +260,6 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     the same seed, views missing by ``k`` at every step. ``before_learn(model, venv)`` runs just before
     learning (bench/bench_policy_stage.py attaches its timers there)."""
     import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
     from sim_bridges.bipedal_env import load_scenario
 
@@ -314,74 +272,44 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     data = Path(data) if data is not None else run_dir / "data" / "trajectories.npz"
     scen = load_scenario(cfg.views)
     pattern = pattern_for_k(k, len(scen.views))
-    final = _read_json(unit_dir / "final.json")
+    final = read_json(unit_dir / "final.json")
     ckpts = list_checkpoints(unit_dir)
-    start = ckpts[-1].steps if ckpts else 0
-    if final is not None and start >= cfg.timesteps:
-        log(f"[policy] {name}: already done ({start} >= {cfg.timesteps} timesteps), skipping")
+    if final is not None and ckpts and ckpts[-1].steps >= cfg.timesteps:
+        log(f"[policy] {name}: already done ({ckpts[-1].steps} >= {cfg.timesteps} timesteps), skipping")
         return {**final, "skipped": True}
 
     representation = representation_for(run_dir, method, seed)
     meta = _jsonable({**cfg.run_meta(method, k, seed, _rel(representation, run_dir), pattern.spec),
                       "data": _rel(data, run_dir), "views": [v.to_dict() for v in scen.views]})
-    unit_dir.mkdir(parents=True, exist_ok=True)
-    old = _read_json(unit_dir / "run.json")
-    if old is not None:
-        diff = {key: (old.get(key), v) for key, v in meta.items() if old.get(key) != v}
-        if diff:
-            raise SystemExit(f"error: {unit_dir} was started with different settings "
-                             f"{ {key: f'{a!r} -> {b!r}' for key, (a, b) in diff.items()} }; rerun with the "
-                             "original settings or use another --run-dir")
-    else:
-        _write_json(unit_dir / "run.json", meta)
-
     torch.set_num_threads(cfg.threads)
     fill = train_fill(data, seed, cfg.val_fraction)
-    venv: Any = make_policy_vec_env(cfg, pattern, [seed * 1000 + i for i in range(cfg.n_envs)], representation, fill)
-    tb = str(unit_dir / "tb")
-    gamma = float(cfg.ppo.get("gamma", 0.99))
-    if ckpts:
-        last: Checkpoint = ckpts[-1]
-        log(f"[policy] {name}: resuming from {last.zip_path.name} for {cfg.timesteps - start} more timesteps")
-        venv = VecNormalize.load(str(last.vecnormalize_path), venv)
-        venv.training, venv.norm_reward = True, cfg.normalize_reward
-        model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
-        model.set_random_seed(seed + start)
-    else:
-        log(f"[policy] {name}: PPO from scratch for {cfg.timesteps} timesteps on {representation} with missing "
-            f"views {pattern.spec}, {cfg.n_envs} envs")
-        venv = VecNormalize(venv, norm_obs=cfg.normalize_obs, norm_reward=cfg.normalize_reward, gamma=gamma)
-        policy_kwargs = dict(cfg.policy_kwargs)
-        if cfg.fused_adam:
-            policy_kwargs["optimizer_kwargs"] = {"fused": True, **dict(policy_kwargs.get("optimizer_kwargs") or {})}
-        model = PPO("MlpPolicy", venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=0,
-                    policy_kwargs=policy_kwargs or None, **cfg.ppo)
-        save_checkpoint(model, unit_dir)   # step 0: marks the unit started (a crash before the first save resumes)
-    venv.seed(env_seed(seed, start))       # applied at learn()'s first reset
-    callbacks = _callbacks(cfg.timesteps, unit_dir, cfg.checkpoint_every, cfg.progress, name)
-    if before_learn is not None:
-        before_learn(model, venv)
-    t0 = time.perf_counter()
-    if cfg.timesteps > start:
-        model.learn(total_timesteps=cfg.timesteps - start, callback=callbacks, reset_num_timesteps=False,
-                    tb_log_name="ppo", progress_bar=False)
-    wall = time.perf_counter() - t0
-    ck = save_checkpoint(model, unit_dir)
-    venv.close()
-    done = ck.steps - start
-    prev = _read_json(unit_dir / "progress.json") or {"wall_s_total": 0.0}
-    ep_returns = [float(e["r"]) for e in model.ep_info_buffer]
+
+    def make_venv(start: int) -> Any:
+        venv = make_policy_vec_env(cfg, pattern, [seed * 1000 + i for i in range(cfg.n_envs)], representation, fill)
+        venv.seed(env_seed(seed, start))       # applied at learn()'s first reset
+        return venv
+
+    policy_kwargs = dict(cfg.policy_kwargs)
+    if cfg.fused_adam and cfg.algo in ("sb3", "numpy"):
+        policy_kwargs["optimizer_kwargs"] = {"fused": True, **dict(policy_kwargs.get("optimizer_kwargs") or {})}
+    unit = Unit(unit_dir=unit_dir, meta=meta, make_venv=make_venv, timesteps=cfg.timesteps, seed=seed, ppo=cfg.ppo,
+                algo=cfg.algo, policy_kwargs=policy_kwargs, normalize_obs=cfg.normalize_obs,
+                normalize_reward=cfg.normalize_reward, checkpoint_every=cfg.checkpoint_every, progress=cfg.progress,
+                name=f"policy {name}")
+    log(f"[policy] {name}: {representation}, missing views {pattern.spec}")
+    res = train_unit(unit, log=log, before_learn=before_learn)
+    ck: Checkpoint = res["checkpoint"]
+    prev = read_json(unit_dir / "progress.json") or {"wall_s_total": 0.0}
+    ep_returns = res["ep_returns"]
     result = {"unit": name, "method": method, "k": k, "seed": seed, "timesteps": ck.steps,
               "checkpoint": str(ck.zip_path), "vecnormalize": str(ck.vecnormalize_path),
-              "representation": representation, "pattern": pattern.spec, "trained_this_run": done,
-              "wall_s": round(wall, 3), "wall_s_total": round(prev["wall_s_total"] + wall, 3),
-              "steps_per_s": round(done / wall, 1) if wall > 0 else None,
+              "representation": representation, "pattern": pattern.spec, "trained_this_run": res["trained_this_run"],
+              "wall_s": res["wall_s"], "wall_s_total": round(prev["wall_s_total"] + res["wall_s"], 3),
+              "steps_per_s": res["steps_per_s"],
               "train_return_last100": float(np.mean(ep_returns)) if ep_returns else None}
-    _write_json(unit_dir / "progress.json", {"wall_s_total": result["wall_s_total"]})
-    _write_json(unit_dir / "final.json", result)
-    log(f"[policy] {name}: {done} timesteps in {wall:.1f} s ({result['steps_per_s']} steps/s); "
-        f"final checkpoint {ck.zip_path}")
-    return {**result, "skipped": False}
+    write_json(unit_dir / "progress.json", {"wall_s_total": result["wall_s_total"]})
+    write_json(unit_dir / "final.json", result)
+    return {**result, "skipped": res["skipped"]}
 
 
 def latest_policy(unit_dir: str | Path) -> Checkpoint:
@@ -437,8 +365,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for seed in args.seed:
             try:
                 train_policy(args.run_dir, args.method, k, seed, cfg, args.data)
-            except (FileNotFoundError, ValueError) as e:
-                raise SystemExit(f"error: {e}") from None
+            except (FileNotFoundError, ValueError, UserError) as e:
+                raise SystemExit(f"error: {one_line(e)}") from None
     return 0
 
 
