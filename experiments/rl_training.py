@@ -212,7 +212,9 @@ class Unit:
     progress: bool = True
     """tqdm progress bar."""
     name: str = "PPO"
-    """Shown in log lines and on the progress bar."""
+    """Shown on the progress bar."""
+    log_prefix: str = "[PPO]"
+    """Starts every log line."""
     meta_unchecked: Sequence[str] = ()
     """run.json keys a rerun may change."""
 
@@ -243,7 +245,7 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
     ckpts = list_checkpoints(unit_dir)
     start = ckpts[-1].steps if ckpts else 0
     if ckpts and start >= unit.timesteps:
-        log(f"[{unit.name}] already done: latest checkpoint has {start} >= {unit.timesteps} timesteps, "
+        log(f"{unit.log_prefix} already done: latest checkpoint has {start} >= {unit.timesteps} timesteps, "
             "skipping training")
         return {"start": start, "timesteps": start, "trained_this_run": 0, "wall_s": 0.0, "steps_per_s": None,
                 "checkpoint": ckpts[-1], "ep_returns": [], "skipped": True}
@@ -254,13 +256,15 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
     gamma = float(unit.ppo.get("gamma", 0.99))
     if ckpts:
         last = ckpts[-1]
-        log(f"[{unit.name}] resuming from {last.zip_path.name} ({start} timesteps) for {unit.timesteps - start} more")
+        log(f"{unit.log_prefix} resuming from {last.zip_path.name} ({start} timesteps) for "
+            f"{unit.timesteps - start} more")
         venv = VecNormalize.load(str(last.vecnormalize_path), venv)
         venv.training, venv.norm_reward = True, unit.normalize_reward
         model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
         model.set_random_seed(unit.seed + start)
     else:
-        log(f"[{unit.name}] PPO from scratch for {unit.timesteps} timesteps ({unit.algo} PPO, {venv.num_envs} envs)")
+        log(f"{unit.log_prefix} PPO from scratch for {unit.timesteps} timesteps ({unit.algo} PPO, "
+            f"{venv.num_envs} envs)")
         venv = VecNormalize(venv, norm_obs=unit.normalize_obs, norm_reward=unit.normalize_reward, gamma=gamma)
         model = PPO("MlpPolicy", venv, seed=unit.seed, device="cpu", tensorboard_log=tb, verbose=0,
                     policy_kwargs=dict(unit.policy_kwargs) or None, **dict(unit.ppo))
@@ -279,8 +283,8 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
     venv.close()
     done = ck.steps - start
     rate = done / wall if wall > 0 else None
-    log(f"[{unit.name}] {done} timesteps in {wall:.1f} s ({rate:.0f} steps/s); checkpoint {ck.zip_path}"
-        if rate else f"[{unit.name}] checkpoint {ck.zip_path}")
+    log(f"{unit.log_prefix} {done} timesteps in {wall:.1f} s ({rate:.0f} steps/s); checkpoint {ck.zip_path}"
+        if rate else f"{unit.log_prefix} checkpoint {ck.zip_path}")
     return {"start": start, "timesteps": ck.steps, "trained_this_run": done, "wall_s": round(wall, 3),
             "steps_per_s": round(rate, 1) if rate else None, "checkpoint": ck,
             "ep_returns": [float(e["r"]) for e in model.ep_info_buffer], "skipped": False}

@@ -156,7 +156,7 @@ def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str],
     unit = Unit(unit_dir=ppo_dir, meta=run_meta, timesteps=cfg.timesteps, seed=cfg.seed, ppo=hp, algo=cfg.algo,
                 make_venv=lambda s: make_train_env(scen.env_id, cfg.n_envs, cfg.seed + s, cfg.max_episode_steps),
                 checkpoint_every=cfg.checkpoint_every, tb_dir=cfg.run_dir / "tb", progress=cfg.progress,
-                name="train", meta_unchecked=("hyperparameter_source",))
+                name="PPO", log_prefix="[train]", meta_unchecked=("hyperparameter_source",))
     res = train_unit(unit, log=log, callbacks=callbacks)
     return {"timesteps_target": cfg.timesteps, "resumed_from": start if ckpts else None,
             "timesteps_done": res["timesteps"], "trained_this_run": res["trained_this_run"],

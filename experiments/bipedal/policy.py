@@ -295,8 +295,8 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     unit = Unit(unit_dir=unit_dir, meta=meta, make_venv=make_venv, timesteps=cfg.timesteps, seed=seed, ppo=cfg.ppo,
                 algo=cfg.algo, policy_kwargs=policy_kwargs, normalize_obs=cfg.normalize_obs,
                 normalize_reward=cfg.normalize_reward, checkpoint_every=cfg.checkpoint_every, progress=cfg.progress,
-                name=f"policy {name}")
-    log(f"[policy] {name}: {representation}, missing views {pattern.spec}")
+                name=name, log_prefix=f"[policy] {name}:")
+    log(f"[policy] {name}: representation {representation}, missing views {pattern.spec}")
     res = train_unit(unit, log=log, before_learn=before_learn)
     ck: Checkpoint = res["checkpoint"]
     prev = read_json(unit_dir / "progress.json") or {"wall_s_total": 0.0}
