@@ -12,6 +12,11 @@ Patterns and their spec strings (:func:`parse_pattern`):
                                kept at every step (5.3, Zhang et al. 2019)
   ``burst:P:LEN``              each view independently drops out with probability P per step for a
                                stretch of geometric length with mean LEN steps, then comes back
+
+Mask streams (:class:`MaskStream`, :func:`episode_mask`): how an env draws its masks episode after episode,
+seeded and salted apart from the simulator's own stream. The gym wrappers, the batched policy-stage env and
+the ROS sensors (lockstep masks) all draw through them, so a sensor process needs numpy only (no torch, no
+gymnasium) to mask its view exactly as the gym path does.
 """
 from __future__ import annotations
 
@@ -174,3 +179,69 @@ def parse_pattern(spec: str, view_names: Sequence[str] | None = None) -> Missing
         raise ValueError(f"bad missing-view pattern {spec!r}: {e}") from None
     raise ValueError(f"unknown missing-view pattern {spec!r}; expected none, random_k:K, fixed:V1,V2, "
                      "fixed_k:K, rate:ETA or burst:P:LEN")
+
+
+# ---------------------------------------------------------------------------------------------- mask streams
+_MASK_SEED_SALT = 0x5EED_3A5C
+"""Mixed into every mask seed so the mask stream differs from the simulator's stream of the same seed."""
+
+
+def _mask_rng(seed: int | None) -> np.random.Generator:
+    return np.random.default_rng(None if seed is None else [int(seed), _MASK_SEED_SALT])
+
+
+def draw_masks(pattern: MissingPattern, rng: np.random.Generator, T: int, V: int, rows: int = 0,
+               masks: np.ndarray | None = None) -> np.ndarray:
+    """Extend ``masks`` (none: start empty) by whole blocks ``pattern.sample(T, V, rng)`` until it has at
+    least ``rows`` rows and at least one block: exactly how :class:`MaskStream` draws an episode's mask (one
+    block at reset, another block from the same stream when an episode outlives it)."""
+    out = masks if masks is not None else np.ones((0, V), dtype=bool)
+    while len(out) < max(int(rows), 1):
+        out = np.concatenate([out, pattern.sample(T, V, rng)], 0)
+    return out
+
+
+def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T: int, V: int,
+                 rows: int | None = None, view_names: Sequence[str] | None = None) -> np.ndarray:
+    """The mask ``bool[R, V]`` (R = T, or more blocks of T to cover ``rows``) that a :class:`MaskStream` seeded
+    ``seed`` (as ``sim_bridges.bipedal_env.MissingViews`` seeds it) draws for an episode started with
+    ``reset(seed=seed + episode_index)``, which is how the ROS simulator (``sim_bridges.bipedal_node``) seeds
+    episode ``episode_index``; the lockstep sensors (``f2c_ros.sensor``) mask their view with it. Pure: same
+    arguments, same mask.
+
+    ``view_names`` resolves ``fixed:NAME`` patterns given as strings.
+    """
+    pat = parse_pattern(pattern, view_names) if isinstance(pattern, str) else pattern
+    rng = _mask_rng(int(seed) + int(episode_index))
+    return draw_masks(pat, rng, int(T), int(V), rows=int(rows or T))
+
+
+class MaskStream:
+    """The view masks of one env, episode after episode (what :class:`sim_bridges.bipedal_env.MissingViews` applies).
+
+    At each :meth:`reset` a block ``pattern.sample(T, V, rng)`` is drawn (T = ``horizon``), and another block
+    from the same stream when an episode outlives it. The stream is seeded by ``seed`` and reseeded by
+    ``reset(seed=s)``; it is salted so it is not the simulator's own random stream.
+    """
+
+    def __init__(self, pattern: MissingPattern, n_views: int, horizon: int, seed: int | None = None):
+        self.pattern, self.n_views, self.horizon = pattern, int(n_views), int(horizon)
+        self._rng = _mask_rng(seed)
+        self.masks = np.ones((self.horizon, self.n_views), dtype=bool)
+        self.t = 0
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Start an episode (reseeding the stream when ``seed`` is given); returns its first mask row."""
+        if seed is not None:
+            self._rng = _mask_rng(seed)
+        self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views)
+        self.t = 0
+        return self.masks[0]
+
+    def advance(self) -> np.ndarray:
+        """The mask row of the episode's next step (drawing another block when the episode outlives T)."""
+        self.t += 1
+        if self.t >= len(self.masks):
+            self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views, rows=self.t + 1,
+                                    masks=self.masks)
+        return self.masks[self.t]

@@ -13,7 +13,7 @@ stamped with the observation's stamp (the tick). On the way the sensor can be im
   stamp + latency; it keeps its ORIGINAL stamp.
 * ``pattern`` (an :mod:`f2c_core.missing` spec such as ``random_k:2``) + ``pattern_seed``: the sensor draws
   exactly the mask :class:`sim_bridges.bipedal_env.MissingViews` draws for an episode reset with
-  ``pattern_seed + k`` (:func:`sim_bridges.bipedal_env.episode_mask`; the simulator resets episode k with
+  ``pattern_seed + k`` (:func:`f2c_core.missing.episode_mask`; the simulator resets episode k with
   ``seed + k``, so ``pattern_seed = seed`` reproduces ``make_bipedal_env(pattern=..., seed=s)`` evaluated
   with ``reset(seed=s + k)``), for T = ``max_episode_steps``, and sends nothing at ticks where its view
   is masked. The episode index k and its first tick come from the episode topic (``start <n>``); an
@@ -49,7 +49,7 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from f2c_core.missing import NoMissing, parse_pattern
+from f2c_core.missing import NoMissing, episode_mask, parse_pattern
 from f2c_ros import adapters
 from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, param_from_argv, run_node
@@ -115,11 +115,6 @@ class SensorCore:
         self.pattern = parse_pattern(pattern, self.view_names)
         self.pattern.sample(1, len(self.view_names), np.random.default_rng(0))  # fail now on e.g. random_k:9
         self.masked_pattern = not isinstance(self.pattern, NoMissing)
-        self._episode_mask: Any = None
-        if self.masked_pattern:  # imports gymnasium and torch (~1 s): at start-up, not in the first callback
-            from sim_bridges.bipedal_env import episode_mask
-
-            self._episode_mask = episode_mask
         self.pattern_seed = int(pattern_seed)
         self.horizon = int(horizon)
         self.noise_seed = int(noise_seed)
@@ -237,7 +232,7 @@ class SensorCore:
         if self._mask_key != episode or step >= len(self._masks):
             # same arguments -> same stream: a longer draw extends the episode's mask, keeping its rows
             self._mask_key = episode
-            self._masks = self._episode_mask(self.pattern, self.pattern_seed, episode, self.horizon,
+            self._masks = episode_mask(self.pattern, self.pattern_seed, episode, self.horizon,
                                              len(self.view_names), rows=max(step + 1, self.horizon))
         return self._masks[step]
 

@@ -40,7 +40,7 @@ import yaml
 from gymnasium import spaces
 
 from f2c_core.dataset import Trajectories
-from f2c_core.missing import MissingPattern, parse_pattern
+from f2c_core.missing import MaskStream, MissingPattern, draw_masks, episode_mask, parse_pattern
 from f2c_core.views import ViewSpec, ViewSpecError, check_compatible, parse_views
 
 __all__ = [
@@ -66,8 +66,6 @@ __all__ = [
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal.yaml"
 """The repository's BipedalWalker-v3 scenario (the paper's 5 views)."""
 
-_MASK_SEED_SALT = 0x5EED_3A5C
-"""Mixed into every mask seed so the mask stream differs from the simulator's stream of the same seed."""
 
 
 # ---------------------------------------------------------------------------------------------- scenario
@@ -138,34 +136,6 @@ def load_fill(fill: Mapping[str, Any] | str | Path | None, views: Sequence[ViewS
     return out
 
 
-def _mask_rng(seed: int | None) -> np.random.Generator:
-    return np.random.default_rng(None if seed is None else [int(seed), _MASK_SEED_SALT])
-
-
-def draw_masks(pattern: MissingPattern, rng: np.random.Generator, T: int, V: int, rows: int = 0,
-               masks: np.ndarray | None = None) -> np.ndarray:
-    """Extend ``masks`` (none: start empty) by whole blocks ``pattern.sample(T, V, rng)`` until it has at
-    least ``rows`` rows and at least one block: exactly how :class:`MissingViews` draws an episode's mask
-    (one block at reset, another block from the same stream when an episode outlives it)."""
-    out = masks if masks is not None else np.ones((0, V), dtype=bool)
-    while len(out) < max(int(rows), 1):
-        out = np.concatenate([out, pattern.sample(T, V, rng)], 0)
-    return out
-
-
-def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T: int, V: int,
-                 rows: int | None = None, view_names: Sequence[str] | None = None) -> np.ndarray:
-    """The mask ``bool[R, V]`` (R = T, or more blocks of T to cover ``rows``) that :class:`MissingViews` uses
-    for an episode started with ``reset(seed=seed + episode_index)``, which is how the ROS simulator
-    (``sim_bridges.bipedal_node``) seeds episode ``episode_index``. Pure: same arguments, same mask.
-
-    ``view_names`` resolves ``fixed:NAME`` patterns given as strings.
-    """
-    pat = parse_pattern(pattern, view_names) if isinstance(pattern, str) else pattern
-    rng = _mask_rng(int(seed) + int(episode_index))
-    return draw_masks(pat, rng, int(T), int(V), rows=int(rows or T))
-
-
 def view_spaces(src: spaces.Space, views: Sequence[ViewSpec]) -> spaces.Dict:
     """The Dict observation space {view name: Box} of a flat ``Box`` observation split by each view's ``indices``
     (spec order kept): real views keep the simulator's bounds at their indices, binary views are
@@ -194,37 +164,6 @@ def check_fill(fill: Mapping[str, np.ndarray], space: spaces.Dict) -> None:
         if isinstance(box, spaces.Box) and not box.contains(fill[name]):
             raise ValueError(f"fill value of view {name!r} {fill[name].tolist()} lies outside its "
                              f"observation space [{box.low.tolist()}, {box.high.tolist()}]")
-
-
-class MaskStream:
-    """The view masks of one env, episode after episode (what :class:`MissingViews` applies).
-
-    At each :meth:`reset` a block ``pattern.sample(T, V, rng)`` is drawn (T = ``horizon``), and another block
-    from the same stream when an episode outlives it. The stream is seeded by ``seed`` and reseeded by
-    ``reset(seed=s)``; it is salted so it is not the simulator's own random stream.
-    """
-
-    def __init__(self, pattern: MissingPattern, n_views: int, horizon: int, seed: int | None = None):
-        self.pattern, self.n_views, self.horizon = pattern, int(n_views), int(horizon)
-        self._rng = _mask_rng(seed)
-        self.masks = np.ones((self.horizon, self.n_views), dtype=bool)
-        self.t = 0
-
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        """Start an episode (reseeding the stream when ``seed`` is given); returns its first mask row."""
-        if seed is not None:
-            self._rng = _mask_rng(seed)
-        self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views)
-        self.t = 0
-        return self.masks[0]
-
-    def advance(self) -> np.ndarray:
-        """The mask row of the episode's next step (drawing another block when the episode outlives T)."""
-        self.t += 1
-        if self.t >= len(self.masks):
-            self.masks = draw_masks(self.pattern, self._rng, self.horizon, self.n_views, rows=self.t + 1,
-                                    masks=self.masks)
-        return self.masks[self.t]
 
 
 # ---------------------------------------------------------------------------------------------- wrappers

@@ -18,7 +18,7 @@ CMC                         the average embedding of the available views (CMCObs
 ==========================  ===================================================================
 
 Semantics copied from the stack it replaces: each env's masks come from its own
-:class:`~sim_bridges.bipedal_env.MaskStream` (seeded like MissingViews: ``mask_seeds[i]``, reseeded by the
+:class:`~f2c_core.missing.MaskStream` (seeded like MissingViews: ``mask_seeds[i]``, reseeded by the
 ``reset`` seeds); a finished episode's last observation goes to ``info["terminal_observation"]`` and the env
 is reset at once (DummyVecEnv); ``info["episode"]`` carries the return, length and time the way SB3's
 ``Monitor`` writes it, so ``env_is_wrapped(Monitor)`` is True; ``info["view_mask"]`` is the step's mask;
@@ -38,10 +38,10 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from f2c_core.missing import MissingPattern, parse_pattern
+from f2c_core.missing import MaskStream, MissingPattern, parse_pattern
 from f2c_core.views import ViewSpec
 
-from .bipedal_env import DEFAULT_SCENARIO, MaskStream, check_fill, load_fill, load_scenario, view_spaces
+from .bipedal_env import DEFAULT_SCENARIO, check_fill, load_fill, load_scenario, view_spaces
 
 __all__ = ["BatchRepresentation", "MultiViewVecEnv", "make_multiview_vec_env"]
 

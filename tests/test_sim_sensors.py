@@ -430,3 +430,18 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
     assert [r.stamp_ns for r in rewards] == stamps and rewards[-1].done and not any(r.done for r in rewards[:-1])
     assert events[1].episode_return == pytest.approx(rewards[-1].episode_return) == pytest.approx(ret, abs=1e-4)
     print(f"graph test: {n} ticks, wall {wall:.1f} s")
+
+
+def test_a_masking_sensor_needs_neither_torch_nor_gymnasium() -> None:
+    """A sensor process drawing lockstep masks (f2c_core.missing, numpy only) imports no torch or gymnasium:
+    about two seconds of start-up each sensor process no longer pays (bench/bench_sensor_startup.py)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys\nfrom f2c_ros.scenario import load_scenario\nfrom f2c_ros.sensor import SensorCore\n"
+             "scen = load_scenario()\nspec = scen.sensor('lidar')\n"
+             "core = SensorCore(spec, scen.tick_hz, scen.view_index('lidar'), scen.view_names, "
+             "pattern='random_k:2', pattern_seed=3)\n"
+             "print(sorted(m for m in ('torch', 'gymnasium', 'stable_baselines3') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
