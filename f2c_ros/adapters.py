@@ -40,6 +40,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from f2c_ros.message_types import (
+    FLOAT32_MULTI_ARRAY,
+    IMAGE,
+    JOINT_STATE,
+    LASER_SCAN,
+    REASONS,
+    SUPPORTED_TYPES,
+    TWIST_STAMPED,
+    AdapterError,
+    check_spec,
+    default_field,
+    field_of,
+    twist_parts,
+)
 from f2c_ros.ros_env import get_message_class
 
 if TYPE_CHECKING:
@@ -77,37 +91,10 @@ __all__ = [
     "to_msg",
 ]
 
-JOINT_STATE = "sensor_msgs/msg/JointState"
-TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
-FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
-LASER_SCAN = "sensor_msgs/msg/LaserScan"
-IMAGE = "sensor_msgs/msg/Image"
-SUPPORTED_TYPES = (JOINT_STATE, TWIST_STAMPED, FLOAT32_MULTI_ARRAY, LASER_SCAN, IMAGE)
-"""View message types :func:`to_msg` / :func:`from_msg` handle."""
-
 ACTION_NAMES = ("hip1", "knee1", "hip2", "knee2")
 """Joint names of the action message (BipedalWalker's motor order)."""
 
-REASONS = ("wrong_type", "wrong_length", "non_finite", "wrong_names", "wrong_label", "wrong_encoding",
-           "wrong_size", "bad_frame_id")
-"""The values :attr:`AdapterError.reason` takes."""
-
-_JOINT_FIELDS = ("position", "velocity", "effort")
-_ENCODINGS = {"rgb8": 3, "mono8": 1}
 _LIDAR_SPAN_RAD = 1.5  # BipedalWalker: ray i at angle 1.5 * i / n
-
-
-class AdapterError(ValueError):
-    """A message does not fit its spec (or a spec cannot be adapted).
-
-    Attributes:
-        reason: Short machine-readable reason, one of :data:`REASONS`.
-    """
-
-    def __init__(self, reason: str, message: str) -> None:
-        assert reason in REASONS, reason
-        super().__init__(message)
-        self.reason = reason
 
 
 # ---------------------------------------------------------------------------------------------- time
@@ -166,69 +153,6 @@ def _ordered(values: np.ndarray, got: Sequence[str], want: Sequence[str], what: 
     return values[[got.index(n) for n in want]]
 
 
-def _twist_parts(field: str) -> list[tuple[str, str]]:
-    """``'linear.xy,angular.z'`` -> ``[('linear', 'x'), ('linear', 'y'), ('angular', 'z')]``."""
-    parts: list[tuple[str, str]] = []
-    for group in field.split(","):
-        vec, _, axes = group.strip().partition(".")
-        if vec not in ("linear", "angular") or not axes or any(a not in "xyz" for a in axes):
-            raise AdapterError("wrong_type", f"TwistStamped field {field!r}: expected e.g. linear.xy, "
-                               "angular.z or linear.xyz,angular.xyz")
-        parts.extend((vec, a) for a in axes)
-    if len(set(parts)) != len(parts):
-        raise AdapterError("wrong_type", f"TwistStamped field {field!r} names an axis twice")
-    return parts
-
-
-def default_field(msgtype: str, view: Any) -> str:
-    """The field used when a sensor entry gives none (``data``, ``ranges``, the image encoding)."""
-    if msgtype == FLOAT32_MULTI_ARRAY:
-        return "data"
-    if msgtype == LASER_SCAN:
-        return "ranges"
-    if msgtype == IMAGE:
-        return "rgb8" if tuple(view.shape)[:1] == (3,) else "mono8"
-    return ""
-
-
-def _field(spec: SensorSpec) -> str:
-    return spec.field or default_field(spec.type, spec.view)
-
-
-def check_spec(spec: SensorSpec) -> None:
-    """Raise :class:`AdapterError` (reason ``wrong_type``) when ``spec`` cannot be adapted: unsupported
-    type, a field the type has not, names of the wrong length, an image type for a vector view or back."""
-    t, f, view = spec.type, _field(spec), spec.view
-    w = f"sensor {view.name!r}"
-    if t not in SUPPORTED_TYPES:
-        raise AdapterError("wrong_type", f"{w}: unsupported message type {t!r}; supported: {list(SUPPORTED_TYPES)}")
-    if (t == IMAGE) != (view.kind == "image"):
-        raise AdapterError("wrong_type", f"{w}: {t} cannot carry a {view.kind} view")
-    if t == JOINT_STATE:
-        if f not in _JOINT_FIELDS:
-            raise AdapterError("wrong_type", f"{w}: JointState field must be one of {_JOINT_FIELDS}, got {f!r}")
-        if len(spec.names) != view.size:
-            raise AdapterError("wrong_type", f"{w}: JointState needs {view.size} names, got {list(spec.names)}")
-    elif t == TWIST_STAMPED:
-        n = len(_twist_parts(f))
-        if n != view.size:
-            raise AdapterError("wrong_type", f"{w}: field {f!r} holds {n} values, the view has {view.size}")
-    elif t == FLOAT32_MULTI_ARRAY:
-        if f != "data":
-            raise AdapterError("wrong_type", f"{w}: Float32MultiArray field must be 'data', got {f!r}")
-        if spec.names and len(spec.names) != view.size:
-            raise AdapterError("wrong_type", f"{w}: {len(spec.names)} names for {view.size} values")
-    elif t == LASER_SCAN:
-        if f != "ranges":
-            raise AdapterError("wrong_type", f"{w}: LaserScan field must be 'ranges', got {f!r}")
-    elif t == IMAGE:
-        if f not in _ENCODINGS:
-            raise AdapterError("wrong_type", f"{w}: Image field must be an encoding of {list(_ENCODINGS)}, got {f!r}")
-        if view.shape[0] != _ENCODINGS[f]:
-            raise AdapterError("wrong_type", f"{w}: encoding {f} has {_ENCODINGS[f]} channels, view shape "
-                               f"{list(view.shape)}")
-
-
 def message_class(spec: SensorSpec) -> type:
     """The Python message class of a sensor's topic."""
     return get_message_class(spec.type)
@@ -242,7 +166,7 @@ def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
     Raises:
         AdapterError: Wrong length/shape or non-finite values (nothing malformed is ever published).
     """
-    t, f, view = spec.type, _field(spec), spec.view
+    t, f, view = spec.type, field_of(spec), spec.view
     cls = get_message_class(t)
     what = f"view {view.name!r}"
     if t == IMAGE:
@@ -254,7 +178,7 @@ def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
         return msg
     if t == TWIST_STAMPED:
         msg = cls(header=_header(stamp_ns, view.name))
-        for (vec, axis), v in zip(_twist_parts(f), x.tolist()):
+        for (vec, axis), v in zip(twist_parts(f), x.tolist()):
             setattr(getattr(msg.twist, vec), axis, float(v))
         return msg
     if t == FLOAT32_MULTI_ARRAY:
@@ -278,7 +202,7 @@ def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
     Raises:
         AdapterError: Wrong type, length, names, label, encoding or size, or NaN/Inf values.
     """
-    t, f, view = spec.type, _field(spec), spec.view
+    t, f, view = spec.type, field_of(spec), spec.view
     what = f"view {view.name!r}"
     _check_type(msg, t, what)
     if t == IMAGE:
@@ -288,7 +212,7 @@ def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
         x = _vector(raw, view.size, what)
         return _ordered(x, msg.name, spec.names, what), stamp_to_ns(msg.header.stamp)
     if t == TWIST_STAMPED:
-        vals = [getattr(getattr(msg.twist, vec), axis) for vec, axis in _twist_parts(f)]
+        vals = [getattr(getattr(msg.twist, vec), axis) for vec, axis in twist_parts(f)]
         return _vector(vals, view.size, what), stamp_to_ns(msg.header.stamp)
     if t == FLOAT32_MULTI_ARRAY:
         dims = list(msg.layout.dim)

@@ -45,6 +45,7 @@ from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.node_main import node_parser, run_node
+from f2c_ros.rate_limited_log import RateLimitedLog
 from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
     SCENARIO_DOC,
@@ -54,7 +55,7 @@ from f2c_ros.scenario import (
     qos_profile,
 )
 
-__all__ = ["BeliefNode", "RateLimitedLog", "main", "parameter_table"]
+__all__ = ["BeliefNode", "main", "parameter_table"]
 
 TICK_SOURCES = ("clock", "timer")
 _LEVELS = {"OK": b"\x00", "WARN": b"\x01", "ERROR": b"\x02", "STALE": b"\x03"}
@@ -88,30 +89,6 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
-
-
-class RateLimitedLog:
-    """Rate limiter for log lines: at most one line per key per ``period_s``.
-
-    ``limit(key)`` returns None to stay quiet, else the suffix to append (how many lines were suppressed since
-    the last one). The caller logs: rclpy ties a logger's severity to the calling line, so one shared
-    ``log()`` call site for several severities would raise.
-    """
-
-    def __init__(self, period_s: float, clock: Any = time.monotonic) -> None:
-        self.period_s, self.clock = float(period_s), clock
-        self._next: dict[Any, float] = {}
-        self._suppressed: dict[Any, int] = {}
-
-    def __call__(self, key: Any) -> str | None:
-        """None when a line under ``key`` was logged less than ``period_s`` ago, else the suffix to log with."""
-        now = self.clock()
-        if now < self._next.get(key, -1.0):
-            self._suppressed[key] = self._suppressed.get(key, 0) + 1
-            return None
-        n = self._suppressed.pop(key, 0)
-        self._next[key] = now + self.period_s
-        return f" ({n} more like it suppressed)" if n else ""
 
 
 class BeliefNode(Node):
@@ -201,7 +178,7 @@ class BeliefNode(Node):
         self._warm = None                       # (mean, var) the policy is warmed up on (parameter warm_policy)
         self._warm_policy = bool(p["warm_policy"])
         if p["policy"]:
-            from f2c_ros.policy_node import LatentPolicy  # (policy_node imports this module)
+            from f2c_ros.latent_policy import LatentPolicy
 
             self.policy = LatentPolicy.load(p["policy"])
             self.policy.resolve_variance(D)

@@ -34,6 +34,7 @@ import yaml
 
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views
+from f2c_ros.message_types import AdapterError, check_spec, default_field
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -152,7 +153,6 @@ class SensorSpec:
 
     def check(self, where: str) -> None:
         """Raise :class:`ScenarioError` for out-of-range values or a type/field the adapters cannot handle."""
-        from f2c_ros.adapters import AdapterError, check_spec
 
         w = f"{where}: sensors.{self.name}"
         if not self.topic:
@@ -308,7 +308,6 @@ def _sensor(name: str, raw: Any, view: ViewSpec, tick_hz: float, where: str) -> 
                 raise ScenarioError(f"{where}: sensors.{name}.{key} must be a {type(default).__name__}, "
                                     f"got {raw[key]!r}") from None
     if not kw.get("field"):
-        from f2c_ros.adapters import default_field
 
         kw["field"] = default_field(raw["type"], view)
     spec = SensorSpec(view=view, topic=raw["topic"], type=raw["type"], names=tuple(names), **kw)

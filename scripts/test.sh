@@ -6,4 +6,5 @@ cd "$here"
 bash scripts/bootstrap.sh
 source scripts/env.sh
 ruff check .
+lint-imports --no-cache   # the import contracts of pyproject.toml (layers, no cycles)
 bash scripts/netns.sh python -m pytest -q "$@"

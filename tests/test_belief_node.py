@@ -24,7 +24,7 @@ from f2c_core.fast_step import NumpyBeliefFilter
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.views import load_views
 from f2c_ros.belief_core import BeliefCore
-from f2c_ros.policy_node import LatentPolicy, PolicyError, vecnormalize_path_for
+from f2c_ros.latent_policy import LatentPolicy, PolicyError, vecnormalize_path_for
 
 from .ros_helpers import (
     ROOT,
@@ -550,7 +550,7 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
 def test_fast_policy_forward_equals_sb3_predict(tiny_policy):
     from stable_baselines3 import PPO
 
-    from f2c_ros.policy_node import LatentPolicy
+    from f2c_ros.latent_policy import LatentPolicy
     lp = LatentPolicy.load(tiny_policy)
     model = PPO.load(str(tiny_policy), device="cpu")
     rng = np.random.default_rng(0)
@@ -568,7 +568,7 @@ def test_fast_policy_forward_equals_sb3_predict(tiny_policy):
 def test_lean_act_equals_the_general_path(tmp_path, use_variance):
     """LatentPolicy.act's in-place path (_LeanAct) gives exactly the general path's actions (observation,
     VecNormalize, numpy actor, clip), and leaves bad beliefs to the general path's errors."""
-    from f2c_ros.policy_node import LatentPolicy, PolicyError
+    from f2c_ros.latent_policy import LatentPolicy, PolicyError
     path = _tiny_ppo(tmp_path / "p.zip", obs_dim=48 if use_variance else 24)
     lean, general = LatentPolicy.load(path), LatentPolicy.load(path)
     general._lean_act = lambda latent_dim: None
@@ -589,7 +589,7 @@ def test_lean_act_equals_the_general_path(tmp_path, use_variance):
 
 def test_policy_without_the_numpy_actor_acts_repeatedly(tiny_policy):
     """A policy whose actor is not the numpy one has no lean path and keeps acting through the general one."""
-    from f2c_ros.policy_node import LatentPolicy, _torch_actor
+    from f2c_ros.latent_policy import LatentPolicy, _torch_actor
     lp, ref = LatentPolicy.load(tiny_policy), LatentPolicy.load(tiny_policy)
     lp._fast = _torch_actor(lp.model.policy)
     mean = np.random.default_rng(2).normal(0, 2, lp.obs_dim).astype(np.float32)

@@ -137,7 +137,7 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
         prev = np.clip(actions[tick], -1.0, 1.0)
 
     # actions: the policy on the belief as sent
-    from f2c_ros.policy_node import LatentPolicy
+    from f2c_ros.latent_policy import LatentPolicy
 
     policy = LatentPolicy.load(models / "ppo.zip")
     for tick, b in beliefs.items():

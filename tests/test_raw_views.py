@@ -47,7 +47,7 @@ def test_decode_equals_deserialise_then_from_msg(view):
 def test_non_finite_values_are_rejected_like_from_msg(view):
     spec = SCEN.sensor(view)
     msg = A.to_msg(spec, np.zeros(spec.view.size, np.float32), 5)
-    field = A._field(spec)
+    field = A.field_of(spec)
     if spec.type == A.JOINT_STATE:
         setattr(msg, field, [float("nan")] + [0.0] * (spec.view.size - 1))
     elif spec.type == A.TWIST_STAMPED:

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+from experiments.bipedal.protocol_config import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 
 if TYPE_CHECKING:
     from f2c_core.dataset import Trajectories

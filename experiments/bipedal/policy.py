@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from experiments.bipedal.collect import ZOO_PPO
-from experiments.bipedal.protocol import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+from experiments.bipedal.protocol_config import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 from experiments.rl_training import Checkpoint, Unit, list_checkpoints, read_json, train_unit, write_json
 from f2c_core.errors import UserError, one_line
 from f2c_core.missing import MissingPattern, RandomK
