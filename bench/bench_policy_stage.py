@@ -17,6 +17,7 @@ simulator, microseconds per env step per part) and
 draws bench/out/policy_stage.png.
 
     python bench/bench_policy_stage.py --timesteps 65536 --methods f2c vanilla --k 2
+    python bench/bench_policy_stage.py --update-only      # one minibatch update: SB3 torch vs NumpyPPO
 """
 from __future__ import annotations
 
@@ -165,6 +166,54 @@ def run_one(run: Path, path: str, method: str, k: int, timesteps: int) -> dict[s
             "us_per_step": {p: 1e6 * v / n for p, v in parts.items()}}
 
 
+def update_cost(n_steps: int = 512, repeats: int = 3) -> dict[str, float]:
+    """Milliseconds per PPO minibatch update (RL Zoo settings: minibatch 64, 10 epochs) of SB3's torch ``train``
+    and NumpyPPO's ``train`` on the SAME rollout buffer (4 BipedalWalker envs x ``n_steps``), median of
+    ``repeats``, plus the largest parameter difference between the two after one ``train``."""
+    import torch as th
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from f2c_core.numpy_ppo import NumpyPPO
+
+    models = {}
+    for cls in (PPO, NumpyPPO):
+        venv = VecNormalize(make_vec_env("BipedalWalker-v3", n_envs=4, seed=0), gamma=0.999)
+        m = cls("MlpPolicy", venv, seed=0, device="cpu", **{**ZOO_PPO, "n_steps": n_steps})
+        m._setup_learn(10**7, None)
+        models[cls.__name__] = m
+    a, b = models["PPO"], models["NumpyPPO"]
+    _, cb = a._setup_learn(10**7, None)
+    a.collect_rollouts(a.env, cb, a.rollout_buffer, a.n_steps)
+    keys = ("observations", "actions", "rewards", "episode_starts", "values", "log_probs", "advantages", "returns")
+    saved = {k: getattr(a.rollout_buffer, k).copy() for k in keys}
+    for k in keys:
+        getattr(b.rollout_buffer, k)[...] = saved[k]
+    b.rollout_buffer.full, b.rollout_buffer.pos = True, a.rollout_buffer.pos
+    n_mb = ZOO_PPO["n_epochs"] * (4 * n_steps // ZOO_PPO["batch_size"])
+    out: dict[str, float] = {}
+    start = {name: th.nn.utils.parameters_to_vector(m.policy.parameters()).detach().clone() for name, m in
+             models.items()}
+    for name, m in models.items():
+        times = []
+        for r in range(repeats):
+            if name == "PPO":                      # SB3's get() flattens its buffer: put the rollout back
+                for k in keys:
+                    setattr(m.rollout_buffer, k, saved[k].copy())
+                m.rollout_buffer.generator_ready = False
+            th.nn.utils.vector_to_parameters(start[name].clone(), m.policy.parameters())
+            np.random.seed(r)
+            t = time.perf_counter()
+            m.train()
+            times.append(1e3 * (time.perf_counter() - t) / n_mb)
+        out[name] = float(np.median(times))
+    pa = th.nn.utils.parameters_to_vector(a.policy.parameters()).detach().numpy()
+    pb = th.nn.utils.parameters_to_vector(b.policy.parameters()).detach().numpy()
+    out["max_param_diff"] = float(np.abs(pa - pb).max())
+    return out
+
+
 def print_table(rows: list[dict[str, Any]], raw: float) -> None:
     head = f"{'path':<7} {'method':<8} {'k':>2} {'steps/s':>8} {'ratio':>6} " + " ".join(f"{p:>14}" for p in PARTS)
     print(f"\nraw BipedalWalker-v3: {raw:,.0f} steps/s ({1e6 / raw:.0f} us/step); target ratio >= {TARGET_RATIO}")
@@ -211,10 +260,18 @@ def main(argv: list[str] | None = None) -> int:
                    help="MV-SSM used as every representation method's checkpoint (default: the shipped F2C)")
     p.add_argument("--raw-steps", type=int, default=20000, help="steps of each raw simulator measurement")
     p.add_argument("--plot", type=Path, default=ROOT / "bench" / "out" / "policy_stage.png")
+    p.add_argument("--update-only", action="store_true",
+                   help="only time one PPO minibatch update, SB3's torch train against NumpyPPO's, same buffer")
     args = p.parse_args(argv)
     import torch
 
     torch.set_num_threads(1)
+    if args.update_only:
+        u = update_cost()
+        print(f"PPO minibatch update (64 samples, 1 thread), median of 3 passes of 10 epochs: SB3 torch "
+              f"{u['PPO']:.3f} ms, NumpyPPO {u['NumpyPPO']:.3f} ms, ratio {u['PPO'] / u['NumpyPPO']:.1f}x; "
+              f"largest parameter difference after one train: {u['max_param_diff']:.1e}")
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         run = make_run_dir(Path(tmp), args.checkpoint, args.methods)
         raws = [raw_rate(args.raw_steps)]

@@ -156,16 +156,18 @@ class NumpyPPO(PPO):
             p.data = view
             off += n
         self._params = params
+        self._ptrs = [p.data_ptr() for p in params]
         self._flat = flat.numpy()
-        self._grad = np.zeros_like(self._flat)
+        if getattr(self, "_grad", None) is None or self._grad.shape != self._flat.shape:
+            self._grad = np.zeros_like(self._flat)
+            self._exp_avg = th.zeros_like(flat)
+            self._exp_avg_sq = th.zeros_like(flat)
+            self._adam_steps = 0
         grads: dict[int, np.ndarray] = {}
         off = 0
         for p, n in zip(params, sizes):
             grads[id(p)] = self._grad[off:off + n].reshape(p.shape)
             off += n
-        self._exp_avg = th.zeros_like(flat)
-        self._exp_avg_sq = th.zeros_like(flat)
-        self._adam_steps = 0
         pol = self.policy
         self._pi = _Mlp(pol.mlp_extractor.policy_net, pol.action_net, grads)
         self._vf = _Mlp(pol.mlp_extractor.value_net, pol.value_net, grads)
@@ -175,6 +177,14 @@ class NumpyPPO(PPO):
                                        for p in m.parameters()}
         if covered != {id(p) for p in params}:
             raise ValueError("NumpyPPO: the policy has parameters outside its MLPs and log_std")
+
+    def _ensure_flat(self) -> None:
+        """Re-bind the parameters to the flat buffer when something replaced a parameter's ``.data`` (e.g.
+        ``torch.nn.utils.vector_to_parameters``; SB3's own loading copies in place and keeps the binding)."""
+        now = list(self.policy.parameters())
+        if len(now) != len(self._params) or any(a is not b for a, b in zip(now, self._params)) \
+                or [p.data_ptr() for p in now] != self._ptrs:
+            self._flatten_parameters()
 
     def _adam_state_in(self) -> None:
         """Adopt the torch optimiser's Adam state (e.g. just loaded from a checkpoint) into the flat moments, and
@@ -241,6 +251,7 @@ class NumpyPPO(PPO):
                          n_rollout_steps: int) -> bool:
         """SB3's ``OnPolicyAlgorithm.collect_rollouts`` with the policy forward in numpy (same samples)."""
         assert self._last_obs is not None, "No previous observation was provided"
+        self._ensure_flat()
         self.policy.set_training_mode(False)
         n_steps = 0
         rollout_buffer.reset()
@@ -295,6 +306,7 @@ class NumpyPPO(PPO):
     def train(self) -> None:
         """SB3's ``PPO.train``: ``n_epochs`` passes of clipped-surrogate minibatch updates, in numpy."""
         self.policy.set_training_mode(True)
+        self._ensure_flat()
         self._update_learning_rate(self.policy.optimizer)
         lr = float(self.policy.optimizer.param_groups[0]["lr"])
         beta1, beta2 = self.policy.optimizer.defaults["betas"]

@@ -115,6 +115,19 @@ def test_update_moves_every_parameter_like_sb3() -> None:
     np.testing.assert_allclose(delta_b, delta_a, atol=1e-6)
 
 
+def test_parameters_replaced_from_outside_are_used() -> None:
+    """``vector_to_parameters`` replaces each parameter's ``.data``; the next rollout and update use the new
+    values (NumpyPPO re-binds its flat buffer), as SB3's own code does."""
+    a = make(PPO)
+    new = th.nn.utils.parameters_to_vector(a.policy.parameters()).detach() * 0.5
+    th.nn.utils.vector_to_parameters(new.clone(), a.policy.parameters())   # (the parameters become views of it)
+    a.learn(128)
+    b = make(NumpyPPO)
+    th.nn.utils.vector_to_parameters(new.clone(), b.policy.parameters())
+    b.learn(128)
+    np.testing.assert_allclose(params(b), params(a), atol=2e-5)
+
+
 def test_checkpoints_are_sb3_checkpoints(tmp_path) -> None:
     """A NumpyPPO checkpoint loads in SB3's PPO with the same weights and Adam moments, and training resumed
     from it continues the same in both classes."""
