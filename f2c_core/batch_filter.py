@@ -74,6 +74,8 @@ class BatchBeliefFilter:
         self._logvar = np.zeros((n_streams, D), _F32)
         self._hidden = np.zeros((n_streams, H), _F32)
         self._started = np.zeros(n_streams, bool)
+        self.clamp_hits = np.zeros(n_streams, np.int64)
+        """Per stream: ticks whose fused mean reached +-MEAN_LIMIT in some dimension (never reset)."""
 
     @classmethod
     def from_model(cls, model: MVSSM, n_streams: int) -> BatchBeliefFilter:
@@ -139,6 +141,7 @@ class BatchBeliefFilter:
         mt = m.T[:, :, None]                                              # [V, n, 1]
         prec = prec_0 + (mt * prec_v).sum(0) + _F32(EPS)
         mean = np.clip((mu_0 * prec_0 + (mt * mu_v * prec_v).sum(0)) / prec, -MEAN_LIMIT, MEAN_LIMIT)
+        self.clamp_hits[idx] += np.abs(mean).max(axis=1) >= MEAN_LIMIT
         logvar = -np.log(prec)
         self._mean[idx], self._logvar[idx] = mean, logvar
         self._started[idx] = True

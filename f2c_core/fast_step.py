@@ -278,6 +278,9 @@ class NumpyBeliefFilter:
         self._pack_slots = [(i, n, self._pack_vec[i, :d]) for i, (n, d) in enumerate(zip(self.view_names,
                                                                                           self.view_sizes))]
         self._started = False
+        self.clamp_hits = 0
+        """Ticks (since construction; :meth:`reset` keeps it) whose fused mean reached +-MEAN_LIMIT in some
+        dimension: the clamp of gaussian.py hid a diverging belief there."""
         self._lo, self._hi = _F32(-LOGVAR_MAX), _F32(-LOGVAR_MIN)  # bounds on -logvar
         self._mean_lo, self._mean_hi = _F32(-MEAN_LIMIT), _F32(MEAN_LIMIT)
         self._eps = _F32(EPS)
@@ -413,6 +416,8 @@ class NumpyBeliefFilter:
         np.add(prec, self._eps, out=prec)
         np.divide(self._sum_mu, prec, out=self._mean_buf)
         _clip(self._mean_buf, self._mean_lo, self._mean_hi, out=self._mean_buf)   # +-MEAN_LIMIT (gaussian.py)
+        if self._mean_buf.max() >= self._mean_hi or self._mean_buf.min() <= self._mean_lo:
+            self.clamp_hits += 1
         lv = self._logvar_buf
         np.log(prec, out=lv)
         np.negative(lv, out=lv)

@@ -89,6 +89,8 @@ class BeliefFilter(Protocol):
     view_names: list[str]
     latent_dim: int
     action_dim: int
+    clamp_hits: int
+    """Ticks whose fused mean reached +-MEAN_LIMIT (f2c_core.gaussian): a diverging belief the clamp hid."""
 
     def reset(self) -> None:
         """Start an episode: the next step uses the N(0, I) prior."""
@@ -118,6 +120,11 @@ class NumpyFilterAdapter:
     def reset(self) -> None:
         """Restart the filter (N(0, I) prior at the next step); view encodings stay (they hold no belief)."""
         self.filter.reset()
+
+    @property
+    def clamp_hits(self) -> int:
+        """Ticks whose fused mean reached +-MEAN_LIMIT (``NumpyBeliefFilter.clamp_hits``)."""
+        return int(self.filter.clamp_hits)
 
     def view_arrived(self, i: int, values: np.ndarray) -> None:
         """View ``i``'s buffer now holds ``values`` (the caller updates it in place only together with this
@@ -159,6 +166,11 @@ class TorchBeliefFilter:
         self.action_dim = int(model.action_dim)
         self._image_names = {v.name for v in model.image_views}
         self._belief: Any = None
+        from f2c_core.gaussian import MEAN_LIMIT
+
+        self._limit = float(MEAN_LIMIT)
+        self.clamp_hits = 0
+        """Steps whose fused mean reached +-MEAN_LIMIT in some dimension."""
 
     def reset(self) -> None:
         """Forget the belief: the next step uses the N(0, I) prior (``MVSSM.step(belief=None)``)."""
@@ -174,7 +186,10 @@ class TorchBeliefFilter:
             a = torch.as_tensor(np.asarray(prev_action, _F32)).reshape(1, self.action_dim)
             m = torch.as_tensor(np.asarray(mask, _F32)).reshape(1, len(self.view_names))
             self._belief = self.model.step(self._belief, a, vec, images, m)
-        return self._belief.mean[0].numpy(), self._belief.logvar[0].numpy()
+        mean = self._belief.mean[0].numpy()
+        if np.abs(mean).max() >= self._limit:
+            self.clamp_hits += 1
+        return mean, self._belief.logvar[0].numpy()
 
 
 def make_belief_filter(model: Any) -> BeliefFilter:
@@ -732,6 +747,7 @@ class BeliefCore:
             for reason in sorted(h.rejected):
                 values[f"rejected_{reason}"] = str(h.rejected[reason])
             values["ticks"] = str(self.ticks)
+            values["clamp_hits"] = str(getattr(self.filter, "clamp_hits", "none"))
             values["step_latency_p50_us"] = "none" if p50 is None else f"{p50:.1f}"
             values["step_latency_max_us"] = "none" if pmax is None else f"{pmax:.1f}"
             out.append(ViewStatus(name, level, message, values))

@@ -374,6 +374,8 @@ class BeliefObservation(_RepresentationWrapper):
             raise ValueError(f"model action_dim {model.action_dim} != env action size {self._zero_action.shape[0]}")
         self.model = model
         self.filter = NumpyBeliefFilter.from_model(model)
+        self.episode_clamp_hits = 0
+        """Steps of the current episode whose belief mean reached the +-MEAN_LIMIT clamp (a diverging belief)."""
         self.use_variance = bool(use_variance)
         D = model.cfg.latent_dim
         self.latent_dim = D
@@ -383,7 +385,10 @@ class BeliefObservation(_RepresentationWrapper):
                    first: bool) -> np.ndarray:
         if first:
             self.filter.reset()
+            self.episode_clamp_hits = 0
+        hits = self.filter.clamp_hits
         mean, logvar = self.filter.step(prev_action, self._pack(obs), mask)
+        self.episode_clamp_hits += self.filter.clamp_hits - hits
         if self.use_variance:
             return np.concatenate([mean, logvar]).astype(np.float32)
         return np.array(mean, dtype=np.float32)

@@ -65,3 +65,27 @@ def test_rejects_bad_arguments() -> None:
     model = _model(VIEW_SETS["single"], "mlp", seed=0)
     with pytest.raises(ValueError, match="n_streams"):
         BatchBeliefFilter.from_model(model, 0)
+
+
+def test_clamp_hits_count_the_ticks_whose_mean_reached_the_limit() -> None:
+    """Huge raw views drive the fused mean past +-MEAN_LIMIT: the clamp holds it there, and both filters count
+    that tick (per stream for the batch), and only that one; an episode restart keeps the count."""
+    from f2c_core.gaussian import MEAN_LIMIT
+
+    model = _model(VIEW_SETS["bipedal"], "mlp", seed=4)
+    one, batch = NumpyBeliefFilter.from_model(model), BatchBeliefFilter.from_model(model, 2)
+    V, d = batch.n_views, batch.d_max
+    calm, wild = np.zeros((2, V, d), np.float32), np.full((2, V, d), 1e9, np.float32)
+    act = np.zeros((2, ACTION_DIM), np.float32)
+    m, _ = batch.step(act, calm)
+    m1, _ = one.step(act[0], calm[0])
+    assert np.abs(m).max() < MEAN_LIMIT and one.clamp_hits == 0 and batch.clamp_hits.tolist() == [0, 0]
+    m, _ = batch.step(act, np.stack([wild[0], calm[1]]))
+    m1, _ = one.step(act[0], wild[0])
+    assert np.abs(m[0]).max() == np.abs(m1).max() == MEAN_LIMIT
+    assert one.clamp_hits == 1 and batch.clamp_hits.tolist() == [1, 0]
+    one.reset()
+    batch.reset()
+    one.step(act[0], calm[0])
+    batch.step(act, calm)
+    assert one.clamp_hits == 1 and batch.clamp_hits.tolist() == [1, 0]

@@ -776,3 +776,18 @@ def test_an_action_that_comes_before_its_tick_waits_for_it(model):
         np.testing.assert_array_equal(ahead.prev_action, actions[k])
         assert ahead.ready(t + TICK) == causal.ready(t + TICK)
     assert ahead.on_action(actions[0], T0) == "out_of_order"
+
+
+def test_diagnostics_count_ticks_whose_belief_hit_the_clamp(model):
+    """A tick fused from absurd view values (the mean clamped at +-MEAN_LIMIT) shows in every view's status as
+    ``clamp_hits``; ordinary ticks do not."""
+    core = _core(model)
+    rng = np.random.default_rng(3)
+    _send_all(core, T0, rng)
+    core.tick(T0)
+    assert {s.values["clamp_hits"] for s in core.diagnostics(1)} == {"0"}
+    t = T0 + TICK
+    for n in NAMES:
+        core.on_view(n, np.full(SIZE[n], 1e9, np.float32) if n != "contacts" else np.ones(2, np.float32), t, t, t)
+    core.tick(t)
+    assert {s.values["clamp_hits"] for s in core.diagnostics(2)} == {"1"}

@@ -373,3 +373,41 @@ def test_cmc_observation_matches_represent(cmc_ckpt):
 def test_factory_rejects_unknown_representation():
     with pytest.raises(FileNotFoundError, match="raw"):
         make_bipedal_env(representation="no_such_checkpoint.pt")
+
+
+def test_belief_observation_counts_clamped_steps_per_episode(tmp_path) -> None:
+    """``episode_clamp_hits``: steps of the current episode whose belief mean reached +-MEAN_LIMIT. A model whose
+    standardisation blows every view up (std 1e-9) clamps at every step; the ordinary one never; reset restarts
+    the count (the evaluation reports the fraction of episodes with any, experiments.bipedal.evaluate)."""
+    counts = {}
+    for name, std in (("ordinary", None), ("wild", 1e-9)):
+        model = _random_mvssm()
+        if std is not None:
+            model.set_normalization(model.obs_mean, torch.full_like(model.obs_std, std))
+        path = tmp_path / f"{name}.pt"
+        save_checkpoint(path, model, "f2c", {})
+        env = make_bipedal_env(DEFAULT_SCENARIO, "none", seed=0, representation=str(path), max_episode_steps=20)
+        env.reset(seed=1)
+        for _ in range(12):
+            env.step(env.action_space.sample() * 0)
+        belief = env
+        while not isinstance(belief, BeliefObservation):
+            belief = belief.env
+        counts[name] = belief.episode_clamp_hits
+        env.reset(seed=2)
+        assert belief.episode_clamp_hits == (1 if std is not None else 0)   # the reset step itself
+    assert counts == {"ordinary": 0, "wild": 13}                            # reset + 12 steps
+
+
+def test_clamp_fraction_and_its_table() -> None:
+    from experiments.bipedal.evaluate import aggregate_returns, clamp_fraction, clamp_markdown
+
+    seeds = [{"method": "slac", "train_k": 2, "seed": s, "by_k": {"2": {"mean": 1.0, "clamp_steps": c}}}
+             for s, c in ((0, [0, 3, 0, 0]), (1, [1, 0]))]
+    vanilla = [{"method": "vanilla", "train_k": 2, "seed": 0, "by_k": {"2": {"mean": 2.0, "clamp_steps": None}}}]
+    assert clamp_fraction([r["by_k"]["2"] for r in seeds]) == pytest.approx(2 / 6)
+    assert clamp_fraction([r["by_k"]["2"] for r in vanilla]) is None
+    rows = aggregate_returns(seeds + vanilla, [2])
+    assert {r["method"]: r["clamped_fraction"] for r in rows} == {"slac": pytest.approx(1 / 3), "vanilla": None}
+    table = clamp_markdown(rows, [2])
+    assert "| SLAC | 2 | 33 % |" in table and "Vanilla" not in table

@@ -166,7 +166,8 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
         raise FileNotFoundError(f"{unit_dir / 'run.json'} missing: not a policy unit")
     ckpt = latest_policy(unit_dir)
     request = {"checkpoint_steps": ckpt.steps, "episodes": cfg.episodes, "seed": cfg.seed,
-               "deterministic": cfg.deterministic, "max_episode_steps": cfg.max_episode_steps}
+               "deterministic": cfg.deterministic, "max_episode_steps": cfg.max_episode_steps,
+               "measures": ["return", "clamp"]}
     cache_path = run_dir / "eval" / "returns" / f"{unit}.json"
     cache = _read_json(cache_path)
     if cache is None or cache.get("request") != request:
@@ -187,7 +188,8 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
                                max_episode_steps=cfg.max_episode_steps)
         vn = VecNormalize.load(str(ckpt.vecnormalize_path), DummyVecEnv([lambda env=env: env]))
         vn.training, vn.norm_reward = False, False
-        returns, lengths = [], []
+        belief = _belief_wrapper(env)
+        returns, lengths, clamp_steps = [], [], []
         for ep in range(cfg.episodes):
             obs, _ = env.reset(seed=eval_seed(cfg.seed, k, ep))
             ret, n, done = 0.0, 0, False
@@ -199,15 +201,39 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
                 done = bool(terminated or truncated)
             returns.append(ret)
             lengths.append(n)
+            if belief is not None:
+                clamp_steps.append(int(belief.episode_clamp_hits))
             n_steps += n
         env.close()
         cache["by_k"][str(k)] = {"returns": returns, "lengths": lengths, "mean": float(np.mean(returns)),
-                                 "std": float(np.std(returns))}
+                                 "std": float(np.std(returns)),
+                                 "clamp_steps": clamp_steps if belief is not None else None}
         _write_json(cache_path, cache)
     wall = time.perf_counter() - t0
     log(f"[evaluate] {unit}: k={todo}, {cfg.episodes} episodes each, {n_steps} steps in {wall:.1f} s; mean returns "
         + ", ".join(f"k={k}: {cache['by_k'][str(k)]['mean']:.1f}" for k in cfg.ks))
     return cache
+
+
+def _belief_wrapper(env: Any) -> Any:
+    """The env's BeliefObservation wrapper (an MV-SSM representation), or None (raw views, CMC)."""
+    from sim_bridges.bipedal_env import BeliefObservation
+
+    e = env
+    while e is not None:
+        if isinstance(e, BeliefObservation):
+            return e
+        e = getattr(e, "env", None)
+    return None
+
+
+def clamp_fraction(by_k: Sequence[Mapping[str, Any]]) -> float | None:
+    """Fraction of all evaluation episodes (over the given per-policy results at one k) in which the belief mean
+    reached the +-MEAN_LIMIT clamp at least once: how often the belief diverged (None: no belief to clamp)."""
+    steps = [c for r in by_k for c in (r.get("clamp_steps") or [])]
+    if not any(r.get("clamp_steps") is not None for r in by_k):
+        return None
+    return float(np.mean([c > 0 for c in steps])) if steps else None
 
 
 def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> list[dict[str, Any]]:
@@ -226,7 +252,8 @@ def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -
             rows.append({"method": method, "name": DISPLAY.get(method, method), "train_k": train_k, "eval_k": int(k),
                          "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)),
                          "n_seeds": len(per_seed), "seeds": [r["seed"] for r in rs if str(k) in r["by_k"]],
-                         "per_seed": per_seed})
+                         "per_seed": per_seed,
+                         "clamped_fraction": clamp_fraction([r["by_k"][str(k)] for r in rs if str(k) in r["by_k"]])})
     return rows
 
 
@@ -242,6 +269,21 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> st
         cells = [_fmt(by_k[k]["mean_return"], by_k[k]["std_return"]) if k in by_k else "-" for k in ks]
         lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def clamp_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> str:
+    """One row per belief method (and training k), one column per evaluation k: the fraction of evaluation
+    episodes whose belief mean hit the +-MEAN_LIMIT clamp (a diverging belief; paper E.1's SLAC caveat)."""
+    head = "| method | trained with k | " + " | ".join(f"k={k}" for k in ks) + " |"
+    lines = [head, "|" + "---|" * (2 + len(ks))]
+    keyed: dict[tuple[str, str], dict[int, Mapping[str, Any]]] = {}
+    for r in rows:
+        if r.get("clamped_fraction") is not None:
+            keyed.setdefault((r["method"], r["train_k"]), {})[r["eval_k"]] = r
+    for (method, train_k), by_k in keyed.items():
+        cells = [f"{100 * by_k[k]['clamped_fraction']:.0f} %" if k in by_k else "-" for k in ks]
+        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) if keyed else ""
 
 
 def plot_returns(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> None:
@@ -293,13 +335,21 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
     _write_json(files["returns_json"], {"rows": rows, "policies": list(results)})
     with open(files["returns_csv"], "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["method", "train_k", "eval_k", "mean_return", "std_return", "n_seeds", "seeds", "per_seed"])
+        w.writerow(["method", "train_k", "eval_k", "mean_return", "std_return", "n_seeds", "seeds", "per_seed",
+                    "clamped_fraction"])
         for r in rows:
+            cf = r.get("clamped_fraction")
             w.writerow([r["method"], r["train_k"], r["eval_k"], f"{r['mean_return']:.4f}", f"{r['std_return']:.4f}",
-                        r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"])])
+                        r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"]),
+                        "" if cf is None else f"{cf:.4f}"])
     md = ("# BipedalWalker-v3: episode return under missing views (paper 5.1, Fig. 3)\n\n"
           "Mean ± std over policy seeds of each policy's mean return over its evaluation episodes; column k = "
           "k views dropped uniformly at random at every step.\n\n" + returns_markdown(rows, ks) + "\n")
+    clamp = clamp_markdown(rows, ks)
+    if clamp:
+        md += ("\n## Diverging beliefs\n\nFraction of evaluation episodes in which the belief mean reached the "
+               "±1e3 clamp of the fusion (f2c_core/gaussian.py MEAN_LIMIT) at least once; the clamp keeps the numbers "
+               "finite, this table says how often it had to.\n\n" + clamp + "\n")
     files["returns_md"].write_text(md)
     plot_returns(rows, files["returns_png"], "BipedalWalker-v3 under missing views")
     return files
