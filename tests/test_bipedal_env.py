@@ -411,3 +411,25 @@ def test_clamp_fraction_and_its_table() -> None:
     assert {r["method"]: r["clamped_fraction"] for r in rows} == {"slac": pytest.approx(1 / 3), "vanilla": None}
     table = clamp_markdown(rows, [2])
     assert "| SLAC | 2 | 33 % |" in table and "Vanilla" not in table
+
+
+def test_f2c_against_the_best_baseline_with_a_bootstrap_interval() -> None:
+    """Hand case: at k = 2 F2C's seeds (10, 12, 14) against SLAC's (1, 2, 3) and Vanilla's (5, 5, 5): the best
+    baseline is Vanilla, the difference 7, and every bootstrap resample lies in [10 - 5, 14 - 5] = [5, 9], so the
+    interval is inside it and above 0. At k = 3 only a random-k F2C exists and no baseline: left out."""
+    from experiments.bipedal.evaluate import difference_markdown, f2c_vs_best_baseline
+
+    def row(method, train_k, k, per_seed):
+        return {"method": method, "train_k": train_k, "eval_k": k, "mean_return": float(np.mean(per_seed)),
+                "per_seed": per_seed}
+
+    rows = [row("f2c", "2", 2, [10, 12, 14]), row("slac", "2", 2, [1, 2, 3]), row("vanilla", "2", 2, [5, 5, 5]),
+            row("f2c", "random", 2, [100, 100]), row("f2c", "random", 3, [1.0])]
+    diffs = f2c_vs_best_baseline(rows, [2, 3], n_boot=2000)
+    assert len(diffs) == 1
+    d = diffs[0]
+    assert d["best_baseline"] == "vanilla" and d["difference"] == pytest.approx(7.0) and d["train_k"] == "2"
+    assert 5.0 <= d["ci95"][0] < 7.0 < d["ci95"][1] <= 9.0 and d["above_zero"]
+    assert "| 2 | 2 | Vanilla-RL | +7.0 |" in difference_markdown(diffs)
+    close = f2c_vs_best_baseline([row("f2c", "4", 4, [0, 10]), row("slac", "4", 4, [4, 6])], [4], n_boot=2000)
+    assert close[0]["ci95"][0] < 0 < close[0]["ci95"][1] and not close[0]["above_zero"]

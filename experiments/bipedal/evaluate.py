@@ -271,6 +271,42 @@ def returns_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> st
     return "\n".join(lines)
 
 
+def f2c_vs_best_baseline(rows: Sequence[Mapping[str, Any]], ks: Sequence[int], n_boot: int = 10_000,
+                         seed: int = 0) -> list[dict[str, Any]]:
+    """Per evaluation k: F2C's mean return minus the best baseline's (the other method with the highest mean at
+    that k), with a bootstrap 95 % interval of that difference (seeds resampled with replacement within each
+    method, ``n_boot`` times, percentile interval; seeded). Policies trained at that k are compared (the paper's
+    protocol); when there are none, those trained with ``random`` k. Ks without F2C or a baseline are left out."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in ks:
+        at_k = [r for r in rows if r["eval_k"] == int(k)]
+        pool = [r for r in at_k if str(r["train_k"]) == str(k)] or [r for r in at_k if r["train_k"] == "random"]
+        f2c = [r for r in pool if r["method"] == "f2c"]
+        others = [r for r in pool if r["method"] != "f2c"]
+        if not f2c or not others:
+            continue
+        best = max(others, key=lambda r: r["mean_return"])
+        a, b = np.asarray(f2c[0]["per_seed"], float), np.asarray(best["per_seed"], float)
+        boot = (rng.choice(a, (n_boot, len(a))).mean(1) - rng.choice(b, (n_boot, len(b))).mean(1))
+        lo, hi = np.percentile(boot, [2.5, 97.5])
+        out.append({"eval_k": int(k), "train_k": str(f2c[0]["train_k"]), "best_baseline": best["method"],
+                    "difference": float(a.mean() - b.mean()), "ci95": [float(lo), float(hi)],
+                    "f2c_seeds": len(a), "baseline_seeds": len(b), "above_zero": bool(lo > 0)})
+    return out
+
+
+def difference_markdown(diffs: Sequence[Mapping[str, Any]]) -> str:
+    """The table of :func:`f2c_vs_best_baseline`."""
+    lines = ["| k | trained with k | best baseline | F2C minus it | bootstrap 95 % interval | interval above 0 |",
+             "|---|---|---|---|---|---|"]
+    for d in diffs:
+        lo, hi = d["ci95"]
+        lines.append(f"| {d['eval_k']} | {d['train_k']} | {DISPLAY.get(d['best_baseline'], d['best_baseline'])} | "
+                     f"{d['difference']:+.1f} | [{lo:+.1f}, {hi:+.1f}] | {'yes' if d['above_zero'] else 'no'} |")
+    return "\n".join(lines)
+
+
 def clamp_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> str:
     """One row per belief method (and training k), one column per evaluation k: the fraction of evaluation
     episodes whose belief mean hit the +-MEAN_LIMIT clamp (a diverging belief; paper E.1's SLAC caveat)."""
@@ -332,7 +368,8 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"returns_json": out_dir / "returns.json", "returns_csv": out_dir / "returns.csv",
              "returns_md": out_dir / "returns.md", "returns_png": out_dir / "returns.png"}
-    _write_json(files["returns_json"], {"rows": rows, "policies": list(results)})
+    diffs = f2c_vs_best_baseline(rows, ks)
+    _write_json(files["returns_json"], {"rows": rows, "f2c_vs_best_baseline": diffs, "policies": list(results)})
     with open(files["returns_csv"], "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["method", "train_k", "eval_k", "mean_return", "std_return", "n_seeds", "seeds", "per_seed",
@@ -345,6 +382,10 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
     md = ("# BipedalWalker-v3: episode return under missing views (paper 5.1, Fig. 3)\n\n"
           "Mean ± std over policy seeds of each policy's mean return over its evaluation episodes; column k = "
           "k views dropped uniformly at random at every step.\n\n" + returns_markdown(rows, ks) + "\n")
+    if diffs:
+        md += ("\n## F2C against the best baseline\n\nAt each k, F2C's mean return minus that of the baseline with "
+               "the highest mean, with a bootstrap 95 % interval over the policy seeds (10,000 resamples).\n\n"
+               + difference_markdown(diffs) + "\n")
     clamp = clamp_markdown(rows, ks)
     if clamp:
         md += ("\n## Diverging beliefs\n\nFraction of evaluation episodes in which the belief mean reached the "
