@@ -309,3 +309,38 @@ def test_run_units_reports_a_failure_at_once_and_finishes_the_others():
         run_units(_unit_or_fail, {f"u{i}": i for i in range(4)}, 2, done.__setitem__, lines.append, "demo")
     assert done == {"u0": 0, "u1": 10, "u2": None, "u3": 30}
     assert lines == ["[demo] u2: FAILED (ValueError: unit two broke); the other units go on"]
+
+
+def test_a_fixed_k_policy_killed_mid_run_resumes_where_it_stopped(pretrained, tmp_path):
+    """The paper's protocol trains one policy per fixed k. SIGKILL such a unit once it has saved a checkpoint
+    past 0; the same command then resumes from the latest checkpoint (not from scratch) and finishes the unit."""
+    import shutil
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    (run / "pretrain").mkdir(parents=True)
+    shutil.copytree(pretrained / "pretrain" / "f2c_s0", run / "pretrain" / "f2c_s0")
+    (run / "data").mkdir()
+    (run / "data" / "trajectories.npz").symlink_to(pretrained / "data" / "trajectories.npz")
+    args = ["--method", "f2c", "--k", "2", "--seed", "0", "--run-dir", str(run), "--protocol", "smoke",
+            "--timesteps", "8192", "--set", "checkpoint_every=128", "--no-progress"]
+    unit = run / "policy" / "f2c_k2_s0"
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.bipedal.policy", *args], cwd=ROOT, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if any(int(p.name.split("_")[1]) > 0 for p in unit.glob("ppo_*_steps.zip")):   # the zip comes last
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the unit finished before it could be killed:\n" + proc.stdout.read()
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert not (unit / "final.json").exists()
+    saved = sorted(int(p.name.split("_")[1]) for p in unit.glob("ppo_*_steps.zip"))
+    assert saved[0] == 0 and saved[-1] > 0 and saved[-1] < 8192
+    again = _run("policy", *args)
+    assert f"resuming from ppo_{saved[-1]}_steps.zip" in again.stdout and "from scratch" not in again.stdout
+    final = json.loads((unit / "final.json").read_text())
+    assert final["timesteps"] >= 8192 and final["pattern"] == "random_k:2"
+    assert final["trained_this_run"] == final["timesteps"] - saved[-1]
