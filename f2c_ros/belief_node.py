@@ -44,13 +44,12 @@ from rclpy.serialization import deserialize_message
 from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.cdr_template import CdrTemplate
-from f2c_ros.node_main import node_parser, run_node
+from f2c_ros.node_main import StopFlag, node_parser, run_node
 from f2c_ros.rate_limited_log import RateLimitedLog
 from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
-    StopFlag,
     declare_scenario_parameters,
     qos_profile,
 )

@@ -2,18 +2,56 @@
 
 Every node executable parses ``--help`` itself (before ``--ros-args``: what the node does and its ROS
 parameters with their scenario defaults), then starts rclpy with its own signal handling (SIGINT/SIGTERM
-set a :class:`StopFlag`, so a node finishes its work and prints its summary), builds the node
+set a :class:`StopFlag`, so a node finishes its work and prints its summary; :func:`make_executor` picks
+the executor), builds the node
 (configuration errors exit with status 2 and a one-line message), spins it on the chosen executor and
 shuts everything down in order.
 """
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, StopFlag, load_scenario, make_executor, parameter_help
+from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, parameter_help
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM; a spin loop polls it (no rclpy work inside the signal handler)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+    def install(self, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
+        """Install the handler for ``signals``."""
+        for signum in signals:
+            signal.signal(signum, self._handle)
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        self.signum = signum
+
+
+def make_executor(kind: str = "events", context: Any = None) -> Any:
+    """``rclpy.experimental.EventsExecutor`` (lower latency and much higher capacity: measured on the development
+    machine, one hop at 50 Hz median ~0.5 ms against ~0.76 ms, and ~22k against ~5.6k deserialised messages/s
+    per subscriber, for the SingleThreadedExecutor) unless
+    ``kind == 'single'`` or it is unavailable, then ``SingleThreadedExecutor``. Drive it with
+    ``spin_once(timeout_sec=...)`` in a loop (its ``spin()`` has no timeout in the 7.1.6 wheels)."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def param_from_argv(ros_argv: Sequence[str], name: str) -> str | None:

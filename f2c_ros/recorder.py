@@ -50,8 +50,8 @@ from f2c_ros.bag_writer import (
     UnknownMessageTypeError,
     recover_bag,
 )
+from f2c_ros.node_main import StopFlag, make_executor
 from f2c_ros.ros_env import ensure_ros_env, get_message_class
-from f2c_ros.scenario import StopFlag, make_executor
 
 __all__ = [
     "DEFAULT_QOS_DEPTH",

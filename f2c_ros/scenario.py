@@ -17,14 +17,13 @@ belief, skipped) use ``reliable``;
 the episode topic is additionally transient-local so a late-joining node learns the current episode.
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
-can be overridden with ``--ros-args -p name:=value``), :class:`StopFlag` turns SIGINT/SIGTERM into a flag a
-spin loop polls, :func:`make_executor` picks the EventsExecutor.
+can be overridden with ``--ros-args -p name:=value``). Signal handling and the executor are the node runtime's
+(:mod:`f2c_ros.node_main`).
 """
 
 from __future__ import annotations
 
 import math
-import signal
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -45,13 +44,11 @@ __all__ = [
     "ScenarioError",
     "SensorSpec",
     "SimSpec",
-    "StopFlag",
     "Topics",
     "declare",
     "declare_scenario_parameters",
     "episode_qos",
     "load_scenario",
-    "make_executor",
     "parameter_help",
     "qos_profile",
     "stamp_ns_of_tick",
@@ -461,37 +458,3 @@ def parameter_help(table: Iterable[tuple[str, Any, str]]) -> str:
     return "\n".join(f"  {n:<{width}}  {d}  (default: {v!r})" for n, v, d in rows)
 
 
-class StopFlag:
-    """Set by SIGINT/SIGTERM; a spin loop polls it (no rclpy work inside the signal handler)."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
-
-    def install(self, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
-        """Install the handler for ``signals``."""
-        for signum in signals:
-            signal.signal(signum, self._handle)
-
-    def _handle(self, signum: int, _frame: Any) -> None:
-        self.signum = signum
-
-
-def make_executor(kind: str = "events", context: Any = None) -> Any:
-    """``rclpy.experimental.EventsExecutor`` (lower latency and much higher capacity: measured on the development
-    machine, one hop at 50 Hz median ~0.5 ms against ~0.76 ms, and ~22k against ~5.6k deserialised messages/s
-    per subscriber, for the SingleThreadedExecutor) unless
-    ``kind == 'single'`` or it is unavailable, then ``SingleThreadedExecutor``. Drive it with
-    ``spin_once(timeout_sec=...)`` in a loop (its ``spin()`` has no timeout in the 7.1.6 wheels)."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)

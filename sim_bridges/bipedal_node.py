@@ -44,11 +44,10 @@ import numpy as np
 from rclpy.node import Node
 
 from f2c_ros import adapters
-from f2c_ros.node_main import node_parser, run_node
+from f2c_ros.node_main import StopFlag, node_parser, run_node
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
-    StopFlag,
     declare_scenario_parameters,
     episode_qos,
     qos_profile,
