@@ -26,6 +26,8 @@ import yaml
 from torch import nn
 from tqdm import tqdm
 
+from f2c_core.config_files import config_path
+
 from .allocator import keep_freed_memory
 from .checkpoint import build_model, save_checkpoint
 from .dataset import SequenceDataset, Trajectories, normalization_stats, split_episodes
@@ -33,7 +35,7 @@ from .errors import ConfigError, DataError, require_paths, run_command
 from .mvssm import ModelConfig, coerce_fields
 from .objectives import Coefficients, MVSSMObjective
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "train.yaml"
+DEFAULT_CONFIG = config_path("train.yaml")
 
 
 @dataclass

@@ -29,9 +29,10 @@ from pathlib import Path
 
 import yaml
 
+from f2c_core.config_files import config_path
 from f2c_core.errors import UserError, require_paths, run_command
 
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
+DEFAULT_SCENARIO = config_path("bipedal_ros.yaml")
 
 
 class LaunchError(UserError, ValueError):

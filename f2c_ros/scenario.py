@@ -31,6 +31,7 @@ from typing import Any
 
 import yaml
 
+from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views
 from f2c_ros.message_types import AdapterError, check_spec, default_field
@@ -54,7 +55,7 @@ __all__ = [
     "stamp_ns_of_tick",
 ]
 
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
+DEFAULT_SCENARIO = config_path("bipedal_ros.yaml")
 """The repository's BipedalWalker ROS scenario."""
 
 QOS_NAMES = ("sensor_data", "reliable")

@@ -39,6 +39,7 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
+from f2c_core.config_files import config_path
 from f2c_core.dataset import Trajectories
 from f2c_core.missing import MaskStream, MissingPattern, draw_masks, episode_mask, parse_pattern
 from f2c_core.views import ViewSpec, ViewSpecError, check_compatible, parse_views
@@ -63,7 +64,7 @@ __all__ = [
     "view_spaces",
 ]
 
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal.yaml"
+DEFAULT_SCENARIO = config_path("bipedal.yaml")
 """The repository's BipedalWalker-v3 scenario (the paper's 5 views)."""
 
 
