@@ -1,5 +1,5 @@
 # BipedalWalker-v3 scenario: the paper's 5 views (Fuse2Control section 5.1, appendix D.1).
-# Loaded by f2c_core.views.load_views (reads `views:`) and sim_bridges.bipedal_env.load_scenario
+# Loaded by f2c_core.views.load_views (reads `views:`) and sim_bridges.bipedal.env.load_scenario
 # (reads everything).
 #
 # Top-level fields:

@@ -204,8 +204,8 @@ def draw_masks(pattern: MissingPattern, rng: np.random.Generator, T: int, V: int
 def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T: int, V: int,
                  rows: int | None = None, view_names: Sequence[str] | None = None) -> np.ndarray:
     """The mask ``bool[R, V]`` (R = T, or more blocks of T to cover ``rows``) that a :class:`MaskStream` seeded
-    ``seed`` (as ``sim_bridges.bipedal_env.MissingViews`` seeds it) draws for an episode started with
-    ``reset(seed=seed + episode_index)``, which is how the ROS simulator (``sim_bridges.bipedal_node``) seeds
+    ``seed`` (as ``sim_bridges.bipedal.env.MissingViews`` seeds it) draws for an episode started with
+    ``reset(seed=seed + episode_index)``, which is how the ROS simulator (``sim_bridges.bipedal.node``) seeds
     episode ``episode_index``; the lockstep sensors (``f2c_ros.sensor``) mask their view with it. Pure: same
     arguments, same mask.
 
@@ -217,7 +217,7 @@ def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T
 
 
 class MaskStream:
-    """The view masks of one env, episode after episode (what :class:`sim_bridges.bipedal_env.MissingViews` applies).
+    """The view masks of one env, episode after episode (what :class:`sim_bridges.bipedal.env.MissingViews` applies).
 
     At each :meth:`reset` a block ``pattern.sample(T, V, rng)`` is drawn (T = ``horizon``), and another block
     from the same stream when an episode outlives it. The stream is seeded by ``seed`` and reseeded by

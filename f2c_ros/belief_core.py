@@ -6,7 +6,7 @@ integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - win
 :class:`f2c_ros.presence.Presence`, which :mod:`f2c_ros.bag_dataset` applies to bags too. The present views
 and the transition prior are fused by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or
 :meth:`f2c_core.mvssm.MVSSM.step` through :class:`TorchBeliefFilter` when the model has image views), with the
-previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal_env.BeliefObservation` feeds it:
+previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal.env.BeliefObservation` feeds it:
 zeros after :meth:`BeliefCore.reset`, then the last action received. A tick with no view present is a pure
 prediction of the prior.
 

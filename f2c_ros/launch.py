@@ -119,7 +119,7 @@ class LaunchPlan:
             procs.append(ProcessSpec("policy", policy))
         for v in self.views:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
-        sim = py + ["sim_bridges.bipedal_node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
+        sim = py + ["sim_bridges.bipedal.node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
         if self.mode:
             sim += ["-p", f"mode:={self.mode}"]
         if self.seed is not None:

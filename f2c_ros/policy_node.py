@@ -8,7 +8,7 @@ default), subscribes to the belief (``sensor_msgs/JointState``: position = mean,
 publishes the action (``sensor_msgs/JointState``: names hip1 knee1 hip2 knee2, effort = the motor commands
 in [-1, 1], header.stamp = the belief's stamp, i.e. the tick it answers). Deterministic actions by default.
 
-The policy input is EXACTLY what :class:`sim_bridges.bipedal_env.BeliefObservation` gives the policy in
+The policy input is EXACTLY what :class:`sim_bridges.bipedal.env.BeliefObservation` gives the policy in
 gym: the mean as float32 (the belief's float64 ``position`` holds float32 values, so the cast is exact),
 or ``[mean, logvar]`` with ``use_variance`` (logvar = log(effort) in float64, then float32: exact because
 the belief node publishes the variance as float64 exp(logvar)); then VecNormalize's ``normalize_obs``.

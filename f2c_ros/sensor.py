@@ -12,7 +12,7 @@ stamped with the observation's stamp (the tick). On the way the sensor can be im
 * ``latency_s``: the message is sent once the sim clock (``/clock``, or a newer observation) reaches
   stamp + latency; it keeps its ORIGINAL stamp.
 * ``pattern`` (an :mod:`f2c_core.missing` spec such as ``random_k:2``) + ``pattern_seed``: the sensor draws
-  exactly the mask :class:`sim_bridges.bipedal_env.MissingViews` draws for an episode reset with
+  exactly the mask :class:`sim_bridges.bipedal.env.MissingViews` draws for an episode reset with
   ``pattern_seed + k`` (:func:`f2c_core.missing.episode_mask`; the simulator resets episode k with
   ``seed + k``, so ``pattern_seed = seed`` reproduces ``make_bipedal_env(pattern=..., seed=s)`` evaluated
   with ``reset(seed=s + k)``), for T = ``max_episode_steps``, and sends nothing at ticks where its view

@@ -1,1 +1,2 @@
-"""Simulator bridges: gymnasium wrappers and (later) ROS 2 nodes around the simulators the paper uses."""
+"""Simulator bridges, one sub-package per simulator: ``bipedal`` (BipedalWalker-v3 via gymnasium). Each holds
+its gymnasium wrappers and its ROS 2 simulator node."""

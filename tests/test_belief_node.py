@@ -111,7 +111,7 @@ def test_policy_input_equals_belief_observation_in_gym(use_variance):
     the policy input is bit-identical at every step."""
     from stable_baselines3 import PPO
 
-    from sim_bridges.bipedal_env import BeliefObservation, MultiViewObservation
+    from sim_bridges.bipedal.env import BeliefObservation, MultiViewObservation
 
     model = _random_model(seed=1, latent=24)
     gym_env = BeliefObservation(MultiViewObservation(gym.make("BipedalWalker-v3"), VIEWS_YAML), model,

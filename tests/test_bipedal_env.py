@@ -1,4 +1,4 @@
-"""BipedalWalker multi-view wrappers (sim_bridges.bipedal_env): view split, check_env, missing-view masks,
+"""BipedalWalker multi-view wrappers (sim_bridges.bipedal.env): view split, check_env, missing-view masks,
 mean imputation and the belief observation against MVSSM.step by hand."""
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from f2c_core.checkpoint import save_checkpoint
 from f2c_core.cmc import CMC
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.views import ViewSpecError, load_views
-from sim_bridges.bipedal_env import (
+from sim_bridges.bipedal.env import (
     DEFAULT_SCENARIO,
     BeliefObservation,
     MeanImputationFlatten,

@@ -20,7 +20,7 @@ import pytest
 from experiments.bipedal.policy import RandomKPerStep, parse_k, pattern_for_k, train_fill
 from f2c_core.dataset import Trajectories, split_episodes
 from f2c_core.missing import RandomK
-from sim_bridges.bipedal_env import DEFAULT_SCENARIO, load_scenario, make_bipedal_env, view_means
+from sim_bridges.bipedal.env import DEFAULT_SCENARIO, load_scenario, make_bipedal_env, view_means
 
 ROOT = Path(__file__).resolve().parent.parent
 MAX_STEPS = 40

@@ -19,7 +19,7 @@ from f2c_ros.bag_dataset import read_ticks, trajectories_from_bag
 from f2c_ros.belief_core import make_belief_filter
 from f2c_ros.launch import DEFAULT_SCENARIO
 from f2c_ros.scenario import load_scenario
-from sim_bridges.bipedal_env import episode_mask
+from sim_bridges.bipedal.env import episode_mask
 
 from .ros_helpers import require_private_netns
 from .wire_helpers import assert_messages_canonical, read_bag_strictly
@@ -65,7 +65,7 @@ def gym_episode(models, pattern, seed):
     """The in-process gym evaluation: (return, per-tick view masks bool[ticks, V], reset row first)."""
     from stable_baselines3 import PPO
 
-    from sim_bridges.bipedal_env import make_bipedal_env
+    from sim_bridges.bipedal.env import make_bipedal_env
     env = make_bipedal_env(DEFAULT_SCENARIO.parent / "bipedal.yaml", pattern=pattern, seed=seed,
                            representation=models / "f2c.pt", max_episode_steps=STEPS)
     policy = PPO.load(models / "ppo.zip")

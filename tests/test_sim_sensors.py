@@ -1,4 +1,4 @@
-"""The simulator node (sim_bridges.bipedal_node) and the sensor node (f2c_ros.sensor): plain logic, then one
+"""The simulator node (sim_bridges.bipedal.node) and the sensor node (f2c_ros.sensor): plain logic, then one
 graph test (sim in lockstep + 2 sensor processes + a test-side action responder) that must run inside
 ``scripts/netns.sh``."""
 
@@ -15,8 +15,8 @@ import pytest
 from f2c_ros import adapters as A
 from f2c_ros.scenario import load_scenario
 from f2c_ros.sensor import SensorCore
-from sim_bridges.bipedal_env import episode_mask, make_bipedal_env
-from sim_bridges.bipedal_node import BipedalSim, SimDriver, tick_messages
+from sim_bridges.bipedal.env import episode_mask, make_bipedal_env
+from sim_bridges.bipedal.node import BipedalSim, SimDriver, tick_messages
 
 SCEN = load_scenario()
 TICK_NS = 20_000_000
@@ -366,7 +366,7 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
                                 "-p", f"publish_log:={tmp_path / 'lidar_publish_log.npy'}"))
         assert wait_until(lambda: all(s.get_publisher_count() >= 1 for s in col.subscriptions[:2]), 30), \
             "sensor publishers never appeared"
-        sim = start_node("sim_bridges.bipedal_node", "--ros-args", "-p", "episodes:=1", "-p", f"seed:={seed}",
+        sim = start_node("sim_bridges.bipedal.node", "--ros-args", "-p", "episodes:=1", "-p", f"seed:={seed}",
                          "-p", f"max_episode_steps:={T}", "-p", "min_subscribers:=3", "-p", "action_timeout_s:=2.0",
                          "-p", "start_delay_s:=0.5")
         procs.append(sim)

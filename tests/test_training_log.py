@@ -7,7 +7,7 @@ import torch
 
 from experiments.bipedal.collect import CollectConfig, make_train_env, run
 from experiments.bipedal.training_log import list_parts, load_training_log, prune_after, training_logger
-from sim_bridges.bipedal_env import load_scenario
+from sim_bridges.bipedal.env import load_scenario
 
 torch.set_num_threads(1)
 LIMIT = 50

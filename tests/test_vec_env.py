@@ -1,4 +1,4 @@
-"""MultiViewVecEnv (sim_bridges/multiview_vec_env.py), the policy stage's fast path, against today's path:
+"""MultiViewVecEnv (sim_bridges/bipedal/vec_env.py), the policy stage's fast path, against today's path:
 SB3's DummyVecEnv over Monitor(make_bipedal_env(...)) stacks. Same seeds and actions -> the same observations
 (beliefs), rewards, dones, masks, terminal observations and episode statistics."""
 from __future__ import annotations
@@ -12,8 +12,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from f2c_core.checkpoint import save_checkpoint
-from sim_bridges.bipedal_env import make_bipedal_env
-from sim_bridges.multiview_vec_env import make_multiview_vec_env
+from sim_bridges.bipedal.env import make_bipedal_env
+from sim_bridges.bipedal.vec_env import make_multiview_vec_env
 from tests.test_bipedal_env import _fill, _random_mvssm
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -54,7 +54,7 @@ from experiments.rl_training import (
 )
 from f2c_core.dataset import Trajectories
 from f2c_core.errors import run_command
-from sim_bridges.bipedal_env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
+from sim_bridges.bipedal.env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
 
 ZOO_PPO: dict[str, Any] = {
     "n_steps": 2048,

@@ -157,7 +157,7 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from experiments.bipedal.policy import latest_policy, resolve_in_run, train_fill
-    from sim_bridges.bipedal_env import make_bipedal_env
+    from sim_bridges.bipedal.env import make_bipedal_env
 
     torch.set_num_threads(1)
     unit_dir = run_dir / "policy" / unit
@@ -217,7 +217,7 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
 
 def _belief_wrapper(env: Any) -> Any:
     """The env's BeliefObservation wrapper (an MV-SSM representation), or None (raw views, CMC)."""
-    from sim_bridges.bipedal_env import BeliefObservation
+    from sim_bridges.bipedal.env import BeliefObservation
 
     e = env
     while e is not None:
@@ -403,7 +403,7 @@ def record_held_out(run_dir: Path, cfg: EvalConfig, log: Callable[[str], None] =
     from experiments.bipedal.collect import record_checkpoint
     from experiments.rl_training import checkpoint_paths
     from f2c_core.dataset import Trajectories
-    from sim_bridges.bipedal_env import load_scenario
+    from sim_bridges.bipedal.env import load_scenario
 
     manifest = _read_json(run_dir / "data" / "manifest.json")
     if manifest is None or cfg.held_out_episodes_per_checkpoint < 1:
@@ -697,7 +697,7 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
     """Parts (a)-(c); ``units`` = policy units to evaluate (None: every finished one). Returns the output paths."""
     from tqdm import tqdm
 
-    from sim_bridges.bipedal_env import load_scenario
+    from sim_bridges.bipedal.env import load_scenario
 
     run_dir = Path(run_dir)
     out_dir = run_dir / "results"

@@ -12,7 +12,7 @@ One unit = (method, k, seed), trained into ``RUN/policy/<method>_k<k>_s<seed>/``
     tb/ppo_1/                                     TensorBoard: SB3's keys (rollout/ep_rew_mean, train/...) plus
                                                   charts/episodic_return and charts/episodic_length
 
-Observation per method (sim_bridges.bipedal_env.make_bipedal_env): f2c / slac / slac_dropout / mvtcae -> the
+Observation per method (sim_bridges.bipedal.env.make_bipedal_env): f2c / slac / slac_dropout / mvtcae -> the
 belief mean of ``RUN/pretrain/<method>_s<seed>/best.pt`` (Eq. 11), cmc / cmc_dropout -> the average embedding of
 the available views, vanilla -> Vanilla-RL: the 24 raw floats with missing views replaced by the mean of the
 dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at random at every step
@@ -23,7 +23,7 @@ PPO: SB3's PPO algorithm, run by :class:`f2c_core.numpy_ppo.NumpyPPO` (SB3's PPO
 and Adam in numpy: the same parameters to ~1e-7 after an update, ~7x cheaper minibatches; ``algo: sb3`` runs SB3's
 own), with VecNormalize (obs and reward) and the RL Zoo BipedalWalker-v3 hyperparameters of stage 1
 (``experiments.bipedal.collect.ZOO_PPO``), and the envs in one
-:class:`sim_bridges.multiview_vec_env.MultiViewVecEnv` (views, masks and the representation batched over envs),
+:class:`sim_bridges.bipedal.vec_env.MultiViewVecEnv` (views, masks and the representation batched over envs),
 all configurable in ``config/bipedal_protocol.yaml`` (``policy:``). Larger minibatches (256 over 16 envs x 512
 steps) make the stage about twice as fast but learn measurably slower at 0.5M and 1M steps (bench/README.md,
 "Policy stage"), so they are not the default.
@@ -115,7 +115,7 @@ class PolicyConfig:
     n_envs: int = 4
     """Simulator copies stepped in one process (one rollout = n_envs * ppo.n_steps samples)."""
     vec_env: str = "batched"
-    """``batched``: sim_bridges.multiview_vec_env.MultiViewVecEnv (views, masks and the representation computed
+    """``batched``: sim_bridges.bipedal.vec_env.MultiViewVecEnv (views, masks and the representation computed
     once for all envs); ``dummy``: SB3 DummyVecEnv over per-env wrapper stacks. Same observations either way."""
     fused_adam: bool = True
     """torch's fused Adam kernel for the PPO optimiser (the same update, about half the optimiser time; sb3 only)."""
@@ -186,7 +186,7 @@ def train_fill(data: Path, seed: int, val_fraction: float) -> dict[str, np.ndarr
     """Per-view means of the TRAIN split (f2c_core.dataset.split_episodes with this seed): Vanilla-RL's fill
     values for missing views (paper D.1: "mean values of the train data")."""
     from f2c_core.dataset import Trajectories, split_episodes
-    from sim_bridges.bipedal_env import view_means
+    from sim_bridges.bipedal.env import view_means
 
     if not data.exists():
         raise FileNotFoundError(f"no trajectory data {data}; run stage 1 first (python -m experiments.bipedal.collect)")
@@ -197,10 +197,10 @@ def train_fill(data: Path, seed: int, val_fraction: float) -> dict[str, np.ndarr
 
 def make_policy_env(views: str, pattern: MissingPattern, seed: int, representation: str,
                     fill: Mapping[str, np.ndarray], use_variance: bool, max_episode_steps: int | None) -> Any:
-    """One Monitor-wrapped env: views -> missing views -> representation (sim_bridges.bipedal_env)."""
+    """One Monitor-wrapped env: views -> missing views -> representation (sim_bridges.bipedal.env)."""
     from stable_baselines3.common.monitor import Monitor
 
-    from sim_bridges.bipedal_env import make_bipedal_env
+    from sim_bridges.bipedal.env import make_bipedal_env
 
     env = make_bipedal_env(views, pattern, seed=seed, representation=representation, fill=fill,
                            use_variance=use_variance, max_episode_steps=max_episode_steps)
@@ -212,7 +212,7 @@ def make_policy_vec_env(cfg: PolicyConfig, pattern: MissingPattern, seeds: Seque
     """The training VecEnv, one env per mask seed: ``cfg.vec_env`` = ``batched`` (MultiViewVecEnv) or ``dummy``
     (DummyVecEnv over :func:`make_policy_env` stacks); both give the same observations (tests/test_vec_env.py)."""
     if cfg.vec_env == "batched":
-        from sim_bridges.multiview_vec_env import make_multiview_vec_env
+        from sim_bridges.bipedal.vec_env import make_multiview_vec_env
 
         return make_multiview_vec_env(cfg.views, pattern, seeds, representation, fill, use_variance=cfg.use_variance,
                                       max_episode_steps=cfg.max_episode_steps)
@@ -261,7 +261,7 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     learning (bench/bench_policy_stage.py attaches its timers there)."""
     import torch
 
-    from sim_bridges.bipedal_env import load_scenario
+    from sim_bridges.bipedal.env import load_scenario
 
     run_dir = Path(run_dir)
     if method not in METHODS:

@@ -47,7 +47,7 @@ def evaluate_policy(policy_zip: Path, vecnormalize: Path, representation: str | 
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from sim_bridges.bipedal_env import make_bipedal_env
+    from sim_bridges.bipedal.env import make_bipedal_env
 
     torch.set_num_threads(1)
     policy = PPO.load(str(policy_zip), device="cpu")

@@ -25,7 +25,7 @@ import numpy as np
 
 from f2c_core.dataset import Trajectories
 from f2c_core.views import ViewSpec
-from sim_bridges.bipedal_env import split_views
+from sim_bridges.bipedal.env import split_views
 
 __all__ = ["list_parts", "load_training_log", "prune_after", "training_logger"]
 

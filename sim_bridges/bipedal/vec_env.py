@@ -2,7 +2,7 @@
 fast path (paper 5.1, D.1 step 3: PPO on a frozen representation with missing views).
 
 Today's path for N envs is SB3's ``DummyVecEnv`` over N wrapper stacks (``gym.make`` -> MultiViewObservation ->
-MissingViews -> representation -> Monitor, :func:`sim_bridges.bipedal_env.make_bipedal_env`): per env and
+MissingViews -> representation -> Monitor, :func:`sim_bridges.bipedal.env.make_bipedal_env`): per env and
 step, four Python wrappers, dict observations, and one belief step at batch 1. :class:`MultiViewVecEnv` gives
 the SAME observations, rewards, dones, masks and infos for the same seeds and actions (tests/test_vec_env.py),
 with per step only the N simulator calls in a Python loop; the view split, the masks' fill values and the
@@ -41,7 +41,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from f2c_core.missing import MaskStream, MissingPattern, parse_pattern
 from f2c_core.views import ViewSpec
 
-from .bipedal_env import DEFAULT_SCENARIO, check_fill, load_fill, load_scenario, view_spaces
+from .env import DEFAULT_SCENARIO, check_fill, load_fill, load_scenario, view_spaces
 
 __all__ = ["BatchRepresentation", "MultiViewVecEnv", "make_multiview_vec_env"]
 
@@ -74,7 +74,7 @@ class MeanImputation(BatchRepresentation):
 
 
 class BatchBelief(BatchRepresentation):
-    """The frozen MV-SSM's belief (Eq. 11) per env, as :class:`~sim_bridges.bipedal_env.BeliefObservation`."""
+    """The frozen MV-SSM's belief (Eq. 11) per env, as :class:`~sim_bridges.bipedal.env.BeliefObservation`."""
 
     def __init__(self, model: Any, n_envs: int, use_variance: bool, action_dim: int):
         from f2c_core.batch_filter import BatchBeliefFilter
@@ -96,7 +96,7 @@ class BatchBelief(BatchRepresentation):
 
 
 class BatchCMC(BatchRepresentation):
-    """CMC's average embedding of the available views, as :class:`~sim_bridges.bipedal_env.CMCObservation`."""
+    """CMC's average embedding of the available views, as :class:`~sim_bridges.bipedal.env.CMCObservation`."""
 
     def __init__(self, model: Any):
         self.model = model.eval()

@@ -1,4 +1,4 @@
-"""``f2c-sim``: BipedalWalker-v3 as a ROS 2 node that is the clock (``python -m sim_bridges.bipedal_node``).
+"""``f2c-sim``: BipedalWalker-v3 as a ROS 2 node that is the clock (``python -m sim_bridges.bipedal.node``).
 
 Per the scenario contract (``config/bipedal_ros.yaml``), at every tick the node publishes, in this order:
 
