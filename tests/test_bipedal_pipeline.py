@@ -163,6 +163,10 @@ def test_policy_checkpoints_resume_and_skip(policies):
     run = json.loads((unit / "run.json").read_text())
     assert run["representation"] == "pretrain/f2c_s0/best.pt" and run["ppo"]["n_steps"] == 64
     assert run["ppo"]["gamma"] == 0.999                    # the zoo value the smoke block does not override
+    from stable_baselines3 import PPO
+
+    opt = PPO.load(unit / "ppo_256_steps.zip", device="cpu").policy.optimizer.defaults
+    assert opt["eps"] == pytest.approx(1e-5) and opt["fused"]   # fused Adam keeps SB3's eps, not torch's 1e-8
     skip = _run("policy", "--method", "f2c", "--k", "random", "--seed", "0", "--run-dir", str(policies),
                 "--protocol", "smoke", "--no-progress")
     assert "already done" in skip.stdout

@@ -159,3 +159,4 @@ def test_unsupported_settings_say_so() -> None:
         NumpyPPO("MlpPolicy", venv, n_steps=16, batch_size=16, device="cpu")
     with pytest.raises(ValueError, match="gSDE"):
         make(NumpyPPO, use_sde=True)
+

@@ -100,6 +100,11 @@ def pattern_for_k(k: int | str, n_views: int) -> MissingPattern:
     return RandomK(k)
 
 
+SB3_ADAM_EPS = 1e-5
+"""Adam's eps in SB3's ActorCriticPolicy (set only when no ``optimizer_kwargs`` are given; torch's default is
+1e-8). Before 2026-12-16 20:00 the ``fused_adam`` option passed optimizer_kwargs and so trained with 1e-8."""
+
+
 def unit_name(method: str, k: int | str, seed: int) -> str:
     """Directory name of a policy unit: ``<method>_k<k>_s<seed>`` (k an int or ``random``)."""
     return f"{method}_k{k}_s{seed}"
@@ -291,7 +296,9 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
 
     policy_kwargs = dict(cfg.policy_kwargs)
     if cfg.fused_adam and cfg.algo in ("sb3", "numpy"):
-        policy_kwargs["optimizer_kwargs"] = {"fused": True, **dict(policy_kwargs.get("optimizer_kwargs") or {})}
+        # SB3 sets Adam's eps to 1e-5 only when it is given no optimizer_kwargs at all: keep its value here
+        policy_kwargs["optimizer_kwargs"] = {"eps": SB3_ADAM_EPS, "fused": True,
+                                             **dict(policy_kwargs.get("optimizer_kwargs") or {})}
     unit = Unit(unit_dir=unit_dir, meta=meta, make_venv=make_venv, timesteps=cfg.timesteps, seed=seed, ppo=cfg.ppo,
                 algo=cfg.algo, policy_kwargs=policy_kwargs, normalize_obs=cfg.normalize_obs,
                 normalize_reward=cfg.normalize_reward, checkpoint_every=cfg.checkpoint_every, progress=cfg.progress,
