@@ -120,6 +120,8 @@ class LaunchPlan:
         for v in self.views:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
         sim = py + ["sim_bridges.bipedal.node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
+        # tick 0 waits for every launched sensor on the observation topic; the recorder subscribes to it too
+        sim += ["-p", f"min_subscribers:={len(self.views) + (1 if self.record is not None else 0)}"]
         if self.mode:
             sim += ["-p", f"mode:={self.mode}"]
         if self.seed is not None:

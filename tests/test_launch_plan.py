@@ -69,3 +69,15 @@ def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
     assert used <= scripts, used - scripts
     assert configs and configs <= declared, configs - declared
     assert src.count('parameters=[') >= 4
+
+
+
+def test_the_simulator_waits_for_every_sensor_and_the_recorder(tmp_path):
+    """Tick 0 waits until the observation topic has one subscriber per launched sensor, plus the recorder when
+    recording (it subscribes to every topic): else the graph can start before the last sensor is up."""
+    for record, views, want in ((None, None, 5), (tmp_path / "bag", None, 6), (tmp_path / "bag", ["lidar"], 2)):
+        plan = LaunchPlan.from_scenario(DEFAULT_SCENARIO, record=record)
+        if views is not None:
+            plan.views = views
+        sim = next(p for p in plan.processes() if p.name == "sim").argv
+        assert f"min_subscribers:={want}" in sim, sim
