@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -46,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from experiments.bipedal.protocol_config import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
+from experiments.rl_training import read_json, write_json
 
 if TYPE_CHECKING:
     from f2c_core.dataset import Trajectories
@@ -123,15 +123,13 @@ class EvalConfig:
         return cfg
 
 
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text()) if path.exists() else None
+_read_json = read_json
 
 
 def _write_json(path: Path, obj: Any) -> None:
+    """:func:`experiments.rl_training.write_json` (atomic), creating the parent directory first."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1) + "\n")
-    tmp.replace(path)
+    write_json(path, obj)
 
 
 def eval_seed(seed: int, k: int, episode: int) -> int:
