@@ -12,6 +12,10 @@ Patterns and their spec strings (:func:`parse_pattern`):
                                kept at every step (5.3, Zhang et al. 2019)
   ``burst:P:LEN``              each view independently drops out with probability P per step for a
                                stretch of geometric length with mean LEN steps, then comes back
+  ``random_k_per_step[:KMAX]`` at every step k is drawn uniformly in 0..KMAX (default V-1), then k random
+                               views are dropped (one policy trained across every k)
+  ``mix:A|B|...``              each episode follows one of the patterns A, B, ... drawn uniformly (e.g.
+                               ``mix:none|fixed:lidar|random_k:1|random_k:2``: the demo's conditions)
 
 Mask streams (:class:`MaskStream`, :func:`episode_mask`): how an env draws its masks episode after episode,
 seeded and salted apart from the simulator's own stream. The gym wrappers, the batched policy-stage env and
@@ -149,10 +153,52 @@ class Bursts(MissingPattern):
         return mask
 
 
+@dataclass(repr=False)
+class RandomKPerStep(MissingPattern):
+    """At EVERY step draw k uniformly in ``0..k_max`` (``k_max=None``: V-1), then drop k views chosen uniformly
+    at random (paper 5.1's per-step sampling with a random k), so one policy is trained across all k."""
+
+    k_max: int | None = None
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]
+        return "random_k_per_step" + ("" if self.k_max is None else f":{self.k_max}")
+
+    def sample(self, T: int, V: int, rng: np.random.Generator) -> np.ndarray:
+        k_max = V - 1 if self.k_max is None else self.k_max
+        if not 0 <= k_max <= V:
+            raise ValueError(f"random_k_per_step: k_max={k_max} must lie in [0, V={V}]")
+        k = rng.integers(0, k_max + 1, size=T)                          # [T]
+        rank = np.argsort(np.argsort(rng.random((T, V)), axis=1), axis=1)  # a random permutation rank per step
+        return rank >= k[:, None]                                         # the k lowest-ranked views are dropped
+
+
+@dataclass(repr=False)
+class EpisodeMixture(MissingPattern):
+    """Each :meth:`sample` (one episode's mask block) follows one of ``parts``, drawn uniformly from the same
+    generator, so a policy trained on it sees every condition in equal shares of its episodes."""
+
+    parts: tuple[MissingPattern, ...]
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]
+        return "mix:" + "|".join(p.spec for p in self.parts)
+
+    def sample(self, T: int, V: int, rng: np.random.Generator) -> np.ndarray:
+        return self.parts[int(rng.integers(len(self.parts)))].sample(T, V, rng)
+
+
 def parse_pattern(spec: str, view_names: Sequence[str] | None = None) -> MissingPattern:
     """Build a pattern from its spec string (see the module docstring)."""
     name, _, arg = spec.strip().partition(":")
     try:
+        if name == "mix":
+            parts = [s for s in arg.split("|") if s.strip()]
+            if not parts:
+                raise ValueError("mix: needs at least one pattern, e.g. mix:none|random_k:1")
+            return EpisodeMixture(tuple(parse_pattern(s, view_names) for s in parts))
+        if name == "random_k_per_step":
+            return RandomKPerStep(int(arg) if arg else None)
         if name in ("none", "", "complete"):
             return NoMissing()
         if name == "random_k":
@@ -178,7 +224,7 @@ def parse_pattern(spec: str, view_names: Sequence[str] | None = None) -> Missing
     except ValueError as e:
         raise ValueError(f"bad missing-view pattern {spec!r}: {e}") from None
     raise ValueError(f"unknown missing-view pattern {spec!r}; expected none, random_k:K, fixed:V1,V2, "
-                     "fixed_k:K, rate:ETA or burst:P:LEN")
+                     "fixed_k:K, rate:ETA, burst:P:LEN, random_k_per_step[:KMAX] or mix:A|B|...")
 
 
 # ---------------------------------------------------------------------------------------------- mask streams

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.bipedal.policy import RandomKPerStep, parse_k, pattern_for_k, train_fill
+from experiments.bipedal.policy import parse_k, pattern_for_k, train_fill, unit_name
 from f2c_core.dataset import Trajectories, split_episodes
-from f2c_core.missing import RandomK
+from f2c_core.missing import RandomK, RandomKPerStep
 from sim_bridges.bipedal.env import DEFAULT_SCENARIO, load_scenario, make_bipedal_env, view_means
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -91,6 +91,13 @@ def test_random_k_per_step_varies_k():
     assert parse_k("random") == "random" and parse_k("2") == 2
     with pytest.raises(Exception, match="random"):
         parse_k("two")
+    spec = parse_k("mix:none|fixed:lidar|random_k:1")
+    pat = pattern_for_k(spec, 5, [v.name for v in load_scenario(DEFAULT_SCENARIO).views])
+    assert pat.spec == "mix:none|fixed:4|random_k:1"
+    assert unit_name("f2c", spec, 0) == "f2c_mix-none-fixed-lidar-random_k-1_s0"
+    assert unit_name("f2c", 2, 1) == "f2c_k2_s1" and unit_name("vanilla", "random", 0) == "vanilla_krandom_s0"
+    with pytest.raises(Exception, match="pattern"):
+        parse_k("mix:none|nope")
 
 
 def test_random_k_per_step_in_env_varies_missing_views():

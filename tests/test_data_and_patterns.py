@@ -81,6 +81,38 @@ def test_parse_pattern_errors_are_clear():
         with pytest.raises(ValueError, match="pattern"):
             parse_pattern(bad, ["a", "b"])
     assert parse_pattern("burst:0.1:4").spec == "burst:0.1:4"
+    for bad in ("mix:", "mix:none|nope", "random_k_per_step:x"):
+        with pytest.raises(ValueError, match="pattern"):
+            parse_pattern(bad, ["a", "b"])
+
+
+def test_episode_mixture_draws_one_condition_per_episode_in_equal_shares():
+    pat = parse_pattern("mix:none|fixed:b|random_k:1|random_k:2", ["a", "b", "c", "d", "e"])
+    assert pat.spec == "mix:none|fixed:1|random_k:1|random_k:2"
+    rng = np.random.default_rng(0)
+    kinds = []
+    for _ in range(2000):
+        m = pat.sample(50, 5, rng)
+        missing = (~m).sum(1)
+        assert len(set(missing)) == 1                      # one condition for the whole episode block
+        if missing[0] == 1 and (~m[:, 1]).all():
+            kinds.append("fixed:b")                       # the same view gone at every step
+        else:
+            kinds.append(int(missing[0]))
+    counts = {k: kinds.count(k) for k in set(kinds)}
+    # none 1/4; fixed:b 1/4 (+ random_k:1 choosing b 50 times in a row: never); random_k:1 1/4; random_k:2 1/4
+    assert set(counts) == {0, "fixed:b", 1, 2}
+    assert all(abs(c / 2000 - 0.25) < 0.04 for c in counts.values()), counts
+    again = [pat.sample(50, 5, np.random.default_rng(7)) for _ in range(2)]
+    assert np.array_equal(again[0], again[1])              # seeded
+
+
+def test_random_k_per_step_spec_round_trips():
+    assert parse_pattern("random_k_per_step").spec == "random_k_per_step"
+    pat = parse_pattern("random_k_per_step:2")
+    assert pat.spec == "random_k_per_step:2"
+    missing = (~pat.sample(3000, 5, np.random.default_rng(0))).sum(1)
+    assert set(np.unique(missing)) == {0, 1, 2}
 
 
 def test_windows_never_cross_episodes_and_actions_are_a_t_minus_1():

@@ -17,7 +17,9 @@ belief mean of ``RUN/pretrain/<method>_s<seed>/best.pt`` (Eq. 11), cmc / cmc_dro
 the available views, vanilla -> Vanilla-RL: the 24 raw floats with missing views replaced by the mean of the
 dataset's TRAIN split (D.1). Missing views: ``--k K`` drops K views uniformly at random at every step
 (``random_k:K``, the paper's protocol: one policy per k); ``--k random`` draws k uniformly in 0..V-1 at every
-step, then k random views (:class:`RandomKPerStep`), so one policy sees every k.
+step, then k random views (:class:`f2c_core.missing.RandomKPerStep`), so one policy sees every k; any other
+pattern spec (``--k 'mix:none|fixed:lidar|random_k:1|random_k:2'``: one condition per episode) trains into
+``RUN/policy/<method>_<spec slug>_s<seed>/``.
 
 PPO: SB3's PPO algorithm, run by :class:`f2c_core.numpy_ppo.NumpyPPO` (SB3's PPO with the MLP forward, backward
 and Adam in numpy: the same parameters to ~1e-7 after an update, ~7x cheaper minibatches; ``algo: sb3`` runs SB3's
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -46,7 +49,7 @@ from experiments.bipedal.collect import ZOO_PPO
 from experiments.bipedal.protocol_config import DEFAULT_PROTOCOL_CONFIG, load_protocol, parse_set, repo_path
 from experiments.rl_training import Checkpoint, Unit, list_checkpoints, read_json, train_unit, write_json
 from f2c_core.errors import UserError, one_line
-from f2c_core.missing import MissingPattern, RandomK
+from f2c_core.missing import MissingPattern, RandomK, RandomKPerStep, parse_pattern
 
 REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
 """Methods whose policy observes a pretrained representation (RUN/pretrain/<method>_s<seed>/best.pt)."""
@@ -55,46 +58,38 @@ METHODS = (*REPRESENTATION_METHODS, "vanilla")
 
 
 # ---------------------------------------------------------------------------------------------- missing views
-@dataclass(repr=False)
-class RandomKPerStep(MissingPattern):
-    """At EVERY step draw k uniformly in ``0..k_max`` (``k_max=None``: V-1), then drop k views chosen uniformly
-    at random (paper 5.1's per-step sampling with a random k), so one policy is trained across all k."""
-
-    k_max: int | None = None
-
-    @property
-    def spec(self) -> str:  # type: ignore[override]
-        return "random_k_per_step" + ("" if self.k_max is None else f":{self.k_max}")
-
-    def sample(self, T: int, V: int, rng: np.random.Generator) -> np.ndarray:
-        k_max = V - 1 if self.k_max is None else self.k_max
-        if not 0 <= k_max <= V:
-            raise ValueError(f"random_k_per_step: k_max={k_max} must lie in [0, V={V}]")
-        k = rng.integers(0, k_max + 1, size=T)                          # [T]
-        rank = np.argsort(np.argsort(rng.random((T, V)), axis=1), axis=1)  # a random permutation rank per step
-        return rank >= k[:, None]                                         # the k lowest-ranked views are dropped
-
-
 def parse_k(text: str | int) -> int | str:
-    """``--k`` value: an int 0..4 (fixed number of missing views per step) or ``random``."""
+    """``--k`` value: an int 0..4 (fixed number of missing views per step), ``random``, or any missing-view
+    pattern spec of f2c_core.missing (e.g. ``mix:none|fixed:lidar|random_k:1|random_k:2``)."""
     if isinstance(text, int):
         return text
-    if str(text).strip().lower() == "random":
+    text = str(text).strip()
+    if text.lower() == "random":
         return "random"
+    if ":" in text or text == "none":
+        try:
+            parse_pattern(text)                       # syntax only; view names are resolved by pattern_for_k
+        except ValueError as e:
+            if "unknown view" not in str(e):
+                raise argparse.ArgumentTypeError(str(e)) from None
+        return text
     try:
         k = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--k expects an integer number of missing views or 'random', got {text!r}"
-                                         ) from None
+        raise argparse.ArgumentTypeError(f"--k expects an integer number of missing views, 'random' or a "
+                                         f"missing-view pattern (e.g. mix:none|random_k:1), got {text!r}") from None
     if k < 0:
         raise argparse.ArgumentTypeError(f"--k must be >= 0, got {k}")
     return k
 
 
-def pattern_for_k(k: int | str, n_views: int) -> MissingPattern:
-    """``random_k:K`` for an int k (paper 5.1), :class:`RandomKPerStep` for ``random``."""
+def pattern_for_k(k: int | str, n_views: int, view_names: Sequence[str] | None = None) -> MissingPattern:
+    """``random_k:K`` for an int k (paper 5.1), :class:`RandomKPerStep` for ``random``, else the pattern spec
+    (``view_names`` resolves ``fixed:NAME``)."""
     if k == "random":
         return RandomKPerStep()
+    if isinstance(k, str):
+        return parse_pattern(k, view_names)
     if not isinstance(k, int) or not 0 <= k <= n_views:
         raise ValueError(f"k must be 'random' or an integer in [0, {n_views}], got {k!r}")
     return RandomK(k)
@@ -106,7 +101,10 @@ SB3_ADAM_EPS = 1e-5
 
 
 def unit_name(method: str, k: int | str, seed: int) -> str:
-    """Directory name of a policy unit: ``<method>_k<k>_s<seed>`` (k an int or ``random``)."""
+    """Directory name of a policy unit: ``<method>_k<k>_s<seed>`` (k an int or ``random``); a pattern spec k
+    gives ``<method>_<spec with : | , as ->_s<seed>``, e.g. ``f2c_mix-none-fixed-lidar_s0``."""
+    if isinstance(k, str) and k != "random":
+        return f"{method}_{re.sub(r'[^A-Za-z0-9_.]+', '-', k).strip('-')}_s{seed}"
     return f"{method}_k{k}_s{seed}"
 
 
@@ -276,7 +274,7 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     unit_dir = run_dir / "policy" / name
     data = Path(data) if data is not None else run_dir / "data" / "trajectories.npz"
     scen = load_scenario(cfg.views)
-    pattern = pattern_for_k(k, len(scen.views))
+    pattern = pattern_for_k(k, len(scen.views), [v.name for v in scen.views])
     final = read_json(unit_dir / "final.json")
     ckpts = list_checkpoints(unit_dir)
     if final is not None and ckpts and ckpts[-1].steps >= cfg.timesteps:
@@ -342,8 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-dir", type=Path, required=True, help="run directory (RUN/data, RUN/pretrain are read)")
     p.add_argument("--method", choices=METHODS, required=True, help="representation (vanilla = raw views)")
     p.add_argument("--k", type=parse_k, nargs="+", required=True,
-                   help="missing views per step: integers (one policy each, random_k:K) and/or 'random' "
-                        "(k uniform in 0..V-1 drawn at every step)")
+                   help="missing views per step: integers (one policy each, random_k:K), 'random' (k uniform in "
+                        "0..V-1 drawn at every step) and/or missing-view pattern specs (f2c_core.missing), e.g. "
+                        "'mix:none|fixed:lidar|random_k:1|random_k:2' (one of them per episode: the demo policy)")
     p.add_argument("--seed", type=int, nargs="+", default=[0], help="policy seed(s); seed s uses <method>_s<s>")
     p.add_argument("--config", type=Path, default=DEFAULT_PROTOCOL_CONFIG, help="protocol YAML")
     p.add_argument("--protocol", default=None, help="protocol block of the YAML to apply (full, reduced, smoke)")
