@@ -94,6 +94,28 @@ full:
   pretrain: {workers: 2}
   policy: {workers: 2}
 
+# The paper's protocol sized for this 2-core machine (issue 10 step 4): one PPO per fixed k (k views drawn
+# uniformly at random at every step), k = 0..4 for F2C and Vanilla-RL, k = 2 and 4 for the other representations,
+# 3 seeds, 1.5M PPO steps per policy (the paper: 3M), 54 policies (about 8 h at ~2 x 2,900 steps/s); pretraining on
+# the 3M-step data (stage 1 = `python -m experiments.bipedal.collect --run-dir runs/bipedal_v2 --timesteps 3000000
+# --n-envs 4 --record-noise 0.1`, reused with --stage1-from runs/bipedal_v2) with the sweep's decoder_std 0.3
+# (experiments/bipedal/results/decoder_std_sweep/) until validation stops improving (patience 4 validations of
+# 1,000 steps, at most 30,000 steps). Every stage resumes where it stopped: rerun the same command.
+paper:
+  run_dir: runs/bipedal_paper
+  pretrain:
+    seeds: [0, 1, 2]
+    presets: [fast]
+    overrides: ["model.decoder_std=0.3", "max_steps=30000", "eval_every=1000", "patience=4"]
+    workers: 2
+  policy:
+    ks: {f2c: [0, 1, 2, 3, 4], vanilla: [0, 1, 2, 3, 4], default: [2, 4]}
+    seeds: [0, 1, 2]
+    timesteps: 1500000
+    workers: 2
+  evaluate:
+    reconstruction: {held_out_episodes_per_checkpoint: 2, max_steps_per_episode: 500}
+
 # Fits this 2-core machine: one policy per method trained with a random k per STEP, evaluated at every k,
 # 3 seeds, 500k PPO steps per policy, 10-epoch pretraining. Stage 1 settings equal the standalone
 # `python -m experiments.bipedal.collect --run-dir runs/bipedal --timesteps 3000000 --n-envs 4`, so

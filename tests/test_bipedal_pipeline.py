@@ -277,10 +277,22 @@ def test_protocol_dry_run_and_help():
     assert "# 25 pretraining units, 150 policy units x 3000000 timesteps" in out
     out = _run("protocol", "--protocol", "reduced", "--dry-run").stdout
     assert "# 15 pretraining units, 18 policy units x 500000 timesteps" in out
+    out = _run("protocol", "--protocol", "paper", "--dry-run").stdout
+    assert "# 15 pretraining units, 54 policy units x 1500000 timesteps" in out
     bad = _run("protocol", "--protocol", "nope", "--dry-run", ok=False)
     assert bad.returncode != 0 and "available" in bad.stderr
     for module in ("pretrain", "policy", "evaluate", "protocol"):
         assert "usage" in _run(module, "--help").stdout
+
+
+def test_policy_units_take_ks_per_method():
+    from experiments.bipedal.protocol import policy_units
+    p = {"methods": ["f2c", "slac", "vanilla"], "seeds": [0, 1], "ks": {"f2c": [0, 1], "default": [2]}}
+    assert policy_units(p) == [("f2c", 0, 0), ("f2c", 0, 1), ("f2c", 1, 0), ("f2c", 1, 1), ("slac", 2, 0),
+                               ("slac", 2, 1), ("vanilla", 2, 0), ("vanilla", 2, 1)]
+    assert policy_units({**p, "ks": [3, "random"]})[:2] == [("f2c", 3, 0), ("f2c", 3, 1)]
+    with pytest.raises(ValueError, match="cmc"):
+        policy_units({**p, "ks": {"cmc": [2]}})
 
 
 def test_stage1_from_links_another_run_and_refuses_to_mix(tmp_path):

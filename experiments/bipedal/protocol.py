@@ -82,6 +82,23 @@ def run_pretrain_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, lo
                  log=log)
 
 
+def policy_units(p: Mapping[str, Any]) -> list[tuple[str, int | str, int]]:
+    """The (method, k, seed) units of a ``policy:`` section. ``ks`` is a list for every method, or a mapping
+    method -> list with an optional ``default`` list for the methods it does not name (the paper's grid: k = 0..4
+    for F2C and Vanilla-RL, k = 2 and 4 for the other representations)."""
+    from experiments.bipedal.policy import parse_k
+
+    ks = p.get("ks", ())
+    if isinstance(ks, Mapping):
+        unknown = set(ks) - set(p.get("methods", ())) - {"default"}
+        if unknown:
+            raise ValueError(f"policy.ks names method(s) {sorted(unknown)} not in policy.methods {p.get('methods')}")
+        per = {m: ks.get(m, ks.get("default", ())) for m in p.get("methods", ())}
+    else:
+        per = {m: ks for m in p.get("methods", ())}
+    return [(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in per[m] for s in p.get("seeds", ())]
+
+
 def _policy_worker(args: tuple[str, str, Any, int, dict[str, Any]]) -> dict[str, Any]:
     from experiments.bipedal.policy import PolicyConfig, train_policy
 
@@ -96,10 +113,10 @@ def run_policy_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, log:
     from tqdm import tqdm
 
     from experiments.bipedal.parallel import run_units
-    from experiments.bipedal.policy import PolicyConfig, parse_k, representation_for, train_policy, unit_name
+    from experiments.bipedal.policy import PolicyConfig, representation_for, train_policy, unit_name
 
     p = cfg.get("policy", {})
-    units = [(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in p.get("ks", ()) for s in p.get("seeds", ())]
+    units = policy_units(p)
     for m, _, s in units:   # fail before training anything when a representation is missing
         representation_for(run_dir, m, s)
     workers = int(p.get("workers", 1))
@@ -128,13 +145,11 @@ def run_evaluate_stage(run_dir: Path, cfg: Mapping[str, Any], progress: bool, lo
                        ) -> dict[str, Any]:
     """Stage 4: returns at every k (Fig. 3) and the reconstruction table (Table 3 style)."""
     from experiments.bipedal.evaluate import EvalConfig, run_evaluation
-    from experiments.bipedal.policy import parse_k, unit_name
+    from experiments.bipedal.policy import unit_name
 
     ecfg = EvalConfig.from_protocol(cfg)
     ecfg.progress = progress
-    p = cfg.get("policy", {})
-    units = [unit_name(m, parse_k(k), int(s)) for m in p.get("methods", ()) for k in p.get("ks", ())
-             for s in p.get("seeds", ())]
+    units = [unit_name(m, k, s) for m, k, s in policy_units(cfg.get("policy", {}))]
     log(f"[protocol] stage 4: evaluate {len(units)} policies at k = {ecfg.ks}, reconstruction of "
         f"{ecfg.recon_methods}")
     return run_evaluation(run_dir, ecfg, units=units, log=log)
@@ -248,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(yaml.safe_dump(cfg, sort_keys=False))
         pre, pol = cfg.get("pretrain", {}), cfg.get("policy", {})
         n_pre = len(pre.get("methods", ())) * len(pre.get("seeds", ()))
-        n_pol = len(pol.get("methods", ())) * len(pol.get("ks", ())) * len(pol.get("seeds", ()))
+        n_pol = len(policy_units(pol))
         print(f"# {n_pre} pretraining units, {n_pol} policy units x {pol.get('timesteps')} timesteps")
         return 0
     try:

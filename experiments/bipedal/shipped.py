@@ -100,21 +100,30 @@ def _summary(ev: Mapping[str, dict], goals: Mapping[str, float] | None = None) -
 
 
 def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path = MODELS) -> dict[str, Any]:
-    from experiments.bipedal.policy import latest_policy
+    """Copy the F2C policy unit's latest checkpoint and the MV-SSM it was trained on into ``models``, evaluate the
+    pair under :data:`CONDITIONS` (and ``baseline`` on the same episodes), write ``bipedal_latent_ppo.json``."""
+    from experiments.bipedal.policy import latest_policy, resolve_in_run
 
     ckpt = latest_policy(unit)
     meta = json.loads((unit / "run.json").read_text())
+    if meta.get("method") != "f2c":
+        raise ValueError(f"{unit}: the shipped policy acts on the F2C latent; this unit's method is "
+                         f"{meta.get('method')!r}")
+    representation = Path(resolve_in_run(meta["representation"], unit.parent.parent))
+    if representation.resolve() != (models / "bipedal_f2c.pt").resolve():
+        shutil.copyfile(representation, models / "bipedal_f2c.pt")
     shutil.copyfile(ckpt.zip_path, models / "bipedal_latent_ppo.zip")
     shutil.copyfile(ckpt.vecnormalize_path, models / "bipedal_latent_ppo_vecnormalize.pkl")
     t0 = time.perf_counter()
     ev = evaluate_shipped(models, episodes=episodes)
     run_dir = unit.parent.parent
     info: dict[str, Any] = {
-        "what": "SB3 PPO on the frozen F2C belief mean (models/bipedal_f2c.pt) for BipedalWalker-v3",
-        "unit": str(unit), "timesteps": int(ckpt.steps), "train_missing_views": meta.get("pattern"),
+        "what": "PPO (SB3 checkpoint) on the frozen F2C belief mean (models/bipedal_f2c.pt) for BipedalWalker-v3",
+        "unit": str(unit), "representation": str(representation), "timesteps": int(ckpt.steps),
+        "train_missing_views": meta.get("pattern"),
         "commands": [
-            f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k {meta.get('k')} --seed "
-            f"{meta.get('seed')} --timesteps {ckpt.steps}  (RUN/pretrain/f2c_s0/best.pt = models/bipedal_f2c.pt)",
+            f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k '{meta.get('k')}' --seed "
+            f"{meta.get('seed')} --timesteps {ckpt.steps}",
             f"python -m experiments.bipedal.shipped export --unit {unit}"
             + (f" --baseline {baseline}" if baseline else "") + f" --episodes {episodes}",
         ],
