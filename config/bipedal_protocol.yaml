@@ -55,6 +55,8 @@ defaults:
     val_fraction: 0.2              # train/validation episode split; Vanilla-RL's fill = means of the TRAIN split
                                    # (paper D.1), same split as f2c_core.train with the policy's seed
     threads: 1                     # torch threads per policy process
+    init_from: ""                  # warm start new units from this SB3 PPO zip (+ _vecnormalize.pkl beside it)
+                                   # trained on the same representation; "" = from scratch
     normalize_obs: true            # VecNormalize on the policy input (the latent or the raw views)
     normalize_reward: true         # VecNormalize reward scaling (gamma = PPO gamma), as the RL Zoo does
     policy_kwargs: {}              # SB3 MlpPolicy kwargs (default 64-64 tanh; e.g. {net_arch: [64, 64]})

@@ -217,6 +217,9 @@ class Unit:
     """Starts every log line."""
     meta_unchecked: Sequence[str] = ()
     """run.json keys a rerun may change."""
+    init_from: Path | None = None
+    """Warm start: an SB3 PPO zip (with ``<stem>_vecnormalize.pkl`` beside it) whose parameters and
+    observation statistics a NEW unit starts from (timesteps counted from 0); ignored when resuming."""
 
 
 def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequence[Any] = (),
@@ -262,6 +265,22 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
         venv.training, venv.norm_reward = True, unit.normalize_reward
         model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
         model.set_random_seed(unit.seed + start)
+    elif unit.init_from is not None:
+        init = Path(unit.init_from)
+        stats = init.with_name(init.stem + "_vecnormalize.pkl")
+        if not init.exists() or not stats.exists():
+            raise FileNotFoundError(f"warm start: need {init} and {stats}")
+        log(f"{unit.log_prefix} PPO warm-started from {init} for {unit.timesteps} timesteps ({unit.algo} PPO, "
+            f"{venv.num_envs} envs)")
+        venv = VecNormalize.load(str(stats), venv)
+        venv.training, venv.norm_reward = True, unit.normalize_reward
+        try:
+            model = PPO.load(str(init), env=venv, device="cpu", tensorboard_log=tb)
+        except ValueError as e:                    # SB3: observation/action spaces differ
+            raise UserError(f"warm start from {init}: {e}") from None
+        model.num_timesteps = 0
+        model.set_random_seed(unit.seed)
+        save_checkpoint(model, unit_dir)   # step 0: the starting policy; marks the unit started
     else:
         log(f"{unit.log_prefix} PPO from scratch for {unit.timesteps} timesteps ({unit.algo} PPO, "
             f"{venv.num_envs} envs)")

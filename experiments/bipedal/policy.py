@@ -149,6 +149,9 @@ class PolicyConfig:
     """tqdm progress bar."""
     views: str = "config/bipedal.yaml"
     """Scenario YAML."""
+    init_from: str = ""
+    """Warm start a NEW unit from this SB3 PPO zip (+ ``<stem>_vecnormalize.pkl``) instead of from scratch, e.g. a
+    policy trained on the same representation with every view present; empty: from scratch."""
 
     @classmethod
     def from_protocol(cls, proto: Mapping[str, Any]) -> PolicyConfig:
@@ -168,6 +171,8 @@ class PolicyConfig:
         """What a unit's run.json records; a resumed unit must match it (progress/threads excluded)."""
         d = {k_: v for k_, v in asdict(self).items() if k_ not in ("progress", "threads", "checkpoint_every",
                                                                      "timesteps", "vec_env", "fused_adam", "algo")}
+        if not d.get("init_from"):
+            d.pop("init_from", None)          # units from scratch record no warm start (and older run.json files match)
         return {"method": method, "k": k, "seed": seed, "representation": representation, "pattern": pattern, **d}
 
 
@@ -300,7 +305,8 @@ def train_policy(run_dir: str | Path, method: str, k: int | str, seed: int, cfg:
     unit = Unit(unit_dir=unit_dir, meta=meta, make_venv=make_venv, timesteps=cfg.timesteps, seed=seed, ppo=cfg.ppo,
                 algo=cfg.algo, policy_kwargs=policy_kwargs, normalize_obs=cfg.normalize_obs,
                 normalize_reward=cfg.normalize_reward, checkpoint_every=cfg.checkpoint_every, progress=cfg.progress,
-                name=name, log_prefix=f"[policy] {name}:")
+                name=name, log_prefix=f"[policy] {name}:",
+                init_from=Path(repo_path(cfg.init_from)) if cfg.init_from else None)
     log(f"[policy] {name}: representation {representation}, missing views {pattern.spec}")
     res = train_unit(unit, log=log, before_learn=before_learn)
     ck: Checkpoint = res["checkpoint"]
