@@ -367,3 +367,31 @@ def test_a_fixed_k_policy_killed_mid_run_resumes_where_it_stopped(pretrained, tm
     final = json.loads((unit / "final.json").read_text())
     assert final["timesteps"] >= 8192 and final["pattern"] == "random_k:2"
     assert final["trained_this_run"] == final["timesteps"] - saved[-1]
+
+
+def test_warm_start_begins_at_the_given_policy_and_counts_from_zero(policies):
+    """init_from: a new unit starts from another policy's parameters and observation statistics (the demo
+    policy: a complete-view policy retrained with views missing), with its own timesteps from 0."""
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    src = policies / "policy" / "f2c_krandom_s0" / "ppo_256_steps.zip"
+    spec = "mix:none|fixed:lidar"
+    out = _run("policy", "--method", "f2c", "--k", spec, "--seed", "0", "--run-dir", str(policies),
+               "--protocol", "smoke", "--set", f"init_from={src}", "--no-progress")
+    assert "warm-started from" in out.stdout and "from scratch" not in out.stdout
+    unit = policies / "policy" / "f2c_mix-none-fixed-lidar_s0"
+    start, init = PPO.load(unit / "ppo_0_steps.zip", device="cpu"), PPO.load(src, device="cpu")
+    for a, b in zip(start.policy.parameters(), init.policy.parameters(), strict=True):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+    with open(unit / "ppo_0_steps_vecnormalize.pkl", "rb") as f0, \
+            open(src.with_name("ppo_256_steps_vecnormalize.pkl"), "rb") as f1:
+        assert np.array_equal(pickle.load(f0).obs_rms.mean, pickle.load(f1).obs_rms.mean)
+    final = json.loads((unit / "final.json").read_text())
+    assert final["timesteps"] == 256 and final["pattern"] == "mix:none|fixed:4"
+    assert json.loads((unit / "run.json").read_text())["init_from"] == str(src)
+    missing = policies / "policy" / "nowhere.zip"
+    bad = _run("policy", "--method", "f2c", "--k", "3", "--seed", "0", "--run-dir", str(policies), "--protocol",
+               "smoke", "--set", f"init_from={missing}", "--no-progress", ok=False)
+    assert bad.returncode != 0 and "warm start: need" in bad.stderr and "Traceback" not in bad.stderr
