@@ -176,10 +176,11 @@ class SequenceDataset:
             "target_mask": mask.clone(),
         }
 
-    def iterate(self, batch_size: int, rng: np.random.Generator | None = None, drop_last: bool = False
-                ) -> Iterator[dict[str, torch.Tensor | list[torch.Tensor]]]:
-        """One pass over all windows (shuffled when ``rng`` is given)."""
+    def iterate(self, batch_size: int, rng: np.random.Generator | None = None, drop_last: bool = False,
+                skip_batches: int = 0) -> Iterator[dict[str, torch.Tensor | list[torch.Tensor]]]:
+        """One pass over all windows (shuffled when ``rng`` is given; the permutation is drawn at the first
+        ``next``), leaving out the first ``skip_batches`` batches of that pass (a resumed epoch)."""
         order = rng.permutation(len(self)) if rng is not None else np.arange(len(self))
         stop = len(order) - (len(order) % batch_size if drop_last else 0)
-        for i in range(0, stop, batch_size):
+        for i in range(int(skip_batches) * batch_size, stop, batch_size):
             yield self.batch(self.starts_arr[order[i : i + batch_size]])

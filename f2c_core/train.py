@@ -5,6 +5,12 @@
 Seeded and deterministic (same seed, same data, same thread count -> identical losses); a tqdm
 progress bar; TensorBoard scalars ``losses/<term>`` (train) and ``val/<term>``; ``best.pt`` is the
 checkpoint with the lowest validation loss, ``last.pt`` the final one, ``metrics.json`` the history.
+
+Resumable: at every validation ``resume.pt`` holds the whole training state (parameters, Adam moments, the
+step, the best loss and patience count, the history, every random generator and the position in the epoch's
+shuffled order). A run started again in the same directory with the same config continues from it and ends
+with the same parameters as an uninterrupted run (tested; work since the last validation is redone). It is
+removed when the run finishes (``metrics.json`` written).
 """
 from __future__ import annotations
 
@@ -200,8 +206,10 @@ def compile_loss(fn: Callable[..., Any], dynamic: bool | None = None) -> Callabl
 
 
 def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: bool = True,
-          tensorboard: bool = True) -> dict[str, Any]:
-    """Train, validate, checkpoint. Returns the history and the best validation loss."""
+          tensorboard: bool = True, resume: bool = True) -> dict[str, Any]:
+    """Train, validate, checkpoint. Returns the history and the best validation loss. With ``resume``, a
+    ``resume.pt`` left in ``out_dir`` by an interrupted run of the same config is continued (a different config
+    raises :class:`ConfigError`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
@@ -233,6 +241,33 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     step = 0
     t0 = time.perf_counter()
     cfg_dict = cfg.to_dict()
+    resume_path = out / "resume.pt"
+    epoch_rng = copy.deepcopy(rng.bit_generator.state)   # the generator's state before this epoch's shuffle
+    in_epoch = skip = 0                                  # batches taken in this epoch; to skip on resuming
+    elapsed_before = 0.0
+    if resume and resume_path.exists():
+        state = torch.load(resume_path, weights_only=False)
+        if state["config"] != cfg_dict:
+            raise ConfigError(f"{resume_path} belongs to a run with another config; use another --out or delete it")
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        step, best, since_best, total = state["step"], state["best"], state["since_best"], state["total"]
+        history, elapsed_before = state["history"], state["elapsed_s"]
+        rng.bit_generator.state = epoch_rng = state["epoch_rng"]
+        skip = state["in_epoch"]
+        gen.set_state(state["dropout_generator"])
+        torch.set_rng_state(state["torch_rng"])
+        print(f"[train] {cfg.method} seed {cfg.seed}: resuming at step {step} of {total} from {resume_path}",
+              file=sys.stderr, flush=True)
+
+    def save_resume() -> None:
+        state = {"config": cfg_dict, "model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                 "best": best, "since_best": since_best, "total": total, "history": history,
+                 "elapsed_s": elapsed_before + time.perf_counter() - t0, "epoch_rng": epoch_rng,
+                 "in_epoch": in_epoch, "dropout_generator": gen.get_state(), "torch_rng": torch.get_rng_state()}
+        tmp = resume_path.with_suffix(".tmp")
+        torch.save(state, tmp)
+        tmp.replace(resume_path)                         # atomic: a kill mid-save keeps the previous state
 
     def validate() -> float:
         nonlocal best, since_best
@@ -247,11 +282,14 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
             save_checkpoint(out / "best.pt", model, cfg.method, cfg_dict, {"step": step, "val": val})
         return val["loss"]
 
-    bar = tqdm(total=total, desc=f"{cfg.method} seed {cfg.seed}", disable=not progress, unit="it",
+    bar = tqdm(total=total, initial=step, desc=f"{cfg.method} seed {cfg.seed}", disable=not progress, unit="it",
                dynamic_ncols=True, file=sys.stderr)
     model.train()
     while step < total:
-        for batch in train_ds.iterate(B, rng, drop_last=True):
+        epoch_rng = copy.deepcopy(rng.bit_generator.state)
+        in_epoch, skip = skip, 0
+        for batch in train_ds.iterate(B, rng, drop_last=True, skip_batches=in_epoch):
+            in_epoch += 1
             batch = apply_view_dropout(batch, cfg.view_dropout, gen)
             terms = loss_fn(batch)
             opt.zero_grad(set_to_none=True)
@@ -274,6 +312,8 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
                 bar.set_postfix(loss=f"{loss:.3f}", val=f"{vl:.3f}", best=f"{best:.3f}")
                 if cfg.patience and since_best >= cfg.patience:
                     total = step             # validation stopped improving
+                if step < total:
+                    save_resume()
             if step >= total:
                 break
     bar.close()
@@ -283,11 +323,12 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
     if writer:
         writer.close()
     result = {"best_val_loss": best, "steps": step, "stopped_early": bool(cfg.patience and since_best >= cfg.patience),
-              "seconds": time.perf_counter() - t0,
+              "seconds": elapsed_before + time.perf_counter() - t0, "resumed": elapsed_before > 0,
               "train_windows": len(train_ds), "val_windows": len(val_ds), "history": history,
               "config": cfg_dict, "best_checkpoint": str(out / "best.pt")}
     with open(out / "metrics.json", "w") as f:
         json.dump(result, f, indent=1)
+    resume_path.unlink(missing_ok=True)
     return result
 
 

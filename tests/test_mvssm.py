@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from f2c_core.dataset import SequenceDataset, Trajectories
+from f2c_core.errors import ConfigError
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.objectives import Coefficients, MVSSMObjective
 from f2c_core.train import compile_loss, load_config, train
@@ -204,6 +205,52 @@ def test_training_run_is_deterministic_per_seed(tmp_path):
     assert runs[0]["train_loss"] == runs[1]["train_loss"]
     assert runs[0]["val"] == runs[1]["val"]
     assert runs[0]["train_loss"] != runs[2]["train_loss"]
+
+
+def test_interrupted_training_resumes_to_the_same_parameters(tmp_path, monkeypatch):
+    """A run killed after a validation continues from resume.pt (mid-epoch, view dropout's and the sampling
+    noise's generators included) and ends where an uninterrupted run ends."""
+    import f2c_core.train as train_mod
+    from f2c_core.synthetic import make_synthetic
+
+    traj = make_synthetic(10, (20, 30), seed=0)
+    cfg = load_config(presets=["smoke"], overrides=["view_dropout=0.3", "eval_every=5", "max_steps=40",
+                                                      "epochs=100"])
+    whole = train(cfg, traj, tmp_path / "whole", progress=False, tensorboard=False)
+    steps_per_epoch = whole["train_windows"] // 32
+    assert 0 < steps_per_epoch < 40 and steps_per_epoch % 5 != 0      # the kill falls inside an epoch, not at its end
+
+    real, calls = train_mod.evaluate_loss, []
+
+    def dies_at_the_fifth_validation(*a, **k):
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt                  # like a SIGKILL after resume.pt of step 20 was written
+        return real(*a, **k)
+
+    monkeypatch.setattr(train_mod, "evaluate_loss", dies_at_the_fifth_validation)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, traj, tmp_path / "cut", progress=False, tensorboard=False)
+    assert (tmp_path / "cut" / "resume.pt").exists() and not (tmp_path / "cut" / "metrics.json").exists()
+    monkeypatch.setattr(train_mod, "evaluate_loss", real)
+    again = train(cfg, traj, tmp_path / "cut", progress=False, tensorboard=False)
+    assert again["resumed"] and not whole["resumed"] and again["steps"] == whole["steps"] == 40
+    assert again["history"]["train_loss"][:20] == whole["history"]["train_loss"][:20]
+    assert again["history"]["train_loss"] == whole["history"]["train_loss"]
+    assert again["history"]["val"] == whole["history"]["val"]
+    a = torch.load(tmp_path / "cut" / "last.pt", weights_only=True)["state_dict"]
+    b = torch.load(tmp_path / "whole" / "last.pt", weights_only=True)["state_dict"]
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert not (tmp_path / "cut" / "resume.pt").exists()     # removed once finished
+    calls.clear()
+    monkeypatch.setattr(train_mod, "evaluate_loss", dies_at_the_fifth_validation)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, traj, tmp_path / "cut2", progress=False, tensorboard=False)
+    monkeypatch.setattr(train_mod, "evaluate_loss", real)
+    other = load_config(presets=["smoke"], overrides=["view_dropout=0.3", "eval_every=5", "max_steps=40",
+                                                        "epochs=100", "lr=1e-2"])
+    with pytest.raises(ConfigError, match="another config"):
+        train(other, traj, tmp_path / "cut2", progress=False, tensorboard=False)
 
 
 def test_patience_stops_when_validation_stops_improving(tmp_path):

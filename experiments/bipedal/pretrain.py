@@ -12,8 +12,9 @@ model when the loss evaluated with validation set is at its minimum"), ``last.pt
 The train/validation split (0.8/0.2 by episodes) is seeded by the unit's seed.
 
 Resuming: a unit whose ``metrics.json`` exists is finished and skipped (its recorded config must equal the one
-requested, else the command stops with the difference); an unfinished unit (interrupted: no metrics.json) is
-trained again from scratch (f2c_core.train has no mid-run resume). ``RUN/pretrain/summary.json`` lists every unit.
+requested, else the command stops with the difference); an unfinished unit (interrupted: no metrics.json) continues
+from its last validation (``resume.pt``, f2c_core.train: the same parameters as an uninterrupted run).
+``RUN/pretrain/summary.json`` lists every unit.
 """
 from __future__ import annotations
 
