@@ -2,7 +2,12 @@
 
     python -m experiments.bipedal.shipped export --unit runs/shipped_demo/policy/f2c_krandom_s0 \
         --baseline runs/shipped_demo/policy/vanilla_krandom_s0 --episodes 10
+    python -m experiments.bipedal.shipped select --unit RUN/policy/<unit> --min-steps 1000000
     python -m experiments.bipedal.shipped evaluate            # re-run the recorded seeded evaluation
+
+``select`` scores checkpoints of a unit on VALIDATION episodes (seeds from :data:`SELECT_SEED`, never the
+evaluation's) under the four conditions and names the one closest to meeting every goal (the highest
+min over conditions of mean return - goal); ``export --checkpoint STEPS`` ships that one.
 
 ``export`` copies the unit's latest PPO checkpoint (+ VecNormalize statistics) to
 ``models/bipedal_latent_ppo.zip`` / ``_vecnormalize.pkl``, and writes ``models/bipedal_latent_ppo.json`` with
@@ -29,6 +34,8 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
 VIEWS = ROOT / "config" / "bipedal.yaml"
 EVAL_SEED = 424242
+SELECT_SEED = 515151
+"""Base seed of the checkpoint-selection episodes (:func:`select_checkpoint`): disjoint from EVAL_SEED's."""
 CONDITIONS: dict[str, str] = {"all views": "none", "lidar missing": "fixed:lidar",
                               "1 missing per step": "random_k:1", "2 missing per step": "random_k:2"}
 """The demo's evaluation conditions: name -> missing-view pattern (f2c_core.missing)."""
@@ -81,16 +88,63 @@ def evaluate_shipped(models: Path = MODELS, conditions: Sequence[str] = tuple(CO
                            models / "bipedal_f2c.pt", None, conditions, episodes, seed, max_episode_steps)
 
 
-def evaluate_unit(unit: Path, episodes: int, seed: int = EVAL_SEED) -> dict[str, dict]:
-    """:func:`evaluate_policy` of a finished policy unit (its representation and Vanilla-RL fill values)."""
-    from experiments.bipedal.policy import latest_policy, resolve_in_run, train_fill
+def _unit_checkpoint(unit: Path, steps: int | None) -> Any:
+    """The unit's checkpoint of ``steps`` timesteps (None: the final one of a finished unit)."""
+    from experiments.bipedal.policy import latest_policy
+    from experiments.rl_training import list_checkpoints
 
-    ckpt = latest_policy(unit)
+    if steps is None:
+        return latest_policy(unit)
+    found = [c for c in list_checkpoints(unit) if c.steps == int(steps)]
+    if not found:
+        raise FileNotFoundError(f"{unit}: no checkpoint of {steps} timesteps; have "
+                                f"{[c.steps for c in list_checkpoints(unit)]}")
+    return found[0]
+
+
+def evaluate_unit(unit: Path, episodes: int, seed: int = EVAL_SEED, steps: int | None = None) -> dict[str, dict]:
+    """:func:`evaluate_policy` of a policy unit's checkpoint (``steps``; None: the final one), with the unit's
+    representation and Vanilla-RL fill values."""
+    from experiments.bipedal.policy import resolve_in_run, train_fill
+
+    ckpt = _unit_checkpoint(unit, steps)
     meta = json.loads((unit / "run.json").read_text())
     run_dir = unit.parent.parent
     fill = train_fill(Path(resolve_in_run(meta["data"], run_dir)), int(meta["seed"]), float(meta["val_fraction"]))
     return evaluate_policy(ckpt.zip_path, ckpt.vecnormalize_path, resolve_in_run(meta["representation"], run_dir),
                            fill, episodes=episodes, seed=seed)
+
+
+def goal_margin(ev: Mapping[str, dict]) -> float:
+    """min over conditions of (mean return - goal): >= 0 when every goal is met."""
+    return min(r["mean"] - GOALS[n] for n, r in ev.items())
+
+
+def select_checkpoint(unit: Path, episodes: int = 5, min_steps: int = 0, every: int = 0, log: Any = print
+                      ) -> dict[str, Any]:
+    """Score the checkpoints of ``unit`` from ``min_steps`` on (with ``every``: the first one past each multiple of
+    ``every`` timesteps, and the last), on ``episodes`` validation episodes per condition
+    (seeds from :data:`SELECT_SEED`), and return the one with the highest :func:`goal_margin` (written to
+    ``unit/selection.json`` with every score)."""
+    from experiments.rl_training import list_checkpoints
+
+    rows = []
+    cands = [c for c in list_checkpoints(unit) if c.steps >= min_steps]
+    if every > 0 and cands:
+        cands = [c for i, c in enumerate(cands) if i == 0 or i == len(cands) - 1
+                 or c.steps // every != cands[i - 1].steps // every]
+    for c in cands:
+        ev = evaluate_unit(unit, episodes, SELECT_SEED, c.steps)
+        rows.append({"steps": c.steps, "margin": goal_margin(ev), "means": {n: r["mean"] for n, r in ev.items()}})
+        log(f"[select] {c.steps:>9,} steps: " + ", ".join(f"{n} {m:.1f}" for n, m in rows[-1]["means"].items())
+            + f" | margin {rows[-1]['margin']:+.1f}")
+    if not rows:
+        raise FileNotFoundError(f"{unit}: no checkpoint with >= {min_steps} timesteps")
+    best = max(rows, key=lambda r: r["margin"])
+    out = {"seed": SELECT_SEED, "episodes": episodes, "min_steps": min_steps, "every": every,
+           "chosen_steps": best["steps"], "rows": rows}
+    (unit / "selection.json").write_text(json.dumps(out, indent=1) + "\n")
+    return out
 
 
 def _summary(ev: Mapping[str, dict], goals: Mapping[str, float] | None = None) -> str:
@@ -99,12 +153,14 @@ def _summary(ev: Mapping[str, dict], goals: Mapping[str, float] | None = None) -
                      for n, r in ev.items())
 
 
-def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path = MODELS) -> dict[str, Any]:
-    """Copy the F2C policy unit's latest checkpoint and the MV-SSM it was trained on into ``models``, evaluate the
-    pair under :data:`CONDITIONS` (and ``baseline`` on the same episodes), write ``bipedal_latent_ppo.json``."""
-    from experiments.bipedal.policy import latest_policy, resolve_in_run
+def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path = MODELS,
+           steps: int | None = None, baseline_steps: int | None = None) -> dict[str, Any]:
+    """Copy the F2C policy unit's checkpoint (``steps``; None: the final one) and the MV-SSM it was trained on into
+    ``models``, evaluate the pair under :data:`CONDITIONS` (and ``baseline`` on the same episodes), write
+    ``bipedal_latent_ppo.json``."""
+    from experiments.bipedal.policy import resolve_in_run
 
-    ckpt = latest_policy(unit)
+    ckpt = _unit_checkpoint(unit, steps)
     meta = json.loads((unit / "run.json").read_text())
     if meta.get("method") != "f2c":
         raise ValueError(f"{unit}: the shipped policy acts on the F2C latent; this unit's method is "
@@ -125,7 +181,10 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
             f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k '{meta.get('k')}' --seed "
             f"{meta.get('seed')} --timesteps {ckpt.steps}",
             f"python -m experiments.bipedal.shipped export --unit {unit}"
-            + (f" --baseline {baseline}" if baseline else "") + f" --episodes {episodes}",
+            + (f" --checkpoint {steps}" if steps is not None else "")
+            + (f" --baseline {baseline}" if baseline else "")
+            + (f" --baseline-checkpoint {baseline_steps}" if baseline_steps is not None else "")
+            + f" --episodes {episodes}",
         ],
         "evaluation": {"seed": EVAL_SEED, "episodes": episodes, "deterministic": True, "by_condition": ev,
                        "goals": GOALS, "seconds": round(time.perf_counter() - t0, 1)},
@@ -133,8 +192,8 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
     if baseline is not None:
         bmeta = json.loads((baseline / "run.json").read_text())
         info["baseline"] = {"unit": str(baseline), "method": bmeta["method"], "pattern": bmeta.get("pattern"),
-                            "timesteps": int(latest_policy(baseline).steps),
-                            "by_condition": evaluate_unit(baseline, episodes)}
+                            "timesteps": int(_unit_checkpoint(baseline, baseline_steps).steps),
+                            "by_condition": evaluate_unit(baseline, episodes, steps=baseline_steps)}
     (models / "bipedal_latent_ppo.json").write_text(json.dumps(info, indent=1) + "\n")
     return info
 
@@ -146,13 +205,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     e.add_argument("--unit", type=Path, required=True, help="RUN/policy/<unit> directory of the F2C policy")
     e.add_argument("--baseline", type=Path, default=None, help="RUN/policy/<unit> of a baseline evaluated beside it")
     e.add_argument("--episodes", type=int, default=10)
+    e.add_argument("--checkpoint", type=int, default=None, metavar="STEPS",
+                   help="ship the unit's checkpoint of STEPS timesteps (from `select`); default: its final one")
+    e.add_argument("--baseline-checkpoint", type=int, default=None, metavar="STEPS",
+                   help="the baseline unit's checkpoint of STEPS timesteps; default: its final one")
+    c = sub.add_parser("select", help="score a unit's checkpoints on validation episodes, name the best")
+    c.add_argument("--unit", type=Path, required=True, help="RUN/policy/<unit> directory")
+    c.add_argument("--episodes", type=int, default=5, help="validation episodes per condition and checkpoint")
+    c.add_argument("--min-steps", type=int, default=0, help="skip checkpoints before this many timesteps")
+    c.add_argument("--every", type=int, default=0, help="score one checkpoint per this many timesteps (0: all)")
     v = sub.add_parser("evaluate", help="re-run the recorded evaluation of the shipped models")
     v.add_argument("--episodes", type=int, help="default: as recorded")
     v.add_argument("--write", action="store_true",
                    help="write this evaluation into models/bipedal_latent_ppo.json (the demo's conditions)")
     args = p.parse_args(argv)
+    if args.cmd == "select":
+        try:
+            sel = select_checkpoint(args.unit, args.episodes, args.min_steps, args.every)
+        except FileNotFoundError as e:
+            raise SystemExit(f"error: {e}") from None
+        print(f"chosen: {sel['chosen_steps']} timesteps (written to {args.unit / 'selection.json'})")
+        return 0
     if args.cmd == "export":
-        info = export(args.unit, args.episodes, args.baseline)
+        info = export(args.unit, args.episodes, args.baseline, steps=args.checkpoint,
+                      baseline_steps=args.baseline_checkpoint)
         print("F2C (shipped): " + _summary(info["evaluation"]["by_condition"], GOALS))
         if "baseline" in info:
             print(f"{info['baseline']['method']} (baseline): " + _summary(info["baseline"]["by_condition"]))
