@@ -28,7 +28,8 @@ defaults:
     transition_layers: 2
     gru_dim: 64
     critic_dim: 64
-    decoder_std: 1.0
+    decoder_std: 0.3     # Gaussian decoder std on standardised data: weighs Eq. 10's reconstruction by 1/(2 std^2);
+                         # 0.3 chosen by the sweep (experiments/bipedal/results/decoder_std_sweep/); models/bipedal_f2c.pt: 1.0
     image_channels: 32
 
 f2c: {method: f2c}
