@@ -6,7 +6,9 @@ Run inside the private network namespace (every process here starts rclpy)::
     bash scripts/netns.sh python bench/bench_recorder.py --rates 5000 --duration 3 --camera-duration 5
 
 (a) Small messages: a publisher process sends ``std_msgs/Float32MultiArray`` (8 floats; ``--msg jointstate`` for
-    a 5-joint JointState) at a given rate for ``--duration`` s, reliable QoS (keep-last ``--pub-depth``), once
+    a 5-joint JointState, ``viewstate`` for an ``f2c_msgs/ViewState`` of 8 floats, ``belief`` for the belief node's
+    ``f2c_msgs/Belief``, D = 24 over 5 views: the recorder embeds their definitions from the ament index) at a
+    given rate for ``--duration`` s, reliable QoS (keep-last ``--pub-depth``), once
     its subscriber matched, and waits until every message was acknowledged. The subscriber is either the
     recorder (``--topics`` that one topic, its default ``--qos-depth``, ``--executor``) or, in the same run, a
     bare raw subscriber (``create_subscription(..., raw=True)``, reliable keep-last = the recorder's default
@@ -55,7 +57,7 @@ DEFAULT_RATES = [1000, 2000, 5000, 7000, 10000, 15000]
 TARGET_RATIO = 0.8
 KEY_RATE = 5000
 MSG_TYPES = {"floats8": "std_msgs/msg/Float32MultiArray", "jointstate": "sensor_msgs/msg/JointState",
-             "image84": "sensor_msgs/msg/Image"}
+             "viewstate": "f2c_msgs/msg/ViewState", "belief": "f2c_msgs/msg/Belief", "image84": "sensor_msgs/msg/Image"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,8 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"publication rates to try (default {' '.join(map(str, DEFAULT_RATES))})")
     p.add_argument("--duration", type=float, default=5.0, help="seconds of publishing per rate and subscriber "
                                                                "(default 5)")
-    p.add_argument("--msg", choices=["floats8", "jointstate"], default="floats8",
-                   help="small message: Float32MultiArray of 8 floats (default) or a 5-joint JointState")
+    p.add_argument("--msg", choices=["floats8", "jointstate", "viewstate", "belief"], default="floats8",
+                   help="small message: Float32MultiArray of 8 floats (default), a 5-joint JointState, an f2c_msgs "
+                        "ViewState of 8 floats or an f2c_msgs Belief (D = 24, 5 views)")
     p.add_argument("--qos-depth", type=int, default=DEFAULT_QOS_DEPTH,
                    help=f"keep-last depth of the recorder's and the raw subscriber's reliable subscriptions "
                         f"(default {DEFAULT_QOS_DEPTH}, the recorder's default)")

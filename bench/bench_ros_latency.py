@@ -8,9 +8,9 @@ Run inside the private network namespace (every process here starts rclpy)::
 In ONE run, with the same executor (``--executor``) for every node that spins:
 
 (a) The product pipeline. This process is the harness and plays the simulator: free-running at ``--rate`` Hz
-    wall time, it publishes per tick ``/clock``, the episode start/end events and the full observation
-    (``sensor_msgs/JointState``) from a real BipedalWalker-v3 rollout with seeded random actions (or random
-    plausible observations, ``--obs random``). Separate processes: the 5 real sensor nodes
+    wall time, it publishes per tick ``/clock``, the episode start/end events (``f2c_msgs/EpisodeEvent``) and the
+    full observation (``sensor_msgs/JointState``) from a real BipedalWalker-v3 rollout with seeded random actions
+    (or random plausible observations, ``--obs random``). Separate processes: the 5 real sensor nodes
     (``python -m f2c_ros.sensor``, one per view), the belief node (``f2c_ros.belief_node``, a random MV-SSM
     checkpoint with the default Bipedal architecture, latent 24) and the policy node (``f2c_ros.policy_node``, an
     untrained SB3 PPO on Box(24)). Latency of tick t = time the harness receives the action for t minus the
@@ -20,7 +20,8 @@ In ONE run, with the same executor (``--executor``) for every node that spins:
     node), as in production, and the harness spends no CPU on the sensor messages while the belief works.
     ``subscribe``: the harness also subscribes to the 5 sensor topics and takes the DDS source timestamps that
     rclpy hands a callback as MessageInfo (``info['source_timestamp']``, the same clock as ``time.time_ns``;
-    the harness receive time is the check); headerless contacts are matched to their tick by the publisher's
+    the harness receive time is the check); a headerless view (a scenario with a Float32MultiArray sensor; the
+    Bipedal contacts are an ``f2c_msgs/ViewState`` with a header now) is matched to its tick by the publisher's
     sequence number. Ticks whose 5 sensor messages or action did not all arrive are left out and counted.
 (b) A bare two-hop chain: ``chain-pub`` (JointState at ``--rate`` Hz on its own clock, separate process) ->
     ``relay`` (separate process, republishes on receipt) -> this process. Latency = final receive time minus
@@ -240,7 +241,6 @@ class Harness:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Header
 
         from f2c_ros import adapters
         from f2c_ros.scenario import episode_qos, qos_profile
@@ -255,11 +255,13 @@ class Harness:
         self.clock_pub = self.node.create_publisher(Clock, t.clock, QoSProfile(depth=10,
                                                     reliability=ReliabilityPolicy.RELIABLE))
         self.obs_pub = self.node.create_publisher(JointState, t.observation, qos_profile("reliable"))
-        self.episode_pub = self.node.create_publisher(Header, t.episode, episode_qos())
+        self.episode_pub = self.node.create_publisher(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
+                                                      episode_qos())
         self.rec = Records()
         self.latest_tick = -1
         self.next_tick = 0
         self.episode = -1
+        self.episode_start = 0                  # tick of the running episode's start (END carries its length)
         self.subs = []
         self.headerless: list[str] = []
         for name, spec in scen.sensors.items():
@@ -275,8 +277,8 @@ class Harness:
                                                    qos_profile("reliable"), raw=True)
         self.belief_sub = None
         if breakdown:  # a second reader of the belief: its publish times split the pipeline in two
-            self.belief_sub = create_info_subscription(self.node, JointState, t.belief, self._on_belief,
-                                                       qos_profile("reliable"), raw=True)
+            self.belief_sub = create_info_subscription(self.node, adapters.get_message_class(adapters.BELIEF),
+                                                       t.belief, self._on_belief, qos_profile("reliable"), raw=True)
         self.chain_subs = [
             create_info_subscription(self.node, JointState, CHAIN_B, self._on_chain_b, reliable_qos(chain_depth), True),
         ]
@@ -381,13 +383,15 @@ class Harness:
         self.clock_pub.publish(a.clock_to_msg(stamp))
         if k in self.rollout.starts:
             self.episode += 1
+            self.episode_start = k
             self.episode_pub.publish(a.episode_to_msg(a.EpisodeEvent("start", self.episode, stamp)))
         msg = a.observation_to_msg(obs, stamp)
         self.latest_tick = k
         self.rec.tick_pub[k] = time.time_ns()
         self.obs_pub.publish(msg)
         if k in self.rollout.ends:
-            self.episode_pub.publish(a.episode_to_msg(a.EpisodeEvent("end", self.episode, stamp, 0.0)))
+            self.episode_pub.publish(a.episode_to_msg(a.EpisodeEvent("end", self.episode, stamp, 0.0,
+                                                                     k - self.episode_start)))
 
     def run_pipeline_block(self, n_ticks: int, settle_s: float = 0.3) -> list[int]:
         """Publish ``n_ticks`` ticks free-running at ``rate`` Hz wall time; returns their indices."""

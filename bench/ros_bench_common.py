@@ -481,6 +481,30 @@ def _rate_message(kind: str) -> tuple[Any, Callable[[Any, int], None]]:
             m.data[0] = float(i)
 
         return msg, number
+    if kind == "viewstate":                # the project's own view message (the Bipedal contacts' type)
+        from f2c_msgs.msg import ViewState
+
+        msg = ViewState(names=[f"v{i}" for i in range(8)], data=[0.0] * 8)
+        msg.header.frame_id = "contacts"
+
+        def number_vs(m: Any, i: int) -> None:
+            m.data[0] = float(i)
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(time.time_ns(), NS)
+
+        return msg, number_vs
+    if kind == "belief":                   # the belief node's message (D = 24 over the 5 Bipedal views)
+        from f2c_ros import adapters
+
+        msg = adapters.belief_to_msg(np.zeros(24, np.float32), np.ones(24), 0,
+                                     views=["angles", "angular_speeds", "hull_velocity", "contacts", "lidar"],
+                                     fused=[True] * 5, frame_id="bipedal")
+
+        def number_belief(m: Any, i: int) -> None:
+            m.tick = i
+            m.mean[0] = float(i)
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(time.time_ns(), NS)
+
+        return msg, number_belief
     if kind == "jointstate":
         msg = _joint_state()
 
@@ -589,7 +613,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--executor", choices=["events", "single"], default="events")
     a = sub.add_parser("rate-pub", help=role_rate_pub.__doc__)
     a.add_argument("--topic", required=True)
-    a.add_argument("--msg", choices=["floats8", "jointstate", "image84"], default="floats8")
+    a.add_argument("--msg", choices=["floats8", "jointstate", "viewstate", "belief", "image84"], default="floats8")
     a.add_argument("--rate", type=float, required=True)
     a.add_argument("--duration", type=float, required=True)
     a.add_argument("--depth", type=int, default=1000)

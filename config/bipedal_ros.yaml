@@ -34,10 +34,12 @@ topics:
   observation: /f2c/sim/observation              # sensor_msgs/JointState, position = the full 24-float
                                                  # observation, header.stamp = tick time; ground truth that
                                                  # the sensor nodes read (never the belief node)
-  episode: /f2c/sim/episode                      # std_msgs/Header: frame_id "start <n>" or "end <n> <return>"
+  episode: /f2c/sim/episode                      # f2c_msgs/EpisodeEvent: kind START/END, episode index; at END
+                                                 # episode_return and steps (the episode's length)
   reward: /f2c/sim/reward                        # geometry_msgs/Vector3Stamped: x reward, y return so far, z 1 at episode end
-  belief: /f2c/belief                            # sensor_msgs/JointState: name s0..s{D-1}, position = mean,
-                                                 # effort = variance, header.stamp = tick time
+  belief: /f2c/belief                            # f2c_msgs/Belief: header.stamp = tick time, frame_id = the
+                                                 # scenario name; tick, episode, mean (float32), variance
+                                                 # (float64), views and fused (which views were fused)
   action: /f2c/action                            # sensor_msgs/JointState: name hip1 knee1 hip2 knee2,
                                                  # effort = motor commands in [-1, 1], header.stamp = the tick it answers
   diagnostics: /diagnostics                      # diagnostic_msgs/DiagnosticArray, one status per view
@@ -47,14 +49,17 @@ topics:
                                                  # have had. The belief node stops waiting for it at that tick
 
 sensors:                             # one process per view: f2c_ros sensor --ros-args -p view:=<name>
-  # type: message type; field: where the view's floats live in it; names: JointState names (or labels)
+  # type: message type; field: where the view's floats live in it; names: JointState / ViewState names (or
+  # Float32MultiArray labels)
   angles:         {topic: /f2c/sensors/angles,         type: sensor_msgs/msg/JointState,   field: position,
                    names: [hull, hip1, knee1, hip2, knee2]}
   angular_speeds: {topic: /f2c/sensors/angular_speeds, type: sensor_msgs/msg/JointState,   field: velocity,
                    names: [hull, hip1, knee1, hip2, knee2]}
   hull_velocity:  {topic: /f2c/sensors/hull_velocity,  type: geometry_msgs/msg/TwistStamped, field: linear.xy}
-  contacts:       {topic: /f2c/sensors/contacts,       type: std_msgs/msg/Float32MultiArray, field: data,
-                   names: [leg1, leg2]}          # labelled, headerless: stamped on receipt by the belief node
+  contacts:       {topic: /f2c/sensors/contacts,       type: f2c_msgs/msg/ViewState, field: data,
+                   names: [leg1, leg2]}          # f2c_msgs/ViewState: stamped like the others, frame_id = the view,
+                                                 # names = leg1 leg2 (std_msgs/msg/Float32MultiArray, headerless and
+                                                 # stamped on receipt by the belief node, remains supported)
   lidar:          {topic: /f2c/sensors/lidar,          type: sensor_msgs/msg/LaserScan,    field: ranges}
   # per-sensor options (defaults): rate_hz: tick_hz (publish every tick), noise_std: 0.0 (Gaussian, raw
   # units), dropout: 0.0 (probability a tick's message is not sent), latency_s: 0.0 (sim-time delay),

@@ -9,6 +9,9 @@ type                                   field                             values
 ``geometry_msgs/msg/TwistStamped``     ``linear.xy`` (any of ``linear``/ the named axes, in order; several groups
                                        ``angular`` + axes ``xyz``, e.g.  joined by ``,``: ``linear.xy,angular.z``)
                                        ``linear.xyz,angular.z``)
+``f2c_msgs/msg/ViewState``             ``data``                          ``data`` (float32); ``names`` = the spec's
+                                                                         names (a permutation reorders, as for
+                                                                         JointState)
 ``std_msgs/msg/Float32MultiArray``     ``data``                          ``data``; one layout dim labelled with the
                                                                          view name (headerless: stamp ``None``)
 ``sensor_msgs/msg/LaserScan``          ``ranges``                        ``ranges`` (BipedalWalker lidar geometry:
@@ -19,28 +22,49 @@ type                                   field                             values
 
 :func:`to_msg` builds a message stamped ``stamp_ns`` (header ``frame_id`` = the view name);
 :func:`from_msg` returns ``(values, stamp_ns)`` (float32 for vectors, uint8 for images; ``stamp_ns`` is
-``None`` for headerless types) and raises :class:`AdapterError` when the message does not fit the spec.
+``None`` for headerless types) and raises :class:`AdapterError` when the message does not fit the spec
+(a ViewState or MultiArray labelled for another view: ``wrong_label``).
 ``AdapterError.reason`` is one of :data:`REASONS` (the belief node counts rejections by it).
 
-The contract's other topics have their own pairs: observation (JointState ``position``), action (JointState
-``effort``, names hip1 knee1 hip2 knee2), belief (JointState ``s0..``, position = mean, effort = variance),
-reward (Vector3Stamped: x reward, y return so far, z 1 at episode end), episode (std_msgs/Header
-``frame_id`` ``start <n>`` / ``end <n> <return>``), clock (rosgraph_msgs/Clock) and skipped (std_msgs/Header:
-the header a view's message at that tick would have carried, stamp = the tick and ``frame_id`` = the view
-name, published by a sensor for a tick it sends nothing for; :func:`skip_to_msg`).
+The contract's other topics have their own pairs:
+
+===========  =====================================  ==========================================================
+topic        type                                   content
+===========  =====================================  ==========================================================
+observation  ``sensor_msgs/msg/JointState``         ``position`` = the full observation, no names
+action       ``sensor_msgs/msg/JointState``         ``effort``, names hip1 knee1 hip2 knee2
+belief       ``f2c_msgs/msg/Belief``                stamp = the tick, frame_id = the scenario name, ``tick``,
+                                                    ``episode``, ``mean`` (float32), ``variance`` (float64),
+                                                    ``views`` and ``fused`` (which views were fused);
+                                                    :func:`belief_to_msg` / :func:`belief_from_msg`
+reward       ``geometry_msgs/msg/Vector3Stamped``   x reward, y return so far, z 1 at episode end
+episode      ``f2c_msgs/msg/EpisodeEvent``          ``kind`` START / END, ``episode``, ``episode_return`` and
+                                                    ``steps`` (at END); :class:`EpisodeEvent`
+clock        ``rosgraph_msgs/msg/Clock``            sim time
+skipped      ``std_msgs/msg/Header``                the header a view's message at that tick would have carried
+                                                    (stamp = the tick, ``frame_id`` = the view name), published
+                                                    by a sensor for a tick it sends nothing for
+                                                    (:func:`skip_to_msg`)
+===========  =====================================  ==========================================================
+
+The ``f2c_msgs`` types are the project's interface package (``f2c_msgs/``); every bag the project records embeds
+their definitions (:mod:`f2c_ros.bag_writer`), so strict readers decode them without the package installed.
 """
 
 from __future__ import annotations
 
 import array
 import math
+import operator
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from f2c_ros.message_types import (
+    BELIEF,
+    EPISODE_EVENT,
     FLOAT32_MULTI_ARRAY,
     IMAGE,
     JOINT_STATE,
@@ -48,6 +72,7 @@ from f2c_ros.message_types import (
     REASONS,
     SUPPORTED_TYPES,
     TWIST_STAMPED,
+    VIEW_STATE,
     AdapterError,
     check_spec,
     default_field,
@@ -61,16 +86,19 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ACTION_NAMES",
+    "BELIEF",
+    "EPISODE_EVENT",
     "REASONS",
     "SUPPORTED_TYPES",
+    "VIEW_STATE",
     "ActionMessage",
     "AdapterError",
+    "BeliefSample",
     "EpisodeEvent",
     "RewardSample",
     "action_from_msg",
     "action_to_msg",
     "belief_from_msg",
-    "belief_names",
     "belief_to_msg",
     "check_spec",
     "clock_from_msg",
@@ -137,6 +165,17 @@ def _vector(values: Any, size: int, what: str, dtype: Any = np.float32) -> np.nd
     return x
 
 
+def _uint(value: Any, bits: int, what: str) -> int:
+    """An unsigned integer field's value (``bits`` wide), or :class:`AdapterError` ``wrong_type``."""
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise AdapterError("wrong_type", f"{what}: expected an integer, got {value!r}") from None
+    if not 0 <= v < 1 << bits:
+        raise AdapterError("wrong_type", f"{what}: {v} is out of the uint{bits} range")
+    return v
+
+
 def _check_type(msg: Any, msgtype: str, what: str) -> None:
     cls = get_message_class(msgtype)
     if not isinstance(msg, cls):
@@ -181,6 +220,8 @@ def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
         for (vec, axis), v in zip(twist_parts(f), x.tolist()):
             setattr(getattr(msg.twist, vec), axis, float(v))
         return msg
+    if t == VIEW_STATE:
+        return cls(header=_header(stamp_ns, view.name), names=list(spec.names), data=_f32(x))
     if t == FLOAT32_MULTI_ARRAY:
         from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
 
@@ -197,7 +238,7 @@ def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
 
 def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
     """Read a view message: ``(values, stamp_ns)``; values float32 ``[size]`` (uint8 ``[C, H, W]`` for images),
-    ``stamp_ns`` ``None`` for headerless types (Float32MultiArray).
+    ``stamp_ns`` ``None`` for headerless types (Float32MultiArray; a ViewState is stamped).
 
     Raises:
         AdapterError: Wrong type, length, names, label, encoding or size, or NaN/Inf values.
@@ -214,6 +255,12 @@ def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
     if t == TWIST_STAMPED:
         vals = [getattr(getattr(msg.twist, vec), axis) for vec, axis in twist_parts(f)]
         return _vector(vals, view.size, what), stamp_to_ns(msg.header.stamp)
+    if t == VIEW_STATE:
+        frame = msg.header.frame_id
+        if frame and frame != view.name:
+            raise AdapterError("wrong_label", f"{what}: frame_id {frame!r}, expected {view.name!r}")
+        x = _vector(np.asarray(msg.data, dtype=np.float32), view.size, what)
+        return _ordered(x, msg.names, spec.names, what), stamp_to_ns(msg.header.stamp)
     if t == FLOAT32_MULTI_ARRAY:
         dims = list(msg.layout.dim)
         if dims and dims[0].label and dims[0].label != view.name:
@@ -313,32 +360,73 @@ def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:
     return _ordered(x, msg.name, ACTION_NAMES, "action"), stamp_to_ns(msg.header.stamp)
 
 
-def belief_names(dim: int) -> list[str]:
-    """``['s0', ..., 's{dim-1}']``."""
-    return [f"s{i}" for i in range(int(dim))]
+@dataclass(frozen=True, eq=False)
+class BeliefSample:
+    """One belief message (:func:`belief_from_msg`)."""
+
+    mean: np.ndarray
+    """Belief mean, float32 [D]."""
+    variance: np.ndarray
+    """Diagonal belief variance, float64 [D] (exactly as sent: ``log`` of it is the filter's log-variance)."""
+    stamp_ns: int
+    """The tick (sim time)."""
+    tick: int = 0
+    """The belief node's tick counter (0, 1, ... since it started)."""
+    episode: int = 0
+    """Index of the episode the tick belongs to."""
+    views: tuple[str, ...] = ()
+    """The scenario's view names, in its order."""
+    fused: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    """bool [V]: ``views[i]`` was fused at this tick."""
+    frame_id: str = ""
+    """The scenario name (header.frame_id)."""
 
 
-def belief_to_msg(mean: Any, variance: Any, stamp_ns: int) -> Any:
-    """The belief JointState: names s0.., ``position`` = mean, ``effort`` = variance."""
-    from sensor_msgs.msg import JointState
+def belief_to_msg(mean: Any, variance: Any, stamp_ns: int, *, tick: int = 0, episode: int = 0,
+                  views: Sequence[str] = (), fused: Any = None, frame_id: str = "") -> Any:
+    """The belief message (``f2c_msgs/msg/Belief``): header stamp ``stamp_ns`` and ``frame_id`` (the scenario
+    name), the tick counter and episode index, ``mean`` as float32, ``variance`` as float64 (exactly as given),
+    the view names and which of them were fused (``fused``: bool per view; None = none).
 
-    m = np.asarray(mean, dtype=np.float32).reshape(-1)
-    _vector(variance, m.shape[0], "belief variance")                 # length and finiteness
-    v = np.asarray(variance, dtype=np.float64).reshape(-1)             # kept float64, as the belief node sends it
+    Raises:
+        AdapterError: mean and variance of different lengths, NaN/Inf, ``fused`` not one entry per view
+            (``wrong_length``), tick or episode not an unsigned integer of its field (``wrong_type``).
+    """
+    with np.errstate(over="ignore"):               # out of float32 range -> inf: rejected below
+        m = np.asarray(mean, dtype=np.float32).reshape(-1)
+    v = _vector(variance, m.shape[0], "belief variance", np.float64)   # kept float64, as the belief node sends it
     m = _vector(m, m.shape[0], "belief mean")
-    return JointState(header=_header(stamp_ns), name=belief_names(m.shape[0]), position=_f64(m), effort=_f64(v))
+    names = [str(n) for n in views]
+    f = np.zeros(len(names), bool) if fused is None else np.asarray(fused, dtype=bool).reshape(-1)
+    if f.shape[0] != len(names):
+        raise AdapterError("wrong_length", f"belief: {f.shape[0]} fused flags for {len(names)} views")
+    cls = get_message_class(BELIEF)
+    return cls(header=_header(stamp_ns, frame_id), tick=_uint(tick, 64, "belief tick"),
+               episode=_uint(episode, 32, "belief episode"), mean=_f32(m), variance=_f64(v), views=names,
+               fused=f.tolist())
 
 
-def belief_from_msg(msg: Any, dim: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
-    """``(mean, variance, stamp_ns)`` as float32; ``dim`` (when given) is checked."""
-    _check_type(msg, JOINT_STATE, "belief")
-    m = np.asarray(msg.position, dtype=np.float32)
+def belief_from_msg(msg: Any, dim: int | None = None, views: Sequence[str] | None = None) -> BeliefSample:
+    """Read a belief message; ``dim`` (the latent size) and ``views`` (the scenario's view names), when given,
+    are checked.
+
+    Raises:
+        AdapterError: not a Belief (``wrong_type``), mean or variance of another length, or ``fused`` not one
+            flag per view (``wrong_length``), NaN/Inf (``non_finite``), other view names (``wrong_names``).
+    """
+    _check_type(msg, BELIEF, "belief")
+    m = np.asarray(msg.mean, dtype=np.float32)
     d = len(m) if dim is None else int(dim)
     mean = _vector(m, d, "belief mean")
-    var = _vector(np.asarray(msg.effort, dtype=np.float32), d, "belief variance")
-    if msg.name and list(msg.name) != belief_names(d):
-        raise AdapterError("wrong_names", f"belief: names {list(msg.name)[:4]}..., expected s0..s{d - 1}")
-    return mean, var, stamp_to_ns(msg.header.stamp)
+    var = _vector(np.asarray(msg.variance, dtype=np.float64), d, "belief variance", np.float64)
+    names = tuple(msg.views)
+    if views is not None and list(names) != list(views):
+        raise AdapterError("wrong_names", f"belief: views {list(names)}, expected {list(views)}")
+    fused = np.asarray(msg.fused, dtype=bool).reshape(-1)
+    if fused.shape[0] != len(names):
+        raise AdapterError("wrong_length", f"belief: {fused.shape[0]} fused flags for {len(names)} views")
+    return BeliefSample(mean, var, stamp_to_ns(msg.header.stamp), int(msg.tick), int(msg.episode), names, fused,
+                        str(msg.header.frame_id))
 
 
 @dataclass(frozen=True)
@@ -369,43 +457,55 @@ def reward_from_msg(msg: Any) -> RewardSample:
 
 @dataclass(frozen=True)
 class EpisodeEvent:
-    """An episode start (``kind='start'``, ``episode_return`` None) or end (with the episode's return)."""
+    """An episode start (``kind='start'``, ``episode_return`` None) or end (with the episode's return and its
+    length in steps)."""
 
     kind: str
     index: int
     stamp_ns: int
     episode_return: float | None = None
+    steps: int = 0
+    """At an end: the episode's length in steps (its last tick's step; the reset tick is step 0). 0 at a start."""
 
 
 def episode_to_msg(event: EpisodeEvent) -> Any:
-    """std_msgs/Header with ``frame_id`` ``start <n>`` or ``end <n> <return>`` (the return as Python's repr of
-    the float, so it reads back exactly), stamped with the tick time."""
+    """``f2c_msgs/msg/EpisodeEvent`` stamped with the tick time: ``kind`` START or END, ``episode`` the index,
+    at an end ``episode_return`` (the float, exactly) and ``steps``; 0 and 0 at a start.
+
+    Raises:
+        AdapterError: a kind other than start/end (``bad_kind``), an end without a finite return
+            (``non_finite``), index or steps not a uint32 (``wrong_type``).
+    """
+    cls = get_message_class(EPISODE_EVENT)
     if event.kind == "start":
-        frame_id = f"start {int(event.index)}"
+        kind, ret, steps = cls.START, 0.0, 0
     elif event.kind == "end":
         if event.episode_return is None or not math.isfinite(event.episode_return):
             raise AdapterError("non_finite", f"episode end needs a finite return, got {event.episode_return}")
-        frame_id = f"end {int(event.index)} {float(event.episode_return)!r}"
+        kind, ret, steps = cls.END, float(event.episode_return), _uint(event.steps, 32, "episode steps")
     else:
-        raise AdapterError("bad_frame_id", f"episode event kind must be 'start' or 'end', got {event.kind!r}")
-    return _header(event.stamp_ns, frame_id)
+        raise AdapterError("bad_kind", f"episode event kind must be 'start' or 'end', got {event.kind!r}")
+    return cls(header=_header(event.stamp_ns), kind=kind, episode=_uint(event.index, 32, "episode index"),
+               episode_return=ret, steps=steps)
 
 
 def episode_from_msg(msg: Any) -> EpisodeEvent:
-    """Parse an episode Header (raises :class:`AdapterError` ``bad_frame_id`` if the frame_id is neither form)."""
-    _check_type(msg, "std_msgs/msg/Header", "episode")
-    parts = msg.frame_id.split()
-    try:
-        if len(parts) == 2 and parts[0] == "start":
-            return EpisodeEvent("start", int(parts[1]), stamp_to_ns(msg.stamp))
-        if len(parts) == 3 and parts[0] == "end":
-            ret = float(parts[2])
-            if math.isfinite(ret):
-                return EpisodeEvent("end", int(parts[1]), stamp_to_ns(msg.stamp), ret)
-    except ValueError:
-        pass
-    raise AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
-                       "'end <n> <return>'")
+    """Read an episode event.
+
+    Raises:
+        AdapterError: not an EpisodeEvent (``wrong_type``), a kind that is neither START nor END (``bad_kind``),
+            a NaN/Inf return (``non_finite``).
+    """
+    _check_type(msg, EPISODE_EVENT, "episode")
+    ret = float(msg.episode_return)
+    if not math.isfinite(ret):
+        raise AdapterError("non_finite", f"episode {msg.episode}: return {ret}")
+    stamp = stamp_to_ns(msg.header.stamp)
+    if msg.kind == msg.START:
+        return EpisodeEvent("start", int(msg.episode), stamp)
+    if msg.kind == msg.END:
+        return EpisodeEvent("end", int(msg.episode), stamp, ret, int(msg.steps))
+    raise AdapterError("bad_kind", f"episode: kind {msg.kind}, neither START ({msg.START}) nor END ({msg.END})")
 
 
 def skip_to_msg(view: str, stamp_ns: int) -> Any:

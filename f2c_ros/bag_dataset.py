@@ -5,7 +5,7 @@ episode and ``/clock`` topics. Conversion follows the belief node's rules so tha
 acting sees:
 
 * ticks are the stamps of the simulator's reward messages (one per tick); an episode runs from its
-  ``start`` event to its ``end`` event, and its rows are its ticks except the terminal one;
+  START event to its END event (``f2c_msgs/EpisodeEvent``), and its rows are its ticks except the terminal one;
 * which views are present at a tick is the belief node's rule, :class:`f2c_ros.presence.Presence`
   (the same code): the bag's ``/clock``, episode starts and sensor messages are replayed in log-time
   (arrival) order; a message is rejected as ``late``, ``duplicate``, ``future`` or ``out_of_order`` as
@@ -18,22 +18,30 @@ acting sees:
   or a view message stamped s > t + ``max_future_s`` that is not from the future (the node accepts it
   only when its clock is >= s - max_future_s, so it had fused t already; this keeps a bag whose
   recorder logged the ``/clock`` late, as at start-up, in order), or at the end of the bag;
-* headerless messages (the contacts array) are stamped with the sim time of the last ``/clock``
-  logged before them, as the belief node stamps them on receipt;
+* headerless messages (a ``std_msgs/Float32MultiArray`` view) are stamped with the sim time of the last
+  ``/clock`` logged before them, as the belief node stamps them on receipt;
 * row t pairs o_t with a_t, the action stamped with tick t (the action that answered it), and r_t, the
   reward published at tick t+1; :class:`f2c_core.dataset.SequenceDataset` then feeds
   prev_action[t] = a_{t-1} to the prior, as at acting time;
 * messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
   are the ones the presence rule rejects (``stats``: ``<view>/<reason>``).
 
-Messages are deserialised with rclpy's type support (no ROS graph or network is involved).
+Messages are deserialised with rclpy's type support (no ROS graph or network is involved); the belief topic
+(``f2c_msgs/Belief``) gives :attr:`TickTable.belief_stamps` / ``belief_var``.
+
+Bags recorded before the ``f2c_msgs`` types read too (the recorded type of each topic decides): episode events as
+``std_msgs/Header`` (frame_id ``start <n>`` / ``end <n> <return>``), the belief as ``sensor_msgs/JointState``
+(``position`` = mean, ``effort`` = variance), and a view recorded in another supported type than the scenario
+names now (the contacts as a headerless ``std_msgs/Float32MultiArray``) is read as that type.
 """
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
@@ -69,6 +77,49 @@ def _deserialize(raw: bytes, msgtype: str):
     from rclpy.serialization import deserialize_message
 
     return deserialize_message(raw, adapters.get_message_class(msgtype))
+
+
+_LEGACY_EPISODE = "std_msgs/msg/Header"
+_LEGACY_BELIEF = adapters.JOINT_STATE
+
+
+def _episode(raw: bytes, msgtype: str) -> adapters.EpisodeEvent:
+    """An episode event: ``f2c_msgs/EpisodeEvent``, or the ``std_msgs/Header`` of bags recorded before it."""
+    msg = _deserialize(raw, msgtype)
+    if msgtype != _LEGACY_EPISODE:
+        return adapters.episode_from_msg(msg)
+    parts = msg.frame_id.split()
+    try:
+        if len(parts) == 2 and parts[0] == "start":
+            return adapters.EpisodeEvent("start", int(parts[1]), adapters.stamp_to_ns(msg.stamp))
+        if len(parts) == 3 and parts[0] == "end" and math.isfinite(ret := float(parts[2])):
+            return adapters.EpisodeEvent("end", int(parts[1]), adapters.stamp_to_ns(msg.stamp), ret)
+    except ValueError:
+        pass
+    raise adapters.AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
+                                "'end <n> <return>'")
+
+
+def _belief(raw: bytes, msgtype: str) -> tuple[np.ndarray, int]:
+    """(variance, stamp) of a belief: ``f2c_msgs/Belief``, or the JointState of bags recorded before it."""
+    msg = _deserialize(raw, msgtype)
+    if msgtype != _LEGACY_BELIEF:
+        b = adapters.belief_from_msg(msg)
+        return b.variance, b.stamp_ns
+    return np.asarray(msg.effort, np.float64), adapters.stamp_to_ns(msg.header.stamp)
+
+
+def _view_spec(spec: Any, msgtype: str) -> Any:
+    """The sensor spec to read a view recorded as ``msgtype`` with: the scenario's, or (a bag recorded when the
+    view travelled in another supported type) the same view in the recorded type, with its default field."""
+    if msgtype == spec.type or msgtype not in adapters.SUPPORTED_TYPES:
+        return spec
+    try:
+        other = replace(spec, type=msgtype, field=adapters.default_field(msgtype, spec.view))
+        adapters.check_spec(other)
+    except adapters.AdapterError:
+        return spec
+    return other
 
 
 @dataclass
@@ -116,7 +167,7 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
     for _, raw, t in msgs[tp.action]:
         a, stamp = adapters.action_from_msg(_deserialize(raw, t))
         actions[stamp] = a
-    events = [adapters.episode_from_msg(_deserialize(raw, t)) for _, raw, t in msgs[tp.episode]]
+    events = [_episode(raw, t) for _, raw, t in msgs[tp.episode]]
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
     episodes = [(e.index, e.stamp_ns, ends.get(e.index)) for e in events if e.kind == "start"]
     ticks = np.asarray(sorted(rewards), np.int64)
@@ -130,7 +181,7 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
             acts[i], has[i] = a, True
     bel = []
     for _, raw, t in msgs[tp.belief]:
-        mean, var, stamp = adapters.belief_from_msg(_deserialize(raw, t))
+        var, stamp = _belief(raw, t)
         bel.append((stamp, float(np.mean(var))))
     bel.sort()
     return TickTable(sc, ticks, masks, values, acts, has, np.asarray([rewards[int(t)][0] for t in ticks]),
@@ -148,6 +199,7 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
     presence = Presence(len(views), sc.belief.window_s, sc.belief.max_future_s)
     view_of = {sc.sensor(v.name).topic: k for k, v in enumerate(views)}
     specs = [sc.sensor(v.name) for v in views]
+    read_as: dict[tuple[int, str], Any] = {}   # (view, recorded type) -> the spec that reads it (_view_spec)
     masks = np.zeros((len(ticks), len(views)), bool)
     values = {v.name: np.zeros((len(ticks), *v.shape), np.float32) for v in views}
     buf: list[np.ndarray | None] = [None] * len(views)
@@ -180,8 +232,11 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
                                                      # was fused keeps the buffers (start_after_fused)
         elif topic in view_of:
             k = view_of[topic]
+            raw, msgtype = msgs[topic][j][1:]
+            if (spec := read_as.get((k, msgtype))) is None:
+                spec = read_as[k, msgtype] = _view_spec(specs[k], msgtype)
             try:
-                vals, stamp = adapters.from_msg(specs[k], _deserialize(*msgs[topic][j][1:]))
+                vals, stamp = adapters.from_msg(spec, _deserialize(raw, msgtype))
             except adapters.AdapterError as e:
                 stats[f"{views[k].name}/{e.reason}"] += 1
                 continue

@@ -3,12 +3,17 @@
     python -m f2c_ros.belief_node --ros-args -p scenario:=config/bipedal_ros.yaml -p model:=models/bipedal_f2c.pt
 
 Per the scenario contract (``config/bipedal_ros.yaml``) it subscribes to every sensor topic (QoS: the
-sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic (``start <n>``
-resets the belief at that tick) and the action topic (a_{t-1} for the next tick; a node hosting the policy,
-``-p policy:=``, publishes there instead and keeps its own actions without reading them back), and publishes
+sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic
+(``f2c_msgs/EpisodeEvent``: a START resets the belief at its tick) and the action topic (a_{t-1} for the next
+tick; a node hosting the policy, ``-p policy:=``, publishes there instead and keeps its own actions without
+reading them back), and publishes
 
-* the belief (``sensor_msgs/JointState``: names ``s0..s{D-1}``, position = mean, effort = variance as
-  float64, header.stamp = the tick) once per tick, every tick, whatever is missing;
+* the belief (``f2c_msgs/Belief``: header.stamp = the tick, header.frame_id = the scenario name, ``tick`` = this
+  node's tick counter (0, 1, ...), ``episode`` = the index of the episode the tick belongs to (of the latest
+  START stamped at or before it; 0 before any), ``mean`` float32, ``variance`` float64 (exp of the filter's
+  log-variance, exactly), ``views`` = the scenario's views and ``fused`` = which of them were present in the
+  window and fused) once per tick, every tick, whatever is missing; serialised by patching a
+  :class:`~f2c_ros.cdr_template.CdrTemplate` (no message object per tick);
 * ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per view: OK / WARN (missing at the
   last tick, missing ticks or rejections since the last report) / STALE (silent for ``stale_after_s``),
   with rate, age, missing and rejected counts by reason, and the fusion step latency) at ``diagnostics_hz``;
@@ -29,7 +34,6 @@ the EventsExecutor's timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.rec
 from __future__ import annotations
 
 import argparse
-import array
 import sys
 import time
 from collections import deque
@@ -123,7 +127,6 @@ class BeliefNode(Node):
                                action_dim=self.model.action_dim, action_clip=p["action_clip"] or None,
                                waited_views=waited, stale_after_s=p["stale_after_s"])
         D = self.model.cfg.latent_dim
-        self._belief_names = adapters.belief_names(D)
         self.wait_s = float(p["wait_s"])
         self.limit = RateLimitedLog(p["log_every_s"])
 
@@ -135,6 +138,8 @@ class BeliefNode(Node):
         self.timeouts = 0                       # ticks fused after wait_s with something still missing
         self.preempted = 0                      # ticks fused because the next /clock tick arrived first
         self.late_starts = 0                    # episode starts that arrived after their tick was fused
+        self.episode = 0                        # index of the episode the ticks belong to (the Belief's episode)
+        self._starts: deque[tuple[int, int]] = deque()   # (stamp, index) of episode starts not reached yet
         self.e2e_us: deque[float] = deque(maxlen=1000)   # clock receipt -> belief published, wall us
         self.act_us: deque[tuple[float, float]] = deque(maxlen=1000)  # hosted policy: (act, action publish) us
         period = 1.0 / p["tick_hz"]
@@ -150,8 +155,9 @@ class BeliefNode(Node):
         from std_msgs.msg import Header
         from std_srvs.srv import Trigger
 
-        self._belief_msg = JointState(name=self._belief_names)
-        self._belief_cdr = CdrTemplate.for_belief(D)
+        # the belief as CDR bytes patched per tick (stamp, tick, episode, mean, variance, fused); frame id and view
+        # names fixed: the scenario's
+        self._belief_cdr = CdrTemplate.for_belief(D, scen.view_names, scen.name)
         t = scen.topics
         reliable = qos_profile("reliable")
         self.subs = []
@@ -167,12 +173,13 @@ class BeliefNode(Node):
         # /clock best effort: matches reliable and best-effort clock publishers alike
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
-        self.subs.append(self.create_subscription(Header, t.episode, self._on_episode, reliable))
+        self.subs.append(self.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
+                                                  self._on_episode, reliable))
         self.subs.append(self.create_subscription(Header, t.skipped, self._on_skipped, reliable))
         if not p["policy"]:
             # a hosted policy's actions go to the core directly, never on a DDS round trip back to this node
             self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
-        self.belief_pub = self.create_publisher(JointState, t.belief, reliable)
+        self.belief_pub = self.create_publisher(adapters.get_message_class(adapters.BELIEF), t.belief, reliable)
         self.policy = None
         self._warm = None                       # (mean, var) the policy is warmed up on (parameter warm_policy)
         self._warm_policy = bool(p["warm_policy"])
@@ -244,6 +251,7 @@ class BeliefNode(Node):
                                       "messages")
             self.core.time_jump()
             self.pending_ns = None
+            self._starts.clear()
         self.sim_now_ns = t
         if self.params["tick_source"] != "clock":
             return
@@ -269,6 +277,9 @@ class BeliefNode(Node):
             return
         if ev.kind != "start":
             return
+        if self._starts and ev.stamp_ns < self._starts[-1][0]:
+            self._starts.clear()                 # another time line (a restarted simulator)
+        self._starts.append((ev.stamp_ns, ev.index))
         if self.core.last_tick_ns is not None and self.core.last_tick_ns >= ev.stamp_ns:
             if not self.core.start_after_fused(ev.stamp_ns):   # adopted when only its first tick was fused
                 self.late_starts += 1
@@ -319,7 +330,7 @@ class BeliefNode(Node):
     # ------------------------------------------------------------------ fusion and periodic work
     def fuse(self, t_ns: int) -> None:
         """Fuse tick ``t_ns`` and publish the belief stamped ``t_ns`` (and, hosting a policy, the action)."""
-        mean, var, _ = self.core.fuse_tick(t_ns)  # its bookkeeping (settle) waits until the action is out
+        mean, var, fused = self.core.fuse_tick(t_ns)  # its bookkeeping (settle) waits until the action is out
         if self.policy is not None:
             # act first: the action is on the critical path of the loop, the belief message is not
             start = time.perf_counter_ns()
@@ -333,16 +344,17 @@ class BeliefNode(Node):
             if self._warm_policy:
                 self._warm = (mean, var)
         self.core.settle()
-        # float64 variance: log(effort) gives back the float32 logvar exactly
+        starts = self._starts
+        while starts and starts[0][0] <= t_ns:       # the episode of this tick: the latest start at or before it
+            self.episode = starts.popleft()[1]
+        tick = self.core.ticks - 1
+        # float64 variance: log(variance) gives back the float32 logvar exactly
         if self._belief_cdr is not None:          # serialised bytes (f2c_ros.cdr_template): no conversion
-            self.belief_pub.publish(self._belief_cdr.encode(np.concatenate([mean, var]), t_ns))
+            self.belief_pub.publish(self._belief_cdr.encode_fields(t_ns, tick, self.episode, mean, var, fused))
         else:
-            msg = self._belief_msg               # one message refilled per tick (names set once): 1.4 vs 13 us
-            stamp = msg.header.stamp
-            stamp.sec, stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
-            msg.position = array.array("d", mean.astype(np.float64).tobytes())
-            msg.effort = array.array("d", np.ascontiguousarray(var, np.float64).tobytes())
-            self.belief_pub.publish(msg)
+            self.belief_pub.publish(adapters.belief_to_msg(mean, var, t_ns, tick=tick, episode=self.episode,
+                                                           views=self.scenario.view_names, fused=fused,
+                                                           frame_id=self.scenario.name))
         if self.pending_ns == t_ns:
             self.e2e_us.append((time.monotonic() - self.pending_since) * 1e6)
             self.pending_ns = None

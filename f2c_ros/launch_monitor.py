@@ -1,6 +1,7 @@
 """The launcher's live status: a small rclpy node on a background thread that prints, once a second,
 the sim time, the episode and its return so far, and which views the belief node currently sees (from
-its /diagnostics), plus a line per finished episode."""
+its /diagnostics), plus a line per finished episode (from the simulator's ``f2c_msgs/EpisodeEvent`` END:
+its return and length)."""
 from __future__ import annotations
 
 import threading
@@ -8,6 +9,8 @@ import time
 from pathlib import Path
 
 import yaml
+
+from f2c_ros import adapters
 
 
 class Monitor:
@@ -43,16 +46,21 @@ class Monitor:
         self.ret = float(msg.vector.y)
 
     def _on_episode(self, msg) -> None:
-        parts = msg.frame_id.split()
-        if parts and parts[0] == "start" and len(parts) > 1:
-            self.episode = int(parts[1])
+        try:
+            ev = adapters.episode_from_msg(msg)
+        except adapters.AdapterError as err:
+            print(f"[monitor] ignored an episode message ({err.reason}): {err}", flush=True)
+            return
+        if ev.kind == "start":
+            self.episode = ev.index
             self._diag_updates, self._missing = 0, dict.fromkeys(self.views, 0)
-        elif parts and parts[0] == "end" and len(parts) > 2:
-            self.returns.append(float(parts[2]))
+        else:
+            self.returns.append(float(ev.episode_return))
             n = max(self._diag_updates, 1)
-            self.episodes.append({"episode": int(parts[1]), "return": float(parts[2]),
+            self.episodes.append({"episode": ev.index, "return": float(ev.episode_return), "steps": ev.steps,
                                   "missing": {v: c / n for v, c in self._missing.items()}})
-            print(f"[monitor] episode {parts[1]} finished: return {float(parts[2]):.1f}", flush=True)
+            print(f"[monitor] episode {ev.index} finished: return {ev.episode_return:.1f} ({ev.steps} steps)",
+                  flush=True)
 
     def _on_diagnostics(self, msg) -> None:
         seen = False
@@ -72,7 +80,7 @@ class Monitor:
         out = []
         for e in self.episodes:
             gone = [f"{v} missing {100 * f:.0f} % of the time" for v, f in e["missing"].items() if f > 0]
-            out.append(f"[launch] episode {e['episode']}: return {e['return']:.1f} "
+            out.append(f"[launch] episode {e['episode']}: return {e['return']:.1f} in {e['steps']} steps "
                        f"({', '.join(gone) if gone else 'every view present'})")
         return out
 
@@ -86,14 +94,14 @@ class Monitor:
         from geometry_msgs.msg import Vector3Stamped
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Header
 
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         node = rclpy.create_node("f2c_launch_monitor", context=ctx)
         node.create_subscription(Clock, self.topics["clock"], self._on_clock, qos_profile_sensor_data)
         node.create_subscription(Vector3Stamped, self.topics["reward"], self._on_reward, 100)
-        node.create_subscription(Header, self.topics["episode"], self._on_episode, 100)
+        node.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), self.topics["episode"],
+                                 self._on_episode, 100)
         node.create_subscription(DiagnosticArray, self.topics["diagnostics"], self._on_diagnostics, 10)
         from rclpy.executors import SingleThreadedExecutor
         ex = SingleThreadedExecutor(context=ctx)

@@ -8,20 +8,28 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ENCODINGS", "FLOAT32_MULTI_ARRAY", "IMAGE", "JOINT_FIELDS", "JOINT_STATE", "LASER_SCAN", "REASONS",
-           "SUPPORTED_TYPES", "TWIST_STAMPED", "AdapterError", "check_spec", "default_field", "field_of",
-           "twist_parts"]
+__all__ = ["BELIEF", "ENCODINGS", "EPISODE_EVENT", "FLOAT32_MULTI_ARRAY", "IMAGE", "JOINT_FIELDS", "JOINT_STATE",
+           "LASER_SCAN", "REASONS", "SUPPORTED_TYPES", "TWIST_STAMPED", "VIEW_STATE", "AdapterError", "check_spec",
+           "default_field", "field_of", "twist_parts"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 FLOAT32_MULTI_ARRAY = "std_msgs/msg/Float32MultiArray"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 IMAGE = "sensor_msgs/msg/Image"
-SUPPORTED_TYPES = (JOINT_STATE, TWIST_STAMPED, FLOAT32_MULTI_ARRAY, LASER_SCAN, IMAGE)
+VIEW_STATE = "f2c_msgs/msg/ViewState"
+"""The project's own view message (``f2c_msgs/msg/ViewState``: header, names, float32 data) for readings no
+standard message fits (binary contacts, ...)."""
+SUPPORTED_TYPES = (JOINT_STATE, TWIST_STAMPED, FLOAT32_MULTI_ARRAY, LASER_SCAN, IMAGE, VIEW_STATE)
 """View message types :func:`f2c_ros.adapters.to_msg` / :func:`f2c_ros.adapters.from_msg` handle."""
 
+BELIEF = "f2c_msgs/msg/Belief"
+"""The belief topic's type (the belief node publishes it, the policy node reads it)."""
+EPISODE_EVENT = "f2c_msgs/msg/EpisodeEvent"
+"""The episode topic's type (START / END events of the simulator)."""
+
 REASONS = ("wrong_type", "wrong_length", "non_finite", "wrong_names", "wrong_label", "wrong_encoding",
-           "wrong_size", "bad_frame_id")
+           "wrong_size", "bad_frame_id", "bad_kind")
 """The values :attr:`AdapterError.reason` takes."""
 
 JOINT_FIELDS = ("position", "velocity", "effort")
@@ -58,7 +66,7 @@ def twist_parts(field: str) -> list[tuple[str, str]]:
 
 def default_field(msgtype: str, view: Any) -> str:
     """The field used when a sensor entry gives none (``data``, ``ranges``, the image encoding)."""
-    if msgtype == FLOAT32_MULTI_ARRAY:
+    if msgtype in (FLOAT32_MULTI_ARRAY, VIEW_STATE):
         return "data"
     if msgtype == LASER_SCAN:
         return "ranges"
@@ -89,9 +97,9 @@ def check_spec(spec: Any) -> None:
         n = len(twist_parts(f))
         if n != view.size:
             raise AdapterError("wrong_type", f"{w}: field {f!r} holds {n} values, the view has {view.size}")
-    elif t == FLOAT32_MULTI_ARRAY:
+    elif t in (FLOAT32_MULTI_ARRAY, VIEW_STATE):
         if f != "data":
-            raise AdapterError("wrong_type", f"{w}: Float32MultiArray field must be 'data', got {f!r}")
+            raise AdapterError("wrong_type", f"{w}: {t.rsplit('/', 1)[-1]} field must be 'data', got {f!r}")
         if spec.names and len(spec.names) != view.size:
             raise AdapterError("wrong_type", f"{w}: {len(spec.names)} names for {view.size} values")
     elif t == LASER_SCAN:

@@ -22,7 +22,9 @@ bag). ``--exclude VIEW`` (a view name or its topic) then plays the run with that
 and its skip announcements are left out. Two clocks on ``/clock`` are refused (:class:`PlayError`):
 ``--clock`` with a bag whose ``/clock`` is replayed, and ``--clock`` instead of a recorded sim ``/clock``
 (the log times are wall time, the stamps sim time: every view would be late). The summary says what was
-left out.
+left out, and which replayed topics were recorded in another message type than the scenario's nodes take
+(:func:`type_mismatches`: a bag recorded before the ``f2c_msgs`` types holds the episode events as
+``std_msgs/Header`` and the contacts as ``std_msgs/Float32MultiArray``; a fresh node does not receive those).
 """
 
 from __future__ import annotations
@@ -41,10 +43,11 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from f2c_core.errors import UserError, exit_with_error, one_line, run_command
+from f2c_ros.message_types import BELIEF, EPISODE_EVENT, JOINT_STATE
 from f2c_ros.ros_env import ensure_ros_env, get_message_class
 
 __all__ = ["BagMessage", "PlayError", "PlaybackEvent", "PlaybackSchedule", "Player", "ReplayPlan", "main",
-           "plan_replay"]
+           "plan_replay", "type_mismatches"]
 
 DEFAULT_CLOCK_HZ = 40.0
 """``--clock`` without a value: ticks per wall second (rosbag2's default)."""
@@ -274,6 +277,21 @@ def plan_replay(topic_counts: dict[str, int], *, exclude: Iterable[str] = (), se
     return ReplayPlan(set(left_out), left_out, views, None if scenario is None else scenario.topics.skipped, clock)
 
 
+def type_mismatches(recorded: dict[str, str], scenario: Any, replayed: Iterable[str] | None = None
+                    ) -> dict[str, tuple[str, str]]:
+    """Topics of the scenario (its sensors and contract topics) that the bag holds in another message type than
+    the scenario's nodes use: ``topic -> (recorded type, the scenario's type)``, among ``replayed`` (default all).
+    The nodes subscribe with their own type, so DDS never matches such a topic to them."""
+    t = scenario.topics
+    want = {t.clock: "rosgraph_msgs/msg/Clock", t.observation: JOINT_STATE, t.action: JOINT_STATE,
+            t.episode: EPISODE_EVENT, t.belief: BELIEF, t.reward: "geometry_msgs/msg/Vector3Stamped",
+            t.skipped: "std_msgs/msg/Header", t.diagnostics: "diagnostic_msgs/msg/DiagnosticArray",
+            **{s.topic: s.type for s in scenario.sensors.values()}}
+    topics = set(recorded) if replayed is None else set(replayed) & set(recorded)
+    return {topic: (recorded[topic], want[topic]) for topic in sorted(topics)
+            if topic in want and recorded[topic] != want[topic]}
+
+
 def header_frame_id(data: bytes) -> str | None:
     """The frame_id of a serialised ``std_msgs/Header`` (CDR: encapsulation, stamp, string); None if unreadable."""
     if len(data) < 16:
@@ -361,6 +379,10 @@ class Player:
         self.exclude = self.plan.exclude
         self.unknown_excludes = sorted(t for t, why in self.plan.left_out.items()
                                        if why == "--exclude" and t not in counts)
+        recorded = {c.topic: c.msgtype for c in self.reader.connections}
+        self.type_mismatches = ({} if scen is None else
+                                type_mismatches(recorded, scen, set(recorded) - self.exclude))
+        """Replayed topics recorded in another type than the scenario's nodes take (:func:`type_mismatches`)."""
         self.skips_dropped = 0
         self.schedule = PlaybackSchedule(
             self.reader.start_time,
@@ -470,6 +492,8 @@ class Player:
             views = ", ".join(sorted(plan.excluded_views))
             lines.append(f"  left out: {self.skips_dropped} skip announcements of {views} on {plan.skipped_topic} "
                          "(an excluded sensor announces nothing)")
+        for topic, (rec, want) in self.type_mismatches.items():
+            lines.append(f"  {topic}: recorded as {rec}, the scenario's nodes take {want} (they did not receive it)")
         if self.clock_publisher is not None:
             lines.append(f"  /clock ticks: {self.clock_ticks} (generated from log time, --clock)")
         else:
@@ -601,6 +625,9 @@ def _play(args: argparse.Namespace) -> int:
         signal.signal(signum, lambda s, _f: stopped.append(s))
     for topic in player.unknown_excludes:
         print(f"f2c-play: warning: --exclude {topic}: no such topic in the bag", file=sys.stderr)
+    for topic, (rec, want) in player.type_mismatches.items():
+        print(f"f2c-play: warning: {topic} is recorded as {rec}, the scenario's nodes take {want}: they will not "
+              "receive it (a bag recorded before the f2c_msgs types?)", file=sys.stderr)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
         player.open()

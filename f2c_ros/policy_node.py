@@ -4,14 +4,15 @@
 
 Loads an SB3 PPO policy trained on the frozen MV-SSM belief (``experiments/bipedal/policy.py``; paper 5.1)
 with its VecNormalize statistics when there are any (``<zip stem>_vecnormalize.pkl`` beside the zip by
-default), subscribes to the belief (``sensor_msgs/JointState``: position = mean, effort = variance) and
-publishes the action (``sensor_msgs/JointState``: names hip1 knee1 hip2 knee2, effort = the motor commands
-in [-1, 1], header.stamp = the belief's stamp, i.e. the tick it answers). Deterministic actions by default.
+default), subscribes to the belief (``f2c_msgs/Belief``: ``mean``, ``variance``; tick, episode, views and
+fused are not needed here) and publishes the action (``sensor_msgs/JointState``: names hip1 knee1 hip2 knee2,
+effort = the motor commands in [-1, 1], header.stamp = the belief's stamp, i.e. the tick it answers).
+Deterministic actions by default.
 
 The policy input is EXACTLY what :class:`sim_bridges.bipedal.env.BeliefObservation` gives the policy in
-gym: the mean as float32 (the belief's float64 ``position`` holds float32 values, so the cast is exact),
-or ``[mean, logvar]`` with ``use_variance`` (logvar = log(effort) in float64, then float32: exact because
-the belief node publishes the variance as float64 exp(logvar)); then VecNormalize's ``normalize_obs``.
+gym: the mean as float32 (as sent), or ``[mean, logvar]`` with ``use_variance`` (logvar = log(variance) in
+float64, then float32: exact because the belief node publishes the variance as float64 exp(logvar)); then
+VecNormalize's ``normalize_obs``.
 So a graph run and a gym run of the same policy on the same beliefs act identically.
 
 The logic is :class:`LatentPolicy` (no rclpy); :class:`PolicyNode` only wires it to topics.
@@ -87,6 +88,7 @@ class PolicyNode(Node):
         super().__init__(node_name, context=context)
         from sensor_msgs.msg import JointState
 
+        belief_cls = adapters.get_message_class(adapters.BELIEF)
         scen, p = declare_scenario_parameters(self, parameter_table)
         self.scenario, self.params = scen, p
         if not p["policy"]:
@@ -104,11 +106,12 @@ class PolicyNode(Node):
         self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
         self._action_msg = adapters.ActionMessage()
         self._raw = bool(p["raw_belief"])
-        self._joint_state = JointState
+        self._belief_cls = belief_cls
+        # the fast decoder of the belief's layout (size, view names, frame id) learnt from the first belief
         self._belief_dec = SizedDecoder(RawViewDecoder.for_belief)
         self._action_cdr = CdrTemplate.for_action() if self._raw else None
         self.slow_reads = 0                       # raw belief messages that missed the fast path
-        self.belief_sub = self.create_subscription(JointState, scen.topics.belief, self._on_belief, reliable,
+        self.belief_sub = self.create_subscription(belief_cls, scen.topics.belief, self._on_belief, reliable,
                                                    raw=self._raw)
         self.answered = 0
         self.rejected: dict[str, int] = {}
@@ -119,8 +122,8 @@ class PolicyNode(Node):
                                f"{scen.topics.belief} -> {scen.topics.action}")
 
     def _read_belief(self, msg: Any) -> tuple[np.ndarray, np.ndarray, int]:
-        """(mean, variance, stamp ns) as sent (float64): from raw bytes with the fast decoder of the belief size
-        last seen, else deserialised (and the decoder built for that size); from a message object as is.
+        """(mean, variance, stamp ns) as sent (float64): from raw bytes with the fast decoder of the belief layout
+        last seen, else deserialised (and the decoder built for that layout); from a message object as is.
 
         Raises:
             PolicyError: ``wrong_length`` (not as many variances as means, and not none), ``non_finite`` (from the
@@ -136,15 +139,17 @@ class PolicyNode(Node):
                 return x[:D], x[D:], stamp
             self.slow_reads += 1
             try:
-                msg = deserialize_message(msg, self._joint_state)
+                msg = deserialize_message(msg, self._belief_cls)
             except Exception as err:
                 raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
-        if len(msg.effort) not in (0, len(msg.position)):
-            raise PolicyError("wrong_length", f"belief: {len(msg.position)} means, {len(msg.effort)} variances")
-        D = len(msg.position)
-        if self._raw and len(msg.effort) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2):
-            self._belief_dec.learn(D)                   # only sizes the policy can act on
-        return np.asarray(msg.position), np.asarray(msg.effort), adapters.stamp_to_ns(msg.header.stamp)
+        if len(msg.variance) not in (0, len(msg.mean)):
+            raise PolicyError("wrong_length", f"belief: {len(msg.mean)} means, {len(msg.variance)} variances")
+        D = len(msg.mean)
+        if (self._raw and len(msg.variance) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2)
+                and len(msg.fused) == len(msg.views)):
+            self._belief_dec.learn(D, tuple(msg.views), msg.header.frame_id)   # only sizes the policy can act on
+        return (np.asarray(msg.mean, np.float64), np.asarray(msg.variance, np.float64),
+                adapters.stamp_to_ns(msg.header.stamp))
 
     def _on_belief(self, msg: Any) -> None:
         start = time.perf_counter()

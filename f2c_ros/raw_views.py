@@ -7,13 +7,15 @@ the process slept; most of it builds Python objects (names, header, arrays) that
 :class:`RawViewDecoder` instead reads the stamp and the values straight from the bytes, in 2-3 us, for
 messages laid out exactly like the ones :func:`~f2c_ros.adapters.to_msg` builds for that sensor (same frame
 id, names, array lengths, LaserScan geometry, MultiArray layout), or like
-:func:`~f2c_ros.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`): every byte except the
-stamp, the values and the bytes no reader looks at (alignment padding and trailing bytes, which rclpy leaves
-uninitialised, so they differ from one process to the next: :mod:`f2c_ros.cdr_padding`) must equal a
-template serialised from the spec. Anything else (other names or their order, another frame id, extra
-fields, truncated or garbage bytes) makes :meth:`RawViewDecoder.decode` return ``None`` and the caller takes
-the slow path (deserialise + ``from_msg``), so results and rejection reasons are always those of
-``from_msg``; values go through the same finite/length check.
+:func:`~f2c_ros.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`) or
+:func:`~f2c_ros.adapters.belief_to_msg` (:meth:`RawViewDecoder.for_belief`: the policy node's read of the
+belief's mean and variance): every byte except the stamp, the patched fields and the bytes no reader looks
+at (alignment padding and trailing bytes, which rclpy leaves uninitialised, so they differ from one process
+to the next: :mod:`f2c_ros.cdr_padding`) must equal a template serialised from the spec. Anything else
+(other names or their order, another frame id, extra fields, truncated or garbage bytes) makes
+:meth:`RawViewDecoder.decode` return ``None`` and the caller takes the slow path (deserialise +
+``from_msg``), so results and rejection reasons are always those of ``from_msg``; values go through the
+same finite/length check.
 
 The layout is the one :class:`f2c_ros.cdr_template.CdrTemplate` (what the sensors publish with) locates and
 checks, not hand-written CDR offsets: the stamp and value positions come from there.
@@ -21,6 +23,7 @@ checks, not hand-written CDR offsets: the stamp and value positions come from th
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,16 +50,17 @@ class RawViewDecoder:
     """
 
     def __init__(self, what: str, size: int, template: bytes, fixed: list[tuple[int, int]],
-                 stamp_offset: int | None, runs: list[tuple[int, int]], dtype: Any,
+                 stamp_offset: int | None, runs: list[tuple[int, int, Any]],
                  content_end: int | None = None, out_dtype: Any = np.float32) -> None:
-        """runs: ``(byte offset, count)`` of consecutive values, in order (one per array field)."""
+        """runs: ``(byte offset, count, dtype)`` of consecutive values, in the order they are returned."""
         self.what, self.size, self.template = what, size, template
         self.content_end = len(template) if content_end is None else int(content_end)
         """Bytes up to the last one a reader uses: a message may be longer (trailing bytes: ``serialize_message``
         adds some, a DDS writer none), never shorter."""
         self._fixed = [(a, b, template[a:b]) for a, b in fixed]
-        self._stamp_offset, self._runs = stamp_offset, list(runs)
-        self._dtype, self._out = np.dtype(dtype), np.dtype(out_dtype)
+        self._stamp_offset = stamp_offset
+        self._runs = [(int(o), int(c), np.dtype(d)) for o, c, d in runs]
+        self._out = np.dtype(out_dtype)
 
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
@@ -72,16 +76,20 @@ class RawViewDecoder:
         return cls.from_template(CdrTemplate.for_observation(size))
 
     @classmethod
-    def for_belief(cls, dim: int) -> RawViewDecoder | None:
-        """The belief message of :func:`f2c_ros.adapters.belief_to_msg` (names s0.., ``position`` = mean,
-        ``effort`` = variance): ``decode`` returns the 2 ``dim`` values ``[mean, variance]`` as float64, as
-        they were sent (what the policy node reads)."""
-        return cls.from_template(CdrTemplate.for_belief(dim), out_dtype=np.float64)
+    def for_belief(cls, dim: int, views: Sequence[str] = (), frame_id: str = "") -> RawViewDecoder | None:
+        """The belief message of :func:`f2c_ros.adapters.belief_to_msg` (``f2c_msgs/msg/Belief``) of size ``dim``
+        over ``views`` with header ``frame_id``: ``decode`` returns the 2 ``dim`` values ``[mean, variance]`` as
+        float64, as they were sent (the float32 mean cast exactly), and the stamp (what the policy node reads;
+        tick, episode and the fused flags may be anything)."""
+        return cls.from_template(CdrTemplate.for_belief(dim, views, frame_id), out_dtype=np.float64,
+                                 fields=("mean", "variance"))
 
     @classmethod
-    def from_template(cls, tpl: CdrTemplate | None, out_dtype: Any = np.float32) -> RawViewDecoder | None:
-        """The decoder of the messages ``tpl`` encodes (its layout: stamp and value positions, located and
-        checked there); every other byte a reader uses must equal the template's. ``None`` for ``None``."""
+    def from_template(cls, tpl: CdrTemplate | None, out_dtype: Any = np.float32,
+                      fields: Sequence[str] | None = None) -> RawViewDecoder | None:
+        """The decoder of the messages ``tpl`` encodes (its layout: stamp and field positions, located and
+        checked there); every other byte a reader uses must equal the template's. ``decode`` returns the values
+        of ``fields`` (default: the template's first field), concatenated. ``None`` for ``None``."""
         if tpl is None:
             return None
         from rclpy.serialization import deserialize_message
@@ -93,12 +101,9 @@ class RawViewDecoder:
         end = len(base)                             # past the last byte a reader uses (the template has no more)
         while end - 1 in variable:
             end -= 1
-        if tpl.stamp_at is not None:
-            variable.update(range(tpl.stamp_at, tpl.stamp_at + 8))
-        runs = []
-        for where, k0, k1 in tpl._runs:
-            variable.update(range(where.start, where.stop))
-            runs.append((where.start, k1 - k0))
+        variable |= tpl.patched_bytes()             # the stamp and every patched field
+        runs = [r for name in (fields or [tpl.fields[0].name]) for r in tpl.runs(name)]
+        size = sum(c for _, c, _ in runs)
         fixed, i = [], 0
         while i < end:
             if i in variable:
@@ -109,7 +114,7 @@ class RawViewDecoder:
                 j += 1
             fixed.append((i, j))
             i = j
-        return cls(tpl.what, tpl.size, base, fixed, tpl.stamp_at, runs, tpl.dtype, end, out_dtype)
+        return cls(tpl.what, size, base, fixed, tpl.stamp_at, runs, end, out_dtype)
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """``(values, stamp_ns)`` for a canonical message, ``None`` otherwise (use the slow path).
@@ -122,7 +127,7 @@ class RawViewDecoder:
         for a, b, want in self._fixed:
             if data[a:b] != want:
                 return None
-        parts = [np.frombuffer(data, self._dtype, c, o) for o, c in self._runs]
+        parts = [np.frombuffer(data, d, c, o) for o, c, d in self._runs]
         x = parts[0].astype(self._out) if len(parts) == 1 else np.concatenate(parts).astype(self._out, copy=False)
         if not np.isfinite(x).all():
             bad = np.flatnonzero(~np.isfinite(x)).tolist()
@@ -133,24 +138,28 @@ class RawViewDecoder:
         return x, sec * 1_000_000_000 + nanosec
 
     def __repr__(self) -> str:
-        runs = ", ".join(f"{c} at {o}" for o, c in self._runs)
-        return f"RawViewDecoder({self.what!r}, {self.size} x {self._dtype}: {runs}; {len(self.template)} bytes)"
+        runs = ", ".join(f"{c} x {d} at {o}" for o, c, d in self._runs)
+        return f"RawViewDecoder({self.what!r}, {self.size} values: {runs}; {len(self.template)} bytes)"
 
 
 class SizedDecoder:
-    """The fast decoder of a stream whose size is learnt from a message read the slow way (the observation, the
-    belief): :meth:`decode` uses the decoder ``make(size)`` built at the last :meth:`learn` of a new size."""
+    """The fast decoder of a stream whose layout is learnt from a message read the slow way (the observation: its
+    size; the belief: its size, view names and frame id): :meth:`decode` uses the decoder ``make(size, *extra)``
+    built at the last :meth:`learn` of a new layout."""
 
     def __init__(self, make: Any) -> None:
         self._make = make
         self.size: int | None = None
+        self._key: tuple[Any, ...] | None = None
         self._decoder: RawViewDecoder | None = None
 
     def decode(self, data: bytes | memoryview) -> tuple[np.ndarray, int | None] | None:
         """:meth:`RawViewDecoder.decode` of the current decoder; ``None`` before one exists."""
         return None if self._decoder is None else self._decoder.decode(data)
 
-    def learn(self, size: int) -> None:
-        """Messages have ``size`` values now: build their decoder (once per new size)."""
-        if size != self.size:
-            self.size, self._decoder = int(size), self._make(size)
+    def learn(self, size: int, *extra: Any) -> None:
+        """Messages have ``size`` values (and the layout ``extra``: e.g. the belief's view names, frame id) now:
+        build their decoder (once per new layout)."""
+        key = (int(size), *extra)
+        if key != self._key:
+            self._key, self.size, self._decoder = key, int(size), self._make(int(size), *extra)

@@ -125,7 +125,8 @@ class SensorSpec:
         topic: Topic name.
         type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.adapters.SUPPORTED_TYPES`).
         field: Where the view's values live in the message (``position``, ``linear.xy``, ``data``, ...).
-        names: JointState joint names, or Float32MultiArray element labels (informational there).
+        names: JointState joint names, ViewState value names, or Float32MultiArray element labels
+            (informational there).
         rate_hz: Publication rate in sim time (``tick_hz`` = every tick).
         noise_std: Standard deviation of additive Gaussian noise, raw units.
         dropout: Probability that a tick's message is not sent.

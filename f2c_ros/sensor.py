@@ -2,8 +2,10 @@
 
 One executable serves every view of the scenario (``config/bipedal_ros.yaml``, ``sensors:``). The node
 subscribes to the simulator's ground-truth observation, cuts out its view (``obs[view.indices]``) and
-publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.adapters`) and QoS,
-stamped with the observation's stamp (the tick). On the way the sensor can be imperfect:
+publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.adapters`: a stock type,
+or ``f2c_msgs/ViewState`` for a reading no standard message fits, such as the Bipedal contacts) and QoS,
+stamped with the observation's stamp (the tick; a headerless Float32MultiArray view carries none). On the way
+the sensor can be imperfect:
 
 * ``rate_hz``: publish every tick when it equals ``tick_hz``, else decimate by sim time (the first tick of
   every ``1 / rate_hz`` sim-time period is published).
@@ -16,8 +18,8 @@ stamped with the observation's stamp (the tick). On the way the sensor can be im
   ``pattern_seed + k`` (:func:`f2c_core.missing.episode_mask`; the simulator resets episode k with
   ``seed + k``, so ``pattern_seed = seed`` reproduces ``make_bipedal_env(pattern=..., seed=s)`` evaluated
   with ``reset(seed=s + k)``), for T = ``max_episode_steps``, and sends nothing at ticks where its view
-  is masked. The episode index k and its first tick come from the episode topic (``start <n>``); an
-  observation whose episode is not known yet is held until it is.
+  is masked. The episode index k and its first tick come from the episode topic (``f2c_msgs/EpisodeEvent``
+  START / END); an observation whose episode is not known yet is held until it is.
 
 Skips are announced: for every observation it receives, the sensor sends exactly one message, the view's
 reading or, when it decided to send nothing for that tick (decimated, masked by the pattern, dropped, or
@@ -371,8 +373,8 @@ class SensorNode(Node):
         self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
                                  raw=self._raw_observation)
         if self.core.masked_pattern:
-            self.create_subscription(adapters.get_message_class("std_msgs/msg/Header"), t.episode, self._on_episode,
-                                     episode_qos())
+            self.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
+                                     self._on_episode, episode_qos())
         if self.core.latency_ns > 0:
             from rosgraph_msgs.msg import Clock
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,6 +15,8 @@ from f2c_ros import adapters as A
 from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, SensorSpec, load_scenario, qos_profile
 
 SCEN = load_scenario()
+CONTACTS_ARRAY = replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)
+"""The contacts as a headerless std_msgs/Float32MultiArray (still supported for other scenarios)."""
 
 
 def _vec(n: int, seed: int = 0) -> np.ndarray:
@@ -107,15 +110,40 @@ def test_view_round_trip(view):
     values, stamp = A.from_msg(spec, msg)
     assert values.dtype == np.float32
     np.testing.assert_array_equal(values, x)
-    if spec.type == A.FLOAT32_MULTI_ARRAY:
-        assert stamp is None  # headerless
-        assert msg.layout.dim[0].label == "contacts" and msg.layout.dim[0].size == 2
-    else:
-        assert stamp == 1_234_567_890_123 and msg.header.frame_id == view
+    assert stamp == 1_234_567_890_123 and msg.header.frame_id == view
+    if spec.type == A.VIEW_STATE:
+        assert list(msg.names) == list(spec.names) == ["leg1", "leg2"]
     if spec.type == A.JOINT_STATE:
         assert list(msg.name) == list(spec.names)
         other = [f for f in ("position", "velocity", "effort") if f != spec.field]
         assert all(len(getattr(msg, f)) == 0 for f in other)
+
+
+def test_float32_multiarray_round_trip_is_headerless():
+    x = _vec(2)
+    msg = A.to_msg(CONTACTS_ARRAY, x, 1_234_567_890_123)
+    values, stamp = A.from_msg(CONTACTS_ARRAY, msg)
+    np.testing.assert_array_equal(values, x)
+    assert stamp is None  # headerless
+    assert msg.layout.dim[0].label == "contacts" and msg.layout.dim[0].size == 2
+
+
+def test_view_state_names_reorder_and_default_field():
+    spec = SCEN.sensor("contacts")
+    assert spec.type == A.VIEW_STATE and spec.field == "data" == A.default_field(A.VIEW_STATE, spec.view)
+    msg = A.to_msg(spec, [1.0, 0.0], 7)
+    msg.names, msg.data = ["leg2", "leg1"], [0.0, 1.0]
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [1.0, 0.0])
+    msg.names = []                                  # no names: the order as sent
+    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [0.0, 1.0])
+    msg.header.frame_id = ""                        # no frame id: accepted (as for the other stamped types)
+    assert A.from_msg(spec, msg)[1] == 7
+    unnamed = replace(spec, names=())               # a spec without names takes any
+    assert A.from_msg(unnamed, A.to_msg(spec, [1.0, 1.0], 0))[0].tolist() == [1.0, 1.0]
+    with pytest.raises(ScenarioError, match="ViewState field must be 'data'"):
+        replace(spec, field="values").check("test")
+    with pytest.raises(ScenarioError, match="3 names for 2 values"):
+        replace(spec, names=("a", "b", "c")).check("test")
 
 
 def test_twist_fields():
@@ -195,9 +223,12 @@ def test_every_rejection_reason():
     js = A.to_msg(angles, _vec(5), 0)
     js.name = ["a", "b", "c", "d", "e"]
     check("wrong_names", A.from_msg, angles, js)
-    fa = A.to_msg(contacts, [0.0, 1.0], 0)
+    fa = A.to_msg(CONTACTS_ARRAY, [0.0, 1.0], 0)
     fa.layout.dim[0].label = "lidar"
-    check("wrong_label", A.from_msg, contacts, fa)
+    check("wrong_label", A.from_msg, CONTACTS_ARRAY, fa)
+    vs = A.to_msg(contacts, [0.0, 1.0], 0)
+    vs.header.frame_id = "lidar"                                          # a ViewState of another view
+    check("wrong_label", A.from_msg, contacts, vs)
     spec = _image_spec((3, 4, 5))
     im = A.to_msg(spec, np.zeros((3, 4, 5), np.uint8), 0)
     im.encoding = "bgr8"
@@ -208,13 +239,14 @@ def test_every_rejection_reason():
     check("wrong_size", A.to_msg, spec, np.zeros((3, 4, 4), np.uint8), 0)
     from std_msgs.msg import Header
 
-    check("bad_frame_id", A.episode_from_msg, Header(frame_id="restart 3"))
-    check("bad_frame_id", A.episode_from_msg, Header(frame_id="end 3 nan"))
+    check("bad_frame_id", A.skip_from_msg, Header())
+    check("bad_kind", A.episode_from_msg, A.get_message_class(A.EPISODE_EVENT)(kind=7))
+    check("bad_kind", A.episode_to_msg, A.EpisodeEvent("restart", 3, 0))
     assert seen == set(A.REASONS)
 
 
 def test_float32_multiarray_offset_and_missing_layout():
-    spec = SCEN.sensor("contacts")
+    spec = CONTACTS_ARRAY
     from std_msgs.msg import Float32MultiArray
 
     values, stamp = A.from_msg(spec, Float32MultiArray(data=[1.0, 0.0]))  # no layout at all: accepted
@@ -251,25 +283,38 @@ def test_contract_topic_round_trips():
     assert _reason(reused.fill, [0.0, np.inf, 0.0, 0.0], 0) == "non_finite"
 
     mean, var = _vec(6), np.abs(_vec(6, 1)) + 0.1
-    msg = A.belief_to_msg(mean, var, 60_000_000)
-    assert list(msg.name) == [f"s{i}" for i in range(6)]
-    m, v, s = A.belief_from_msg(msg, 6)
-    np.testing.assert_array_equal(m, mean)
-    np.testing.assert_array_equal(v, var)
-    assert s == 60_000_000
-    var64 = np.exp(np.array([-3.3, 0.1, 2.7, -0.9, 1.234567, 0.5]))    # float64 variances stay float64
-    np.testing.assert_array_equal(np.asarray(A.belief_to_msg(mean, var64, 0).effort), var64)
+    views, fused = SCEN.view_names, [True, False, True, True, False]
+    msg = A.belief_to_msg(mean, var, 60_000_000, tick=2**40 + 3, episode=7, views=views, fused=fused,
+                          frame_id="bipedal")
+    assert isinstance(msg, A.get_message_class(A.BELIEF))
+    assert (msg.header.frame_id, msg.tick, msg.episode, list(msg.views), list(msg.fused)) == (
+        "bipedal", 2**40 + 3, 7, views, fused)
+    b = A.belief_from_msg(msg, 6, views)
+    np.testing.assert_array_equal(b.mean, mean)
+    np.testing.assert_array_equal(b.variance, var.astype(np.float64))
+    assert b.mean.dtype == np.float32 and b.variance.dtype == np.float64
+    assert (b.stamp_ns, b.tick, b.episode, b.views, b.fused.tolist(), b.frame_id) == (
+        60_000_000, 2**40 + 3, 7, tuple(views), fused, "bipedal")
+    var64 = np.exp(np.array([-3.3, 0.1, 2.7, -0.9, 1.234567, 0.5]))    # float64 variances stay float64, exactly
+    np.testing.assert_array_equal(np.asarray(A.belief_to_msg(mean, var64, 0).variance), var64)
+    np.testing.assert_array_equal(A.belief_from_msg(A.belief_to_msg(mean, var64, 0)).variance, var64)
+    plain = A.belief_from_msg(A.belief_to_msg(mean, var, 0))           # no views: none fused
+    assert plain.views == () and plain.fused.shape == (0,) and (plain.tick, plain.episode, plain.frame_id) == (0, 0, "")
 
     r = A.reward_from_msg(A.reward_to_msg(-0.25, -3.5, True, 80_000_000))
     assert (r.reward, r.episode_return, r.done, r.stamp_ns) == (-0.25, -3.5, True, 80_000_000)
     assert not A.reward_from_msg(A.reward_to_msg(1.0, 1.0, False, 0)).done
 
     ret = -104.12345678901234
-    for ev in (A.EpisodeEvent("start", 3, 100), A.EpisodeEvent("end", 3, 200, ret)):
+    for ev in (A.EpisodeEvent("start", 3, 100), A.EpisodeEvent("end", 3, 200, ret, 1600)):
         msg = A.episode_to_msg(ev)
+        assert isinstance(msg, A.get_message_class(A.EPISODE_EVENT))
         assert A.episode_from_msg(msg) == ev
-    assert A.episode_to_msg(A.EpisodeEvent("start", 7, 0)).frame_id == "start 7"
-    assert A.episode_to_msg(A.EpisodeEvent("end", 7, 0, ret)).frame_id == f"end 7 {ret!r}"
+    start = A.episode_to_msg(A.EpisodeEvent("start", 7, 20_000_000))
+    assert (start.kind, start.START, start.episode, start.episode_return, start.steps) == (0, 0, 7, 0.0, 0)
+    assert A.stamp_to_ns(start.header.stamp) == 20_000_000
+    end = A.episode_to_msg(A.EpisodeEvent("end", 7, 0, ret, 42))
+    assert (end.kind, end.END, end.episode, end.episode_return, end.steps) == (1, 1, 7, ret, 42)   # exact return
 
     # a skip announcement is the header the view's message would have carried at that tick
     skip = A.skip_to_msg("lidar", 120_000_000)
@@ -284,3 +329,73 @@ def test_contract_topic_round_trips():
     stamp = A.ns_to_stamp(3_000_000_007)
     assert (stamp.sec, stamp.nanosec) == (3, 7) and A.stamp_to_ns(stamp) == 3_000_000_007
 
+
+
+# ---------------------------------------------------------------------------------------------- hostile messages
+def _belief(**kw):
+    base = dict(tick=5, episode=1, views=SCEN.view_names, fused=[True] * 5, frame_id="bipedal")
+    base.update(kw)
+    return A.belief_to_msg(np.zeros(4, np.float32), np.ones(4), 20_000_000, **base)
+
+
+@pytest.mark.parametrize("edit, reason", [
+    (lambda m: setattr(m, "mean", [0.0] * 3), "wrong_length"),                    # 3 means for D = 4
+    (lambda m: setattr(m, "variance", [1.0] * 5), "wrong_length"),                # 5 variances
+    (lambda m: setattr(m, "variance", []), "wrong_length"),
+    (lambda m: setattr(m, "fused", [True] * 4), "wrong_length"),                  # 4 flags for 5 views
+    (lambda m: setattr(m, "mean", [0.0, float("nan"), 0.0, 0.0]), "non_finite"),
+    (lambda m: setattr(m, "variance", [1.0, 1.0, float("inf"), 1.0]), "non_finite"),
+    (lambda m: setattr(m, "views", ["angles", "lidar", "contacts", "hull_velocity", "angular_speeds"]),
+     "wrong_names"),                                                             # the views in another order
+    (lambda m: setattr(m, "views", ["a", "b", "c", "d", "e"]), "wrong_names"),
+])
+def test_a_hostile_belief_is_rejected(edit, reason):
+    msg = _belief()
+    A.belief_from_msg(msg, 4, SCEN.view_names)                                    # fine as built
+    edit(msg)
+    assert _reason(A.belief_from_msg, msg, 4, SCEN.view_names) == reason
+
+
+def test_belief_to_msg_never_builds_a_malformed_belief():
+    assert _reason(A.belief_to_msg, np.zeros(4, np.float32), np.ones(3), 0) == "wrong_length"
+    assert _reason(A.belief_to_msg, [0.0, np.nan], np.ones(2), 0) == "non_finite"
+    assert _reason(A.belief_to_msg, [0.0, 1e39], np.ones(2), 0) == "non_finite"   # inf in float32
+    assert _reason(A.belief_to_msg, np.zeros(2), [1.0, np.inf], 0) == "non_finite"
+    for kw, reason in ((dict(views=["a", "b"], fused=[True]), "wrong_length"), (dict(tick=-1), "wrong_type"),
+                       (dict(episode=2**32), "wrong_type"), (dict(tick=1.5), "wrong_type")):
+        assert _reason(functools.partial(A.belief_to_msg, **kw), np.zeros(2), np.ones(2), 0) == reason, kw
+    assert _reason(A.belief_from_msg, A.action_to_msg(np.zeros(4), 0)) == "wrong_type"   # a JointState
+
+
+def test_a_hostile_episode_event_is_rejected():
+    cls = A.get_message_class(A.EPISODE_EVENT)
+    for kind in (2, 255):
+        assert _reason(A.episode_from_msg, cls(kind=kind, episode=3)) == "bad_kind"
+    for ret in (float("nan"), float("inf"), -float("inf")):
+        assert _reason(A.episode_from_msg, cls(kind=cls.END, episode=3, episode_return=ret, steps=10)) == "non_finite"
+        assert _reason(A.episode_from_msg, cls(kind=cls.START, episode=3, episode_return=ret)) == "non_finite"
+        assert _reason(A.episode_to_msg, A.EpisodeEvent("end", 3, 0, ret, 10)) == "non_finite"
+    assert _reason(A.episode_to_msg, A.EpisodeEvent("end", 3, 0, None, 10)) == "non_finite"
+    assert _reason(A.episode_to_msg, A.EpisodeEvent("end", 3, 0, 1.0, -1)) == "wrong_type"
+    assert _reason(A.episode_to_msg, A.EpisodeEvent("start", 2**32, 0)) == "wrong_type"
+    from std_msgs.msg import Header
+
+    assert _reason(A.episode_from_msg, Header(frame_id="start 3")) == "wrong_type"        # the old encoding
+
+
+@pytest.mark.parametrize("edit, reason", [
+    (lambda m: setattr(m, "data", [1.0]), "wrong_length"),
+    (lambda m: setattr(m, "data", [1.0, 0.0, 1.0]), "wrong_length"),
+    (lambda m: setattr(m, "data", [float("nan"), 0.0]), "non_finite"),
+    (lambda m: setattr(m, "data", [0.0, float("inf")]), "non_finite"),
+    (lambda m: setattr(m, "names", ["left", "right"]), "wrong_names"),
+    (lambda m: setattr(m, "names", ["leg1", "leg2", "leg3"]), "wrong_names"),
+    (lambda m: setattr(m.header, "frame_id", "lidar"), "wrong_label"),
+])
+def test_a_hostile_view_state_is_rejected(edit, reason):
+    spec = SCEN.sensor("contacts")
+    msg = A.to_msg(spec, [1.0, 0.0], 5)
+    edit(msg)
+    assert _reason(A.from_msg, spec, msg) == reason
+    assert _reason(A.to_msg, spec, [1.0, np.nan], 0) == "non_finite"
+    assert _reason(A.to_msg, spec, [1.0], 0) == "wrong_length"

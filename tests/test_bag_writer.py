@@ -238,3 +238,82 @@ def test_writer_uses_rosbags_only_for_message_definitions() -> None:
     out = subprocess.run([sys.executable, "-c", "import sys, f2c_ros.bag_writer; print('ruamel' in str(sys.modules))"],
                          cwd=ROOT, capture_output=True, text=True, timeout=60, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_f2c_msgs_topics_carry_their_full_definitions_and_read_without_the_project(tmp_path: Path) -> None:
+    """A bag with the project's own types (the belief as the belief node's template sends it, episode events, a
+    ViewState view): each schema is the full ros2msg definition (the type, its constants, and every nested
+    type it uses), the type hash is the one rosidl generated (what a graph reports), and a process that cannot
+    import f2c_msgs and has no ament index reads every message with rosbags and the mcap ROS 2 decoder, from the
+    bag alone, to exactly the values written."""
+    import json
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from f2c_ros import adapters
+    from f2c_ros.cdr_template import CdrTemplate
+    from f2c_ros.scenario import load_scenario
+
+    from .wire_helpers import msg_tree, read_bag_strictly, read_bag_without_project
+
+    scen = load_scenario()
+    views = scen.view_names
+    belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
+    contacts = scen.sensor("contacts")
+    view_tpl = CdrTemplate.for_spec(contacts)
+    assert belief_tpl is not None and view_tpl is not None
+    rng = np.random.default_rng(0)
+    meant: dict[str, list[Any]] = {"/belief": [], "/episode": [], "/contacts": []}
+    with BagWriter(tmp_path / "bag") as bag:
+        for topic, msgtype in (("/belief", adapters.BELIEF), ("/episode", adapters.EPISODE_EVENT),
+                               ("/contacts", adapters.VIEW_STATE)):
+            bag.add_topic(topic, msgtype, [RELIABLE])
+        for i in range(12):
+            stamp = T0 // 1000 + i * 20_000_000
+            mean, var = rng.normal(size=24).astype(np.float32), np.exp(rng.normal(size=24))
+            fused = rng.random(len(views)) < 0.6
+            data = belief_tpl.encode_fields(stamp, i, i // 5, mean, var, fused)
+            bag.write("/belief", T0 + i * 1000, data)
+            meant["/belief"].append(adapters.belief_to_msg(mean, var, stamp, tick=i, episode=i // 5, views=views,
+                                                           fused=fused, frame_id=scen.name))
+            x = (rng.random(2) < 0.5).astype(np.float32)
+            bag.write("/contacts", T0 + i * 1000 + 1, view_tpl.encode(x, stamp))
+            meant["/contacts"].append(adapters.to_msg(contacts, x, stamp))
+            if i % 5 in (0, 4):
+                ev = (adapters.EpisodeEvent("start", i // 5, stamp) if i % 5 == 0 else
+                      adapters.EpisodeEvent("end", i // 5, stamp, -100.0 / 3 * (i + 1), 4))
+                msg = adapters.episode_to_msg(ev)
+                bag.write("/episode", T0 + i * 1000 + 2, bytes(serialize_message(msg)))
+                meant["/episode"].append(msg)
+    path = tmp_path / "bag"
+    # the schemas: full definitions (nested types, constants), the generated type hashes
+    with open(path / "bag.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.name: (s.encoding, s.data.decode()) for s in summary.schemas.values()}
+    for msgtype in (adapters.BELIEF, adapters.EPISODE_EVENT, adapters.VIEW_STATE):
+        encoding, text = schemas[msgtype]
+        assert encoding == "ros2msg" and "MSG: std_msgs/Header" in text and "MSG: builtin_interfaces/Time" in text
+    assert schemas[adapters.EPISODE_EVENT][1].startswith("uint8 START=0\nuint8 END=1\n")
+    assert "bool[] fused" in schemas[adapters.BELIEF][1] and "float64[] variance" in schemas[adapters.BELIEF][1]
+    share = Path(sys.prefix) / "share" / "f2c_msgs" / "msg"
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in
+              yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"][
+                  "topics_with_message_count"]}
+    for topic, name in (("/belief", "Belief"), ("/episode", "EpisodeEvent"), ("/contacts", "ViewState")):
+        generated = json.loads((share / f"{name}.json").read_text())["type_hashes"][0]["hash_string"]
+        assert topics[topic]["type_description_hash"] == generated, topic
+    # read in a process without the project: the values written
+    got = read_bag_without_project(path)
+    assert got["types"] == {"/belief": adapters.BELIEF, "/episode": adapters.EPISODE_EVENT,
+                            "/contacts": adapters.VIEW_STATE}
+    for topic, msgs in meant.items():
+        want = [msg_tree(deserialize_message(serialize_message(m), type(m))) for m in msgs]
+        assert got["rosbags"][topic] == want == got["mcap"][topic], topic
+    first = got["rosbags"]["/belief"][0]
+    assert first["views"] == views and first["header"]["frame_id"] == scen.name
+    assert first["variance"] == meant["/belief"][0].variance.tolist()                     # float64, exactly
+    assert [e["kind"] for e in got["rosbags"]["/episode"]] == [0, 1, 0, 1, 0]
+    assert got["rosbags"]["/episode"][1]["steps"] == 4
+    # and in this process, strictly, to rclpy's reading
+    strict = read_bag_strictly(path)
+    assert {t: len(v) for t, v in strict.items()} == {t: len(v) for t, v in meant.items()}

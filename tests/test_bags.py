@@ -360,12 +360,16 @@ def _publishers(node: Any, best_effort_topic: str | None = None) -> dict[str, An
 @functools.cache
 def _templates() -> tuple[Any, Any]:
     """The byte templates the sensor nodes publish with (f2c_ros.cdr_template): angles (JointState) and contacts
-    (Float32MultiArray)."""
+    as a headerless Float32MultiArray (the type a scenario may still give a view)."""
+    from dataclasses import replace
+
+    from f2c_ros import adapters
     from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.scenario import load_scenario
 
     scen = load_scenario()
-    angles, contacts = CdrTemplate.for_spec(scen.sensor("angles")), CdrTemplate.for_spec(scen.sensor("contacts"))
+    angles = CdrTemplate.for_spec(scen.sensor("angles"))
+    contacts = CdrTemplate.for_spec(replace(scen.sensor("contacts"), type=adapters.FLOAT32_MULTI_ARRAY))
     assert angles is not None and contacts is not None
     return angles, contacts
 
@@ -524,3 +528,84 @@ def test_player_replays_with_topic_excluded(ctx: Any, tmp_path: Path) -> None:
     assert len(stamps) >= 5 and stamps == ticks[len(ticks) - len(stamps):], stamps
     assert len(js_times) == n  # (their receive times are not asserted: a loaded machine delays them)
     print(f"player: {counts}, clock ticks {len(stamps)}, elapsed {elapsed:.2f} s")
+
+
+def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path: Path) -> None:
+    """The recorder (f2c-record) records the project's own types as the nodes send them: the belief (the belief
+    node's CdrTemplate bytes), episode START/END events (the simulator's messages, transient-local) and a ViewState
+    view (the contacts sensor's template). The bag embeds their definitions (from the ament index), and every
+    message reads strictly with rosbags from the bag's own msgdefs (no f2c_msgs in its typestore beforehand) and
+    with the mcap ROS 2 decoder, in this process and in one that cannot import f2c_msgs, to the values meant."""
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from f2c_ros import adapters
+    from f2c_ros.cdr_template import CdrTemplate
+    from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
+
+    from .wire_helpers import msg_tree, read_bag_without_project
+
+    scen = load_scenario()
+    views, n = scen.view_names, 40
+    belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
+    contacts = scen.sensor("contacts")
+    view_tpl = CdrTemplate.for_spec(contacts)
+    assert belief_tpl is not None and view_tpl is not None
+    bag = tmp_path / "f2c"
+    proc = start_node("f2c_ros.recorder", "-o", str(bag), "--topics", "/belief", "/episode", "/contacts",
+                      "--discovery-period", "0.2")
+    node = Node("test_f2c_publisher", context=ctx)
+    meant: dict[str, list[Any]] = {"/belief": [], "/episode": [], "/contacts": []}
+    try:
+        pubs = {"/belief": node.create_publisher(adapters.get_message_class(adapters.BELIEF), "/belief",
+                                                 qos_profile("reliable")),
+                "/episode": node.create_publisher(adapters.get_message_class(adapters.EPISODE_EVENT), "/episode",
+                                                  episode_qos()),
+                "/contacts": node.create_publisher(adapters.get_message_class(adapters.VIEW_STATE), "/contacts",
+                                                   qos_profile("reliable"))}
+        assert wait_for_subscribers(list(pubs.values()), timeout=15), node_output(proc)
+        rng = np.random.default_rng(1)
+        for i in range(n):
+            stamp = i * 20_000_000
+            if i % 20 == 0:
+                msg = adapters.episode_to_msg(adapters.EpisodeEvent("start", i // 20, stamp))
+                pubs["/episode"].publish(msg)
+                meant["/episode"].append(msg)
+            mean, var = rng.normal(size=24).astype(np.float32), np.exp(rng.normal(size=24))
+            fused = rng.random(len(views)) < 0.6
+            pubs["/belief"].publish(belief_tpl.encode_fields(stamp, i, i // 20, mean, var, fused))
+            meant["/belief"].append(adapters.belief_to_msg(mean, var, stamp, tick=i, episode=i // 20, views=views,
+                                                           fused=fused, frame_id=scen.name))
+            x = (rng.random(2) < 0.5).astype(np.float32)
+            pubs["/contacts"].publish(view_tpl.encode(x, stamp))
+            meant["/contacts"].append(adapters.to_msg(contacts, x, stamp))
+            if i % 20 == 19:
+                msg = adapters.episode_to_msg(adapters.EpisodeEvent("end", i // 20, stamp, -12.25 * (i + 1) / 7, 19))
+                pubs["/episode"].publish(msg)
+                meant["/episode"].append(msg)
+            time.sleep(0.002)
+        assert all(p.wait_for_all_acked(Duration(seconds=5)) for p in pubs.values())
+    finally:
+        node.destroy_node()
+    rc, out = stop_node(proc, signal.SIGINT)
+    assert rc == 0, out
+    strict = read_bag_strictly(bag)                   # rosbags from the bag's msgdefs, mcap_ros2, rclpy: equal
+    assert {t: len(v) for t, v in strict.items()} == {t: len(v) for t, v in meant.items()}, out
+    for ms in strict.values():
+        assert_messages_canonical(ms, zero_padding=True)
+    with AnyReader([bag]) as reader:                  # the typestore comes from the bag (nothing registered first)
+        assert {c.msgtype for c in reader.connections} == {adapters.BELIEF, adapters.EPISODE_EVENT,
+                                                           adapters.VIEW_STATE}
+        assert not [t for t in get_typestore(Stores.ROS2_JAZZY).fielddefs if t.startswith("f2c_msgs/")]
+    got = read_bag_without_project(bag)               # a process without f2c_msgs or an ament index
+    for topic, msgs in meant.items():
+        want = [msg_tree(deserialize_message(serialize_message(m), type(m))) for m in msgs]
+        assert got["rosbags"][topic] == want == got["mcap"][topic] == [msg_tree(m.rclpy) for m in strict[topic]]
+    b = strict["/belief"][5].rosbags                  # the belief node's values, as meant
+    np.testing.assert_array_equal(b.variance, meant["/belief"][5].variance)
+    assert (b.tick, b.episode, list(b.views), b.header.frame_id) == (5, 0, views, scen.name)
+    np.testing.assert_array_equal(b.fused, np.asarray(meant["/belief"][5].fused))
+    ends = [m.rosbags for m in strict["/episode"] if m.rosbags.kind == 1]
+    assert [(e.episode, e.steps, e.episode_return) for e in ends] == [(0, 19, -12.25 * 20 / 7),
+                                                                      (1, 19, -12.25 * 40 / 7)]

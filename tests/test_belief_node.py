@@ -221,9 +221,9 @@ class _Driver:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Header
         from std_srvs.srv import Trigger
 
+        from f2c_msgs.msg import EpisodeEvent
         from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
 
         self.scen = load_scenario(SCENARIO_YAML)
@@ -233,7 +233,7 @@ class _Driver:
         self.sensors = {n: self.node.create_publisher(_msg_class(s), s.topic, qos_profile(s.qos))
                         for n, s in self.scen.sensors.items()}
         self.action = self.node.create_publisher(JointState, self.scen.topics.action, qos_profile("reliable"))
-        self.episode = self.node.create_publisher(Header, self.scen.topics.episode, episode_qos())
+        self.episode = self.node.create_publisher(EpisodeEvent, self.scen.topics.episode, episode_qos())
         self.reset_client = self.node.create_client(Trigger, "/f2c_belief/reset")
         self.ref = NumpyBeliefFilter.from_model(model)
         self.window_ns = int(self.scen.belief.window_s * NS)
@@ -283,14 +283,16 @@ def _kv(status: Any) -> dict[str, str]:
 @pytest.mark.parametrize("executor", ["events", "single"])
 def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
     """Lockstep ticks with all 5 views; lidar stops (masked, one wait_s, WARN/STALE with missing counts) and
-    comes back (OK); a malformed message is counted; ~/reset; the belief equals the reference filter at
-    every tick."""
+    comes back (OK); a malformed message is counted; ~/reset; a second episode starts; the belief
+    (f2c_msgs/Belief) equals the reference filter at every tick, with the node's tick counter, the episode
+    index, the scenario's views and which of them were fused."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
 
+    from f2c_msgs.msg import Belief
     from f2c_ros import adapters
 
     wait_s = 0.25
@@ -301,7 +303,7 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
     try:
         wait_for_output(proc, "running with", timeout=30)
         drv = _Driver(ctx, _load(checkpoint))
-        topics = {drv.scen.topics.belief: JointState, drv.scen.topics.diagnostics: DiagnosticArray}
+        topics = {drv.scen.topics.belief: Belief, drv.scen.topics.diagnostics: DiagnosticArray}
         with MessageCollector(ctx, topics) as col:
             from rclpy.executors import SingleThreadedExecutor
 
@@ -317,15 +319,18 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
             names = drv.scen.view_names
             belief_topic = drv.scen.topics.belief
 
-            def do_tick(k: int, views: list[str], start: bool = False, bad: bool = False,
+            episode = [0]
+
+            def do_tick(k: int, views: list[str], start: int | None = None, bad: bool = False,
                         first: tuple[str, ...] = ()) -> Any:
                 t = drv.scen.stamp_ns(k)
                 n_before = col.counts()[belief_topic]
                 t0 = time.monotonic()
                 drv.clock.publish(Clock(clock=adapters.ns_to_stamp(t)))
-                if start:
-                    drv.episode.publish(adapters.episode_to_msg(adapters.EpisodeEvent("start", 0, t)))
-                time.sleep(0.02)                # the clock reaches the node before the (headerless) contacts
+                if start is not None:
+                    drv.episode.publish(adapters.episode_to_msg(adapters.EpisodeEvent("start", start, t)))
+                    episode[0] = start
+                time.sleep(0.02)                # the clock (and the start) reach the node before the views
                 if bad:                         # a malformed message: counted, never fused
                     drv.sensors["angles"].publish(JointState(position=[0.0] * 4, header=Header(
                         stamp=adapters.ns_to_stamp(t))))
@@ -341,9 +346,11 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
                 tick_walls[k] = latencies[-1]
                 assert _stamp_ns(msg) == t
                 mean, var, present = drv.expected(t)
-                np.testing.assert_array_equal(np.asarray(msg.position, np.float32), mean)
-                np.testing.assert_allclose(np.asarray(msg.effort), var, rtol=1e-12)
-                assert list(msg.name) == [f"s{i}" for i in range(LATENT)]
+                b = adapters.belief_from_msg(msg, LATENT, names)
+                np.testing.assert_array_equal(b.mean, mean)
+                np.testing.assert_allclose(b.variance, var, rtol=1e-12)
+                assert b.fused.tolist() == present, (k, b.fused, present)     # the views fused at this tick
+                assert (b.tick, b.episode, b.frame_id) == (n_before, episode[0], drv.scen.name)
                 a = drv.rng.uniform(-1, 1, 4).astype(np.float32)
                 drv.action.publish(adapters.action_to_msg(a, t))
                 drv.prev = a
@@ -354,7 +361,7 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
             k = 0
             drv.ref.reset()
             for _ in range(12):                 # phase A: every view, one malformed angles message
-                do_tick(k, names, start=(k == 0), bad=(k == 5))
+                do_tick(k, names, start=0 if k == 0 else None, bad=(k == 5))
                 k += 1
             for _ in range(15):                 # phase B: lidar stopped
                 do_tick(k, names[:-1])
@@ -397,6 +404,12 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
             for _ in range(5):
                 do_tick(k, names)
                 k += 1
+            # phase E: episode 1 starts (the belief restarts there, a_{t-1} = 0); its ticks carry episode 1
+            drv.ref.reset()
+            drv.prev = np.zeros(4, np.float32)
+            for i in range(4):
+                do_tick(k, names, start=1 if i == 0 else None)
+                k += 1
             spin.shutdown()
         rc, out = stop_node(proc)
         assert rc == 0, out
@@ -426,8 +439,8 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
     views stamped with the system time are present."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
-    from sensor_msgs.msg import JointState
 
+    from f2c_msgs.msg import Belief
     from f2c_ros import adapters
     from f2c_ros.scenario import load_scenario, qos_profile
 
@@ -440,7 +453,7 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
         wait_for_output(proc, "running with", timeout=30)
         node = Node("test_free_sensors", context=ctx, start_parameter_services=False)
         pubs = {n: node.create_publisher(_msg_class(s), s.topic, qos_profile(s.qos)) for n, s in scen.sensors.items()}
-        topics = {scen.topics.belief: JointState, scen.topics.diagnostics: DiagnosticArray}
+        topics = {scen.topics.belief: Belief, scen.topics.diagnostics: DiagnosticArray}
         with MessageCollector(ctx, topics) as col:
             assert wait_for_subscribers(list(pubs.values()), timeout=15)
             assert wait_until(lambda: all(s.get_publisher_count() >= 1 for s in col.subscriptions), timeout=15)
@@ -460,6 +473,8 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
             # time at the tick (increasing, inside this run, never a copied sensor stamp)
             assert col.wait_for({scen.topics.belief: n0 + 2}, timeout=10)
             stamps = [_stamp_ns(m) for m in col.messages[scen.topics.belief][n0:]]
+            ticks = [m.tick for m in col.messages[scen.topics.belief][n0:]]
+            assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))   # the node's counter, one per tick
             n = len(stamps)
             assert all(b > a for a, b in zip(stamps, stamps[1:])) and stamps[0] >= t_start - NS
             assert stamps[-1] <= time.time_ns() and not set(stamps) & sent
@@ -490,12 +505,13 @@ def _load(path: Path) -> MVSSM:
 
 
 def test_policy_node_graph(ctx, tiny_policy, tmp_path):
-    """The policy node answers each belief with an action stamped like the belief (deterministic, with the
-    VecNormalize statistics beside the zip)."""
+    """The policy node answers each belief (f2c_msgs/Belief) with an action stamped like the belief
+    (deterministic, with the VecNormalize statistics beside the zip)."""
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from stable_baselines3 import PPO
 
+    from f2c_msgs.msg import Belief
     from f2c_ros import adapters
     from f2c_ros.scenario import load_scenario, qos_profile
 
@@ -506,7 +522,7 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
     try:
         wait_for_output(proc, "running with", timeout=30)
         node = Node("test_belief_source", context=ctx, start_parameter_services=False)
-        pub = node.create_publisher(JointState, scen.topics.belief, qos_profile("reliable"))
+        pub = node.create_publisher(Belief, scen.topics.belief, qos_profile("reliable"))
         with MessageCollector(ctx, {scen.topics.action: JointState}) as col:
             assert wait_for_subscribers([pub], timeout=15)
             assert wait_until(lambda: col.subscriptions[0].get_publisher_count() >= 1, timeout=15)
@@ -518,13 +534,12 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
                 mean = rng.normal(size=24).astype(np.float32)
                 var = np.exp(rng.normal(size=24))
                 t = k * 20_000_000 + 7
-                msg = JointState(name=[f"s{i}" for i in range(24)], position=mean.astype(np.float64).tolist(),
-                                 effort=var.tolist())
-                msg.header.stamp = adapters.ns_to_stamp(t)
+                msg = adapters.belief_to_msg(mean, var, t, tick=k, views=scen.view_names,
+                                             fused=[True] * len(scen.view_names), frame_id=scen.name)
                 pub.publish(msg)
                 sent.append((t, mean))
                 time.sleep(0.01)
-            bad = JointState(position=[0.0] * 5, effort=[1.0] * 5)      # wrong size: no answer
+            bad = Belief(mean=[0.0] * 5, variance=[1.0] * 5)          # wrong size: no answer
             pub.publish(bad)
             assert col.wait_for({scen.topics.action: 10}, timeout=10)
             col.wait_quiet(0.3)
@@ -620,7 +635,7 @@ def test_policy_node_raw_belief_rejections(ctx, tiny_policy):
         node._on_belief(b"\x00\x01\x00\x00garbage")
         assert node.rejected == {"malformed": 1}
         msg = adapters.belief_to_msg(np.zeros(24, np.float32), np.ones(24), 40_000_007)
-        msg.position[3] = float("nan")
+        msg.mean[3] = float("nan")
         node._on_belief(bytes(serialize_message(msg)))
         assert node.rejected == {"malformed": 1, "non_finite": 1} and node.answered == 2
     finally:

@@ -4,6 +4,7 @@ rosbags accept them; captured from another process, equal to a stock rclpy publi
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,11 +17,13 @@ from f2c_ros.scenario import DEFAULT_SCENARIO, load_scenario
 from tests.ros_helpers import random_belief
 
 SCEN = load_scenario(DEFAULT_SCENARIO)
+SPECS = {**SCEN.sensors, "contacts_array": replace(SCEN.sensor("contacts"), type=adapters.FLOAT32_MULTI_ARRAY)}
+"""Every sensor of the scenario, and the contacts as a (headerless) Float32MultiArray, still supported."""
 
 
-@pytest.mark.parametrize("view", list(SCEN.sensors))
+@pytest.mark.parametrize("view", list(SPECS))
 def test_template_bytes_read_back_as_the_message(view):
-    spec = SCEN.sensors[view]
+    spec = SPECS[view]
     tpl = CdrTemplate.for_spec(spec)
     assert tpl is not None, f"{view}: no template for {spec.type}"
     rng = np.random.default_rng(1)
@@ -63,54 +66,121 @@ def test_action_template_bytes_deserialise_to_the_same_action():
         tpl.encode([0.0, np.nan, 0.0, 0.0], 0)
 
 
-def test_belief_template_and_decoder_keep_the_variance_float64():
-    """CdrTemplate.for_belief (what the belief node sends) and RawViewDecoder.for_belief (what the policy node
-    reads): two value runs (position = mean, effort = variance); the bytes deserialise to belief_to_msg's
-    message, the variance bit for bit in float64 (log gives the float32 log-variance back), and the decoder
-    returns the arrays as sent; names other than s0.. fall back to deserialising."""
-    from sensor_msgs.msg import JointState
+def _random_fused(rng: np.random.Generator, n: int) -> np.ndarray:
+    return rng.random(n) < rng.uniform(0.1, 0.9)
 
+
+@pytest.mark.parametrize("frame_id", ["bipedal", ""])
+def test_belief_template_equals_the_canonical_belief(frame_id):
+    """CdrTemplate.for_belief (what the belief node sends, f2c_msgs/Belief): for random means, variances, fused masks,
+    ticks, episodes and stamps its bytes ARE the canonical serialisation of belief_to_msg's message (what a stock
+    publisher sends), and they deserialise to that message: the variance bit for bit in float64 (log gives the
+    float32 log-variance back). RawViewDecoder.for_belief (what the policy node reads) returns what the slow path
+    (deserialise + belief_from_msg) returns; another layout (names, size, frame id) falls back to it (None)."""
+    from f2c_ros.cdr_padding import canonical_bytes
     from f2c_ros.raw_views import RawViewDecoder
 
-    D = 24
-    tpl, dec = CdrTemplate.for_belief(D), RawViewDecoder.for_belief(D)
-    assert tpl is not None and len(tpl._runs) == 2 and dec is not None and len(dec._runs) == 2
+    Belief = adapters.get_message_class(adapters.BELIEF)
+    D, views = 24, SCEN.view_names
+    tpl, dec = CdrTemplate.for_belief(D, views, frame_id), RawViewDecoder.for_belief(D, views, frame_id)
+    assert tpl is not None and dec is not None
+    assert [f.name for f in tpl.fields] == ["tick", "episode", "mean", "variance", "fused"]
+    assert [str(f.dtype) for f in tpl.fields] == ["<u8", "<u4", "<f4", "<f8", "?"]
     rng = np.random.default_rng(3)
-    for _ in range(20):
+    for k in range(200):
         mean, var, stamp = random_belief(rng, D)
-        logvar = np.log(var).astype(np.float32)
-        data = tpl.encode(np.concatenate([mean, var]), stamp)
-        msg = deserialize_message(data, JointState)
-        assert msg == deserialize_message(serialize_message(adapters.belief_to_msg(mean, var, stamp)), JointState)
-        x, got = dec.decode(data)                        # what the policy node reads: the arrays as sent
+        fused = _random_fused(rng, len(views)) if k else np.zeros(len(views), bool)
+        tick, episode = int(rng.integers(0, 2**64, dtype=np.uint64)), int(rng.integers(0, 2**32))
+        data = tpl.encode_fields(stamp, tick, episode, mean, var, fused)
+        msg = adapters.belief_to_msg(mean, var, stamp, tick=tick, episode=episode, views=views, fused=fused,
+                                     frame_id=frame_id)
+        assert data == canonical_bytes(msg, bytes(serialize_message(msg)))              # byte for byte
+        back = deserialize_message(data, Belief)
+        assert back == msg == deserialize_message(serialize_message(msg), Belief)       # every field
+        slow = adapters.belief_from_msg(back, D, views)
+        assert (slow.stamp_ns, slow.tick, slow.episode, slow.frame_id, slow.views) == (
+            stamp, tick, episode, frame_id, tuple(views))
+        np.testing.assert_array_equal(slow.fused, fused)
+        np.testing.assert_array_equal(slow.mean, mean)
+        np.testing.assert_array_equal(slow.variance, var)                                 # float64, exactly
+        np.testing.assert_array_equal(np.log(slow.variance).astype(np.float32), np.log(var).astype(np.float32))
+        x, got = dec.decode(data)                        # the fast path: the arrays as sent, the stamp
         assert x.dtype == np.float64 and got == stamp
-        np.testing.assert_array_equal(x[:D], np.asarray(msg.position))
-        np.testing.assert_array_equal(x[D:], var)
-        np.testing.assert_array_equal(np.log(np.asarray(msg.effort)).astype(np.float32), logvar)
-        m, _, got_stamp = adapters.belief_from_msg(msg, D)
-        np.testing.assert_array_equal(m, mean)
-        assert got_stamp == stamp
-    other = adapters.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5)
-    other.name = [f"z{i}" for i in range(D)]
-    assert dec.decode(bytes(serialize_message(other))) is None
-    assert dec.decode(bytes(serialize_message(adapters.belief_to_msg(np.zeros(D - 1, np.float32), np.ones(D - 1),
-                                                                     5)))) is None
-    bad = np.zeros(2 * D)
-    bad[D + 1] = np.inf
-    with pytest.raises(adapters.AdapterError, match="non_finite|NaN"):
-        tpl.encode(bad, 0)
-    with pytest.raises(adapters.AdapterError):
-        tpl.encode(np.zeros(2 * D - 1), 0)
+        np.testing.assert_array_equal(x[:D], slow.mean)
+        np.testing.assert_array_equal(x[D:], slow.variance)
+    # serialize_message's own bytes (trailing bytes, uninitialised padding) take the fast path too
+    x, got = dec.decode(bytes(serialize_message(msg)))
+    assert got == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    np.testing.assert_array_equal(x[D:], np.asarray(msg.variance))
+    # another layout: None (the slow path reads it)
+    for other in (adapters.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5, views=views[::-1],
+                                         fused=[True] * 5, frame_id=frame_id),
+                  adapters.belief_to_msg(np.zeros(D - 1, np.float32), np.ones(D - 1), 5, views=views,
+                                         fused=[True] * 5, frame_id=frame_id),
+                  adapters.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5, views=views, fused=[True] * 5,
+                                         frame_id=frame_id + "x"),
+                  adapters.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5, frame_id=frame_id)):
+        assert dec.decode(bytes(serialize_message(other))) is None
+    # NaN/Inf: the fast path rejects it as the slow path does
+    bad = adapters.belief_to_msg(np.zeros(D, np.float32), np.ones(D), 5, views=views, fused=[True] * 5,
+                                 frame_id=frame_id)
+    bad.variance[3] = float("inf")
+    with pytest.raises(adapters.AdapterError) as fast:
+        dec.decode(bytes(serialize_message(bad)))
+    with pytest.raises(adapters.AdapterError) as slow_err:
+        adapters.belief_from_msg(bad, D, views)
+    assert fast.value.reason == slow_err.value.reason == "non_finite"
+
+
+def test_belief_template_validates_like_belief_to_msg():
+    """Nothing malformed is ever encoded: the same reasons as belief_to_msg."""
+    D, views = 4, SCEN.view_names
+    tpl = CdrTemplate.for_belief(D, views, SCEN.name)
+    ok = (0, 0, np.zeros(D, np.float32), np.ones(D), np.ones(5, bool))
+
+    def reason(i, value):
+        args = list(ok)
+        args[i] = value
+        with pytest.raises(adapters.AdapterError) as err:
+            tpl.encode_fields(7, *args)
+        return err.value.reason
+
+    assert reason(2, [0.0, np.nan, 0.0, 0.0]) == "non_finite"
+    assert reason(2, [0.0, 1e39, 0.0, 0.0]) == "non_finite"       # inf in float32
+    assert reason(3, [1.0, 1.0, np.inf, 1.0]) == "non_finite"
+    assert reason(2, np.zeros(D + 1)) == "wrong_length"
+    assert reason(3, np.ones(D - 1)) == "wrong_length"
+    assert reason(4, np.ones(4, bool)) == "wrong_length"
+    assert reason(0, -1) == "wrong_type" and reason(0, 2**64) == "wrong_type" and reason(1, 2**32) == "wrong_type"
+    with pytest.raises(TypeError):
+        tpl.encode_fields(7, *ok[:4])
+    with pytest.raises(TypeError, match="encode_fields"):
+        tpl.encode(np.zeros(2 * D), 7)
+    assert tpl.encode_fields(7, *ok) == CdrTemplate.for_belief(D, views, SCEN.name).encode_fields(7, *ok)
+    assert CdrTemplate.for_belief(0, views) is None
+    # without views the fused field is empty
+    empty = CdrTemplate.for_belief(D)
+    data = empty.encode_fields(7, 1, 2, np.zeros(D, np.float32), np.ones(D), [])
+    assert deserialize_message(data, adapters.get_message_class(adapters.BELIEF)) == adapters.belief_to_msg(
+        np.zeros(D, np.float32), np.ones(D), 7, tick=1, episode=2)
 
 
 # ---------------------------------------------------------------------------------------------- on the wire
 def _cases():
-    """(kind, template, message builder, message type) of every template the service publishes from."""
-    out = [(v, CdrTemplate.for_spec(s), functools.partial(adapters.to_msg, s), s.type) for v, s in SCEN.sensors.items()]
-    out.append(("action", CdrTemplate.for_action(), adapters.action_to_msg, adapters.JOINT_STATE))
-    out.append(("belief", CdrTemplate.for_belief(24),
-                lambda x, t: adapters.belief_to_msg(x[:24].astype(np.float32), x[24:], t), adapters.JOINT_STATE))
-    out.append(("observation", CdrTemplate.for_observation(24), adapters.observation_to_msg, adapters.JOINT_STATE))
+    """(kind, template, encode(x, stamp) -> bytes, message builder, message type) of every template the service
+    publishes from."""
+    from tests.wire_publisher import belief_fields, belief_message
+
+    def plain(tpl):
+        return tpl.encode
+
+    out = [(v, CdrTemplate.for_spec(s), plain, functools.partial(adapters.to_msg, s), s.type)
+           for v, s in SPECS.items()]
+    out.append(("action", CdrTemplate.for_action(), plain, adapters.action_to_msg, adapters.JOINT_STATE))
+    out.append(("belief", CdrTemplate.for_belief(24, SCEN.view_names, SCEN.name),
+                lambda tpl: lambda x, t: tpl.encode_fields(t, *belief_fields(x, t)), belief_message, adapters.BELIEF))
+    out.append(("observation", CdrTemplate.for_observation(24), plain, adapters.observation_to_msg,
+                adapters.JOINT_STATE))
     return out
 
 
@@ -123,28 +193,30 @@ def test_template_bytes_are_canonical_cdr_that_strict_readers_accept(tmp_path):
     from rclpy.serialization import serialize_message
 
     from f2c_ros.bag_writer import BagWriter
-    from tests.wire_helpers import TS, assert_stock_bytes, msg_tree, read_bag_strictly
+    from tests.wire_helpers import TS_F2C, assert_stock_bytes, msg_tree, read_bag_strictly
     from tests.wire_publisher import wire_values
 
     sent = {}
     with BagWriter(tmp_path / "bag") as bag:
-        for kind, tpl, build, msgtype in _cases():
+        for kind, tpl, encoder, build, msgtype in _cases():
             assert tpl is not None, kind
+            encode = encoder(tpl)
             bag.add_topic(f"/{kind}", msgtype, [])
             for k in range(5):
-                x, stamp = wire_values(kind if kind != "observation" else "belief", k)
-                x = x[:tpl.size]
-                data = tpl.encode(x, stamp)
+                x, stamp = wire_values(kind if kind not in ("observation", "contacts_array") else
+                                       {"observation": "belief", "contacts_array": "contacts"}[kind], k)
+                x = x if kind == "belief" else x[:tpl.size]
+                data = encode(x, stamp)
                 msg = build(x, stamp)
                 ref = bytes(serialize_message(msg))
                 assert_stock_bytes(data, ref, msg, kind)
                 meant = deserialize_message(ref, type(msg))                               # float32 fields as sent
-                assert msg_tree(TS.deserialize_cdr(data, msgtype)) == msg_tree(meant)    # strict: no size mismatch
+                assert msg_tree(TS_F2C.deserialize_cdr(data, msgtype)) == msg_tree(meant)  # strict: no size mismatch
                 bag.write(f"/{kind}", 1_000 + k, data)
                 sent.setdefault(kind, []).append(meant)
             if len(ref) > len(data) + 3:      # rclpy's own bytes: what the old templates were (strictly unreadable)
                 with pytest.raises(Exception, match="size mismatch"):
-                    TS.deserialize_cdr(ref, msgtype)
+                    TS_F2C.deserialize_cdr(ref, msgtype)
     got = read_bag_strictly(tmp_path / "bag")
     assert {k: len(v) for k, v in got.items()} == {f"/{k}": 5 for k in sent}
     for kind, msgs in sent.items():
@@ -170,7 +242,8 @@ def test_service_bytes_on_the_wire_equal_a_stock_publishers():
     try:
         names = kinds()
         classes = {k: adapters.message_class(SCEN.sensors[k]) if k in SCEN.sensors
-                   else adapters.get_message_class(adapters.JOINT_STATE) for k in names}
+                   else adapters.get_message_class(adapters.BELIEF if k == "belief" else adapters.JOINT_STATE)
+                   for k in names}
         topics = {f"/wire/{k}/{side}": classes[k] for k in names for side in ("service", "stock")}
         with MessageCollector(ctx, topics, raw=True) as col:
             proc = start_node("tests.wire_publisher", str(n))

@@ -86,8 +86,10 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
     message with more than 3 bytes past its last field; the mcap ROS 2 decoder; both equal to rclpy's reading),
     its bytes are what a stock publisher sends for it (canonical length, the templated topics' padding zeros),
     and the values are what the publishing node meant: each view = the simulator observation's entries at its
-    stamp, each belief = the model's filter run over the bag's views and actions, each action = the policy acting
-    on that belief. Returns the strict read counts per topic."""
+    stamp, each belief (f2c_msgs/Belief) = the model's filter run over the bag's views and actions, with the belief
+    node's tick counter, the episode, the scenario's views and which of them were fused (= the bag's presence at
+    that tick), each action = the policy acting on that belief, the episode events (f2c_msgs/EpisodeEvent) the
+    simulator's start and end with the return and the length. Returns the strict read counts per topic."""
     scen = load_scenario(DEFAULT_SCENARIO)
     t = scen.topics
     msgs = read_bag_strictly(bag)
@@ -97,8 +99,8 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
     for topic, ms in msgs.items():
         assert ms and assert_messages_canonical(ms, zero_padding=topic in templated) == len(ms)
 
-    # views: the observation's entries (no noise, dropout or latency here); the headerless contacts at the sim
-    # time of the last /clock logged before them (the belief node's rule, bag_dataset's too)
+    # views: the observation's entries (no noise, dropout or latency here); a headerless view (none in this
+    # scenario: the contacts are a stamped f2c_msgs/ViewState) at the sim time of the last /clock logged before it
     obs = {}
     for m in msgs[t.observation]:
         x, stamp = adapters.observation_from_msg(m.rclpy)
@@ -118,7 +120,9 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
     model, _ = load_model(models / "f2c.pt", expected_views=scen.views)
     filt = make_belief_filter(model)
     filt.reset()
-    beliefs = {adapters.stamp_to_ns(m.rclpy.header.stamp): m.rclpy for m in msgs[t.belief]}
+    beliefs = {b.stamp_ns: b for b in (adapters.belief_from_msg(m.rclpy, model.cfg.latent_dim, scen.view_names)
+                                        for m in msgs[t.belief])}
+    assert [adapters.belief_from_msg(m.rclpy).tick for m in msgs[t.belief]] == list(range(len(beliefs)))
     actions = {}
     for m in msgs[t.action]:
         a, stamp = adapters.action_from_msg(m.rclpy)
@@ -130,10 +134,11 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
         views = {v.name: (tt.values[v.name][i] if mask[k] else None) for k, v in enumerate(scen.views)}
         mean, logvar = filt.step_views(prev, views, mask)
         b = beliefs[tick]
-        np.testing.assert_array_equal(np.asarray(b.position), np.asarray(mean, np.float32).astype(np.float64),
-                                      err_msg=f"belief mean at {tick}")
-        np.testing.assert_array_equal(np.asarray(b.effort), np.exp(np.asarray(logvar, np.float64)),
+        np.testing.assert_array_equal(b.mean, np.asarray(mean, np.float32), err_msg=f"belief mean at {tick}")
+        np.testing.assert_array_equal(b.variance, np.exp(np.asarray(logvar, np.float64)),
                                       err_msg=f"belief variance at {tick}")
+        np.testing.assert_array_equal(b.fused, mask, err_msg=f"views fused at {tick}")
+        assert (b.episode, b.frame_id, b.tick) == (0, scen.name, i), tick
         prev = np.clip(actions[tick], -1.0, 1.0)
 
     # actions: the policy on the belief as sent
@@ -141,8 +146,14 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
 
     policy = LatentPolicy.load(models / "ppo.zip")
     for tick, b in beliefs.items():
-        want = policy.act(np.asarray(b.position), np.asarray(b.effort))
+        want = policy.act(b.mean, b.variance)
         np.testing.assert_allclose(actions[tick], want, rtol=0, atol=1e-6, err_msg=f"action at {tick}")
+
+    # the episode: its START at the first tick, its END at the last with the return and the episode's length
+    events = [adapters.episode_from_msg(m.rclpy) for m in msgs[t.episode]]
+    ticks = tt.ticks.tolist()
+    assert events == [adapters.EpisodeEvent("start", 0, ticks[0]),
+                      adapters.EpisodeEvent("end", 0, ticks[-1], float(tt.returns[-1]), len(ticks) - 1)], events
     return {topic: len(ms) for topic, ms in msgs.items()}
 
 

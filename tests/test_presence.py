@@ -22,7 +22,11 @@ from f2c_ros.belief_core import BeliefCore
 from f2c_ros.presence import STAMP_REASONS, Presence
 from f2c_ros.scenario import load_scenario
 
-SC0 = load_scenario()
+_SC = load_scenario()
+SC0 = dataclasses.replace(_SC, sensors={**_SC.sensors, "contacts": dataclasses.replace(
+    _SC.sensor("contacts"), type=adapters.FLOAT32_MULTI_ARRAY)})
+"""The scenario with its contacts as a headerless std_msgs/Float32MultiArray (the type a scenario may still give a
+view; the Bipedal one sends an f2c_msgs/ViewState now): the stream keeps a view stamped on receipt."""
 NAMES = SC0.view_names
 MS = 1_000_000
 TICKS = 12
@@ -117,7 +121,7 @@ def write_bag(path, sc, events):
     tp = sc.topics
     w = BagWriter(path).open()
     types = {tp.clock: "rosgraph_msgs/msg/Clock", tp.reward: "geometry_msgs/msg/Vector3Stamped",
-             tp.episode: "std_msgs/msg/Header", tp.action: "sensor_msgs/msg/JointState"}
+             tp.episode: adapters.EPISODE_EVENT, tp.action: "sensor_msgs/msg/JointState"}
     for name in NAMES:
         types[sc.sensor(name).topic] = sc.sensor(name).type
     for topic, typ in types.items():

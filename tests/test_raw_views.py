@@ -13,6 +13,8 @@ from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import SensorSpec, load_scenario
 
 SCEN = load_scenario()
+SPECS = {**SCEN.sensors, "contacts_array": replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)}
+"""Every sensor of the scenario, and the contacts as a (headerless) Float32MultiArray, still supported."""
 
 
 def _bytes(msg) -> bytes:
@@ -23,9 +25,9 @@ def _slow(spec: SensorSpec, data: bytes):
     return A.from_msg(spec, deserialize_message(data, A.message_class(spec)))
 
 
-@pytest.mark.parametrize("view", SCEN.view_names)
+@pytest.mark.parametrize("view", list(SPECS))
 def test_decode_equals_deserialise_then_from_msg(view):
-    spec = SCEN.sensor(view)
+    spec = SPECS[view]
     dec = RawViewDecoder.for_spec(spec)
     assert dec is not None, view
     rng = np.random.default_rng(0)
@@ -40,19 +42,19 @@ def test_decode_equals_deserialise_then_from_msg(view):
         np.testing.assert_array_equal(got[0], want[0])
         assert got[0].dtype == np.float32 and got[1] == want[1]
         np.testing.assert_array_equal(got[0], values)
-        assert got[1] == (None if spec.type == A.FLOAT32_MULTI_ARRAY else stamp)
+        assert got[1] == (None if spec.type == A.FLOAT32_MULTI_ARRAY else stamp)   # the contacts: stamped
 
 
-@pytest.mark.parametrize("view", SCEN.view_names)
+@pytest.mark.parametrize("view", list(SPECS))
 def test_non_finite_values_are_rejected_like_from_msg(view):
-    spec = SCEN.sensor(view)
+    spec = SPECS[view]
     msg = A.to_msg(spec, np.zeros(spec.view.size, np.float32), 5)
     field = A.field_of(spec)
     if spec.type == A.JOINT_STATE:
         setattr(msg, field, [float("nan")] + [0.0] * (spec.view.size - 1))
     elif spec.type == A.TWIST_STAMPED:
         msg.twist.linear.x = float("inf")
-    elif spec.type == A.FLOAT32_MULTI_ARRAY:
+    elif spec.type in (A.FLOAT32_MULTI_ARRAY, A.VIEW_STATE):
         msg.data = [float("nan")] * spec.view.size
     else:
         msg.ranges = [float("inf")] + [0.5] * (spec.view.size - 1)
@@ -87,12 +89,29 @@ def test_other_layouts_fall_back_to_the_slow_path():
         assert deserialize_message(data, A.message_class(angles)) == deserialize_message(full, A.message_class(angles))
         np.testing.assert_array_equal(dec.decode(data)[0], values)
     # a MultiArray labelled for another view: the slow path rejects it with its reason
-    contacts = SCEN.sensor("contacts")
-    msg = A.to_msg(contacts, np.ones(2, np.float32), 0)
+    array = SPECS["contacts_array"]
+    msg = A.to_msg(array, np.ones(2, np.float32), 0)
     msg.layout.dim[0].label = "lidar"
-    assert RawViewDecoder.for_spec(contacts).decode(_bytes(msg)) is None
+    assert RawViewDecoder.for_spec(array).decode(_bytes(msg)) is None
     with pytest.raises(A.AdapterError, match="label"):
-        _slow(contacts, _bytes(msg))
+        _slow(array, _bytes(msg))
+    # a ViewState: its names in another order (the slow path reorders), another view's frame id (rejected),
+    # more values (rejected): never the fast path
+    contacts = SCEN.sensor("contacts")
+    dec = RawViewDecoder.for_spec(contacts)
+    swapped = A.to_msg(contacts, np.array([0.0, 1.0], np.float32), 3)
+    swapped.names = ["leg2", "leg1"]
+    assert dec.decode(_bytes(swapped)) is None
+    np.testing.assert_array_equal(_slow(contacts, _bytes(swapped))[0], [1.0, 0.0])
+    other = A.to_msg(contacts, np.ones(2, np.float32), 3)
+    other.header.frame_id = "lidar"
+    longer = A.to_msg(contacts, np.ones(2, np.float32), 3)
+    longer.data = [1.0, 1.0, 1.0]
+    for bad, reason in ((other, "wrong_label"), (longer, "wrong_length")):
+        assert dec.decode(_bytes(bad)) is None
+        with pytest.raises(A.AdapterError) as err:
+            _slow(contacts, _bytes(bad))
+        assert err.value.reason == reason
 
 
 def test_twist_with_a_non_contiguous_field_and_images():

@@ -78,6 +78,23 @@ def test_sensors_only_needs_a_recorded_clock():
     assert plan_replay(no_clock, clock_hz=40.0, scenario=SC).clock == "generated"   # a bag without /clock
 
 
+def test_a_bag_recorded_before_f2c_msgs_is_flagged():
+    """The sample bag predates the f2c_msgs types: its episode events (std_msgs/Header) and contacts
+    (Float32MultiArray) would not reach a fresh node, which takes f2c_msgs/EpisodeEvent and ViewState; the player
+    says so (its belief, JointState then, is not replayed with --sensors-only, so not flagged)."""
+    from f2c_ros.player import Player
+
+    player = Player(ROOT / "bags" / "sample_bipedal", sensors_only=True, scenario=SC)
+    try:
+        assert player.type_mismatches == {
+            TP.episode: ("std_msgs/msg/Header", adapters.EPISODE_EVENT),
+            SC.sensor("contacts").topic: ("std_msgs/msg/Float32MultiArray", adapters.VIEW_STATE)}
+        assert f"{TP.episode}: recorded as std_msgs/msg/Header, the scenario's nodes take " \
+               f"{adapters.EPISODE_EVENT}" in player.summary()
+    finally:
+        player.finish()
+
+
 def test_the_cli_refuses_a_second_clock_with_one_line(capsys):
     bag = ROOT / "bags" / "sample_bipedal"
     with pytest.raises(SystemExit) as e:
@@ -89,9 +106,9 @@ def test_the_cli_refuses_a_second_clock_with_one_line(capsys):
 # ---------------------------------------------------------------------------------------------- the graph
 def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, tmp_path):  # noqa: F811
     import rclpy
-    from sensor_msgs.msg import JointState
 
     from f2c_core.checkpoint import load_model
+    from f2c_msgs.msg import Belief
     from f2c_ros.bag_dataset import read_ticks
     from f2c_ros.belief_core import make_belief_filter
 
@@ -127,7 +144,7 @@ def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, t
                         log=tmp_path / "belief.log")
     try:
         wait_for_output(belief, "belief over", timeout=60)
-        with MessageCollector(ctx, {TP.belief: JointState}) as col:
+        with MessageCollector(ctx, {TP.belief: Belief}) as col:
             assert wait_until(lambda: col.subscriptions[0].get_publisher_count() > 0, 20)
             play = start_node("f2c_ros.player", str(bag), "--sensors-only", "--exclude", "lidar", "--rate", "0.5",
                               "--wait-for-subscribers", "20", log=tmp_path / "play.log")
@@ -137,7 +154,8 @@ def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, t
                 stop_node(play)
             col.wait_for({TP.belief: len(tt.ticks)}, timeout=10)
             col.wait_quiet(0.5, timeout=10)
-            got = [(adapters.stamp_to_ns(m.header.stamp), np.asarray(m.position)) for m in col.messages[TP.belief]]
+            beliefs = [adapters.belief_from_msg(m, views=SC.view_names) for m in col.messages[TP.belief]]
+            got = [(b.stamp_ns, b.mean.astype(np.float64)) for b in beliefs]
     finally:
         _, log = stop_node(belief)
         rclpy.shutdown(context=ctx)
@@ -147,6 +165,9 @@ def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, t
     # one belief per tick of the bag (no second clock, no replayed belief), each the offline one
     stamps = [s for s, _ in got]
     assert stamps == tt.ticks.tolist(), (len(stamps), len(tt.ticks), log[-3000:])
+    # the fresh node's own account: lidar never fused, every other view at every tick, one episode
+    assert all(b.fused.tolist() == [v != "lidar" for v in names] for b in beliefs)
+    assert {b.episode for b in beliefs} == {0} and [b.tick for b in beliefs] == list(range(len(beliefs)))
     for stamp, mean in got:
         np.testing.assert_allclose(mean, want[stamp], rtol=0, atol=1e-5, err_msg=f"belief at {stamp}\n{log[-2000:]}")
     assert max(np.abs(mean - with_lidar[s]).max() for s, mean in got) > 1e-3   # masking lidar does matter

@@ -69,14 +69,16 @@ def test_tick_messages_order_and_content():
     sim = BipedalSim(seed=0, episodes=1, max_episode_steps=2)
     first = tick_messages(sim.start())
     assert [role for role, _ in first] == ["clock", "episode", "observation", "reward"]
-    assert first[1][1].frame_id == "start 0"
+    start = first[1][1]
+    assert isinstance(start, A.get_message_class(A.EPISODE_EVENT))
+    assert (start.kind, start.episode, start.steps, A.stamp_to_ns(start.header.stamp)) == (start.START, 0, 0, 0)
     sim.step(ZERO)
     last = sim.step(ZERO)
     msgs = dict(tick_messages(last)[:3])
     roles = [role for role, _ in tick_messages(last)]
     assert roles == ["clock", "observation", "reward", "episode"]
     end = A.episode_from_msg(tick_messages(last)[-1][1])
-    assert (end.kind, end.index, end.stamp_ns) == ("end", 0, 2 * TICK_NS)
+    assert (end.kind, end.index, end.stamp_ns, end.steps) == ("end", 0, 2 * TICK_NS, 2)   # the episode's length
     assert end.episode_return == last.episode_return
     r = A.reward_from_msg(msgs["reward"])
     assert r.done and r.episode_return == pytest.approx(last.episode_return) and r.stamp_ns == 2 * TICK_NS
@@ -351,8 +353,10 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
     from geometry_msgs.msg import TwistStamped, Vector3Stamped
     from std_msgs.msg import Header
 
+    from f2c_msgs.msg import EpisodeEvent
+
     hv, lidar = SCEN.sensor("hull_velocity"), SCEN.sensor("lidar")
-    col = MessageCollector(ctx, {hv.topic: TwistStamped, lidar.topic: LaserScan, topics.episode: Header,
+    col = MessageCollector(ctx, {hv.topic: TwistStamped, lidar.topic: LaserScan, topics.episode: EpisodeEvent,
                                  topics.reward: Vector3Stamped, topics.skipped: Header},
                            qos=QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))  # matches all
     procs = []
@@ -425,7 +429,8 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
                                                                   if not keep]
     # episode events and rewards: the end message carries the return
     events = [A.episode_from_msg(m) for m in msgs[topics.episode]]
-    assert [(e.kind, e.index, e.stamp_ns) for e in events] == [("start", 0, 0), ("end", 0, stamps[-1])]
+    assert [(e.kind, e.index, e.stamp_ns, e.steps) for e in events] == [("start", 0, 0, 0),
+                                                                         ("end", 0, stamps[-1], n - 1)]
     rewards = [A.reward_from_msg(m) for m in msgs[topics.reward]]
     assert [r.stamp_ns for r in rewards] == stamps and rewards[-1].done and not any(r.done for r in rewards[:-1])
     assert events[1].episode_return == pytest.approx(rewards[-1].episode_return) == pytest.approx(ret, abs=1e-4)

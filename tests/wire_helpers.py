@@ -1,6 +1,10 @@
 """What is on the wire: strict reading of bags (rosbags, mcap_ros2) and comparison of CDR bytes with what a
 stock ROS 2 publisher sends (f2c_ros.cdr_padding's layout: canonical length, padding positions).
 
+Bags are read with the definitions they embed and nothing else: rosbags' ``AnyReader`` without a default
+typestore (its store is built from the bag's schemas alone, so the ``f2c_msgs`` types decode as a machine without
+the project would decode them) and mcap_ros2's decoder (the schemas too).
+
 Used by the bag, template and graph tests. No ROS graph is needed for anything here.
 """
 from __future__ import annotations
@@ -22,6 +26,23 @@ from f2c_ros import adapters
 from f2c_ros.cdr_padding import layout
 
 TS = get_typestore(Stores.ROS2_JAZZY)
+"""The stock ROS 2 Jazzy types (no f2c_msgs)."""
+
+
+def typestore_with(*msgtypes: str) -> Any:
+    """A fresh Jazzy typestore that also knows ``msgtypes`` (e.g. ``f2c_msgs/msg/Belief``), read from the installed
+    .msg files as the bag writer reads them (:func:`f2c_ros.bag_writer.load_ament_msg_types`)."""
+    from f2c_ros.bag_writer import load_ament_msg_types
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for t in msgtypes:
+        assert load_ament_msg_types(store, t), t
+    return store
+
+
+F2C_TYPES = (adapters.BELIEF, adapters.EPISODE_EVENT, adapters.VIEW_STATE)
+TS_F2C = typestore_with(*F2C_TYPES)
+"""Stock types + f2c_msgs: for checking bytes outside a bag."""
 
 
 def msg_tree(obj: Any) -> Any:
@@ -64,12 +85,15 @@ class BagMessage:
 
 def read_bag_strictly(bag: Path) -> dict[str, list[BagMessage]]:
     """Every message of ``bag`` (topic -> messages in log order), deserialised with rosbags' strict
-    ``deserialize_cdr`` (raises on a size mismatch: more than 3 bytes past the last field), with the mcap ROS 2
-    decoder (CRCs checked) and with rclpy; asserts that the three decodings agree field for field and that both
-    libraries see the same messages."""
+    ``deserialize_cdr`` (raises on a size mismatch: more than 3 bytes past the last field) using only the message
+    definitions the bag embeds (``AnyReader`` without a default typestore: an f2c_msgs type decodes from its
+    msgdef in the bag, the only place rosbags can find it), with the mcap ROS 2 decoder (CRCs checked; the bag's
+    schemas) and with rclpy; asserts that the three decodings agree field for field and that both libraries see
+    the same messages."""
     from rclpy.serialization import deserialize_message
 
-    with AnyReader([bag], default_typestore=TS) as reader:
+    with AnyReader([bag]) as reader:
+        store = reader.typestore                  # built from the bag's own schemas (an empty store + those)
         ros = [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in reader.messages()]
     decoded: dict[tuple[str, int, bytes], Any] = {}
     (path,) = Path(bag).glob("*.mcap")
@@ -83,7 +107,7 @@ def read_bag_strictly(bag: Path) -> dict[str, list[BagMessage]]:
     out: dict[str, list[BagMessage]] = {}
     for topic, msgtype, t, raw in ros:
         try:
-            strict = TS.deserialize_cdr(raw, msgtype)
+            strict = store.deserialize_cdr(raw, msgtype)
         except Exception as err:
             raise AssertionError(f"{topic} ({msgtype}) at {t}: rosbags rejects {len(raw)} bytes: {err}") from err
         rcl = deserialize_message(raw, adapters.get_message_class(msgtype))
@@ -138,3 +162,72 @@ def assert_messages_canonical(messages: Iterable[BagMessage], zero_padding: bool
                            zero_padding)
         n += 1
     return n
+
+
+_WITHOUT_PROJECT = r'''
+import array, dataclasses, json, sys
+sys.modules["f2c_msgs"] = None            # the project's interface package: not importable in this process
+sys.modules["f2c_ros"] = None
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+assert not [t for t in get_typestore(Stores.ROS2_JAZZY).fielddefs if t.startswith("f2c_msgs/")]
+
+
+def tree(obj):
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (bytes, bytearray, memoryview)):
+        return list(bytes(obj))
+    if isinstance(obj, (np.ndarray, array.array)):
+        return np.asarray(obj).tolist()
+    if isinstance(obj, (list, tuple)):
+        return [tree(x) for x in obj]
+    if dataclasses.is_dataclass(obj):
+        names = [f.name for f in dataclasses.fields(obj) if not f.name.startswith("_") and not f.name.isupper()]
+    else:
+        names = [s for s in getattr(type(obj), "__slots__", ()) if not s.startswith("_") and not s.isupper()]
+        if not names:
+            names = [k for k in vars(obj) if not k.startswith("_") and not k.isupper()]
+    return {n: tree(getattr(obj, n)) for n in names}
+
+
+bag = sys.argv[1]
+out = {"rosbags": {}, "mcap": {}, "types": {}, "schemas": {}}
+with AnyReader([__import__("pathlib").Path(bag)]) as reader:      # no default typestore: the bag's msgdefs only
+    for c in reader.connections:
+        out["types"][c.topic] = c.msgtype
+    for c, t, raw in reader.messages():
+        out["rosbags"].setdefault(c.topic, []).append(tree(reader.deserialize(raw, c.msgtype)))
+(path,) = __import__("pathlib").Path(bag).glob("*.mcap")
+with open(path, "rb") as f:
+    for schema, channel, _m, msg in make_reader(f, validate_crcs=True,
+                                                  decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        out["mcap"].setdefault(channel.topic, []).append(tree(msg))
+        out["schemas"][schema.name] = [schema.encoding, schema.data.decode()]
+print(json.dumps(out))
+'''
+
+
+def read_bag_without_project(bag: Path) -> dict[str, Any]:
+    """Read ``bag`` in a fresh process that cannot import ``f2c_msgs`` (nor ``f2c_ros``) and has no ament index
+    (``AMENT_PREFIX_PATH`` unset): rosbags' ``AnyReader`` without a default typestore and the mcap ROS 2 decoder,
+    from the definitions the bag embeds alone. Returns ``{"rosbags": {topic: [message tree]}, "mcap": {...},
+    "types": {topic: msgtype}, "schemas": {msgtype: [encoding, text]}}`` (trees as :func:`msg_tree` makes them)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "PYTHONPATH", "CMAKE_PREFIX_PATH")}
+    with tempfile.TemporaryDirectory() as cwd:       # not the checkout: its f2c_msgs/ folder is not on the path
+        r = subprocess.run([sys.executable, "-c", _WITHOUT_PROJECT, str(Path(bag).resolve())], cwd=cwd, env=env,
+                           capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)

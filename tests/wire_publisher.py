@@ -1,10 +1,11 @@
 """``python -m tests.wire_publisher N``: publishes, from a process of its own, what the service's template paths
 send and, for each such message, what a stock rclpy publisher sends for the same message object.
 
-Each kind (every sensor view, the belief, the action) gets two topics, ``/wire/<kind>/service`` and
-``/wire/<kind>/stock``. The views go through the sensor node itself (:class:`f2c_ros.sensor.SensorNode`, its
-``_send``: CDR bytes from its :class:`~f2c_ros.cdr_template.CdrTemplate`); the belief and the action through
-the templates the belief and policy nodes publish with (``publisher.publish(template.encode(...))``). The
+Each kind (every sensor view, the belief (``f2c_msgs/Belief``), the action) gets two topics,
+``/wire/<kind>/service`` and ``/wire/<kind>/stock``. The views go through the sensor node itself
+(:class:`f2c_ros.sensor.SensorNode`, its ``_send``: CDR bytes from its :class:`~f2c_ros.cdr_template.CdrTemplate`);
+the belief and the action through the templates the belief and policy nodes publish with
+(``publisher.publish(template.encode_fields(...))`` / ``template.encode(...)``). The
 stock message is the service's bytes deserialised, published as a message object. Everything is reliable, so
 the test (another process: the bytes cross a real transport) receives each message once, in order.
 Used by tests/test_cdr_template.py.
@@ -25,6 +26,30 @@ def kinds() -> list[str]:
     from f2c_ros.scenario import load_scenario
 
     return [*load_scenario().sensors, "belief", "action"]
+
+
+def belief_views() -> list[str]:
+    from f2c_ros.scenario import load_scenario
+
+    return load_scenario().view_names
+
+
+def belief_fields(x: np.ndarray, stamp: int) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray]:
+    """(tick, episode, mean, variance, fused) of the belief whose values are ``x`` (mean then variance), stamped
+    ``stamp``: the tick counter, episode and fused flags drawn from the stamp (what ``encode_fields`` takes)."""
+    rng = np.random.default_rng(stamp)
+    fused = rng.random(len(belief_views())) < 0.5
+    return (int(rng.integers(0, 2**63)), int(rng.integers(0, 2**32)), x[:BELIEF_DIM].astype(np.float32),
+            x[BELIEF_DIM:], fused)
+
+
+def belief_message(x: np.ndarray, stamp: int, frame_id: str = "bipedal") -> object:
+    """The belief message the service means for ``x`` at ``stamp`` (:func:`belief_fields`)."""
+    from f2c_ros import adapters
+
+    tick, episode, mean, var, fused = belief_fields(x, stamp)
+    return adapters.belief_to_msg(mean, var, stamp, tick=tick, episode=episode, views=belief_views(), fused=fused,
+                                  frame_id=frame_id)
 
 
 def wire_values(kind: str, k: int) -> tuple[np.ndarray, int]:
@@ -52,14 +77,18 @@ def stock_message(kind: str, x: np.ndarray, stamp: int) -> object:
     from f2c_ros.scenario import load_scenario
 
     if kind == "belief":
-        return adapters.belief_to_msg(x[:BELIEF_DIM].astype(np.float32), x[BELIEF_DIM:], stamp)
+        return belief_message(x, stamp)
     if kind == "action":
         return adapters.action_to_msg(x, stamp)
     return adapters.to_msg(load_scenario().sensor(kind), x, stamp)
 
 
 def _publish_encoded(pub: object, tpl: object, x: np.ndarray, stamp: int) -> None:
-    pub.publish(tpl.encode(x, stamp))      # what BeliefNode.fuse and PolicyNode._on_belief do
+    pub.publish(tpl.encode(x, stamp))      # what PolicyNode._on_belief does
+
+
+def _publish_belief(pub: object, tpl: object, x: np.ndarray, stamp: int) -> None:
+    pub.publish(tpl.encode_fields(stamp, *belief_fields(x, stamp)))     # what BeliefNode.fuse does
 
 
 def _sensor_send(sensor: object, reading: type, x: np.ndarray, stamp: int) -> None:
@@ -73,6 +102,7 @@ def main(argv: list[str]) -> int:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
+    from f2c_msgs.msg import Belief
     from f2c_ros import adapters
     from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.ros_env import ensure_ros_env
@@ -94,12 +124,13 @@ def main(argv: list[str]) -> int:
         sensor.destroy_publisher(sensor.pub)
         sensor.pub = service[view]           # what the node sends (SensorNode._send) goes out on /wire/<view>/service
         send[view] = functools.partial(_sensor_send, sensor, Reading)
-    belief_tpl, action_tpl = CdrTemplate.for_belief(BELIEF_DIM), CdrTemplate.for_action()
+    belief_tpl, action_tpl = CdrTemplate.for_belief(BELIEF_DIM, scen.view_names, scen.name), CdrTemplate.for_action()
     assert belief_tpl is not None and action_tpl is not None
-    for kind, tpl in (("belief", belief_tpl), ("action", action_tpl)):   # as BeliefNode.fuse, PolicyNode._on_belief
-        classes[kind] = JointState
-        service[kind] = node.create_publisher(JointState, f"/wire/{kind}/service", reliable)
-        send[kind] = functools.partial(_publish_encoded, service[kind], tpl)
+    for kind, cls, tpl, publish in (("belief", Belief, belief_tpl, _publish_belief),       # as BeliefNode.fuse,
+                                    ("action", JointState, action_tpl, _publish_encoded)):  # PolicyNode._on_belief
+        classes[kind] = cls
+        service[kind] = node.create_publisher(cls, f"/wire/{kind}/service", reliable)
+        send[kind] = functools.partial(publish, service[kind], tpl)
     for kind, cls in classes.items():
         stock[kind] = node.create_publisher(cls, f"/wire/{kind}/stock", reliable)
 

@@ -5,11 +5,13 @@ Per the scenario contract (``config/bipedal_ros.yaml``), at every tick the node 
 1. ``/clock`` (rosgraph_msgs/Clock): sim time = tick / tick_hz. Ticks count from 0 across episodes (sim time
    never goes back); an episode's reset observation is a tick of its own, one tick after the previous
    episode's final observation.
-2. episode ``start <n>`` (std_msgs/Header, stamped with the tick), at an episode's first tick.
+2. the episode START event (f2c_msgs/EpisodeEvent: kind START, episode n, stamped with the tick), at an
+   episode's first tick.
 3. the observation (sensor_msgs/JointState, position = the 24 floats, header.stamp = the tick).
 4. the reward (geometry_msgs/Vector3Stamped: x the step's reward, y the return so far, z 1 at the episode's
    last tick; 0, 0, 0 at a reset tick).
-5. episode ``end <n> <return>`` at an episode's last tick (terminated or truncated).
+5. the episode END event (kind END, episode n, ``episode_return`` the return, ``steps`` the episode's length)
+   at an episode's last tick (terminated or truncated).
 
 It subscribes to the action topic (JointState, effort = hip1 knee1 hip2 knee2 in [-1, 1], stamped with
 the tick it answers) and applies it to the next step. Modes:
@@ -180,7 +182,7 @@ def tick_messages(t: SimTick) -> list[tuple[str, Any]]:
     out.append(("reward", adapters.reward_to_msg(t.reward, t.episode_return, t.done, t.stamp_ns)))
     if t.done:
         out.append(("episode", adapters.episode_to_msg(
-            adapters.EpisodeEvent("end", t.episode, t.stamp_ns, t.episode_return))))
+            adapters.EpisodeEvent("end", t.episode, t.stamp_ns, t.episode_return, t.step))))
     return out
 
 
@@ -333,7 +335,7 @@ class BipedalSimNode(Node):
                                                  reliable),
             "reward": self.create_publisher(adapters.get_message_class("geometry_msgs/msg/Vector3Stamped"), t.reward,
                                             reliable),
-            "episode": self.create_publisher(adapters.get_message_class("std_msgs/msg/Header"), t.episode,
+            "episode": self.create_publisher(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
                                              episode_qos()),
         }
         self.action_sub = self.create_subscription(adapters.get_message_class(adapters.JOINT_STATE), t.action,
