@@ -1,4 +1,4 @@
-# Episode boundary, published by the simulator on /f2c/episode.
+# Episode boundary, published by the simulator on /f2c/sim/episode.
 uint8 START=0
 uint8 END=1
 std_msgs/Header header   # stamp: sim time of the event
