@@ -77,8 +77,9 @@ class Monitor:
 
     def summary_lines(self) -> list[str]:
         """One line per finished episode (its return and which views were missing for how much of it), then the
-        mean return with every view present (no view missing more than 10 % of the episode) and without each
-        view that was missing for at least half of some episode: the demo's "with and without lidar"."""
+        mean return with every view present (no view missing more than 10 % of the episode) and, for each view
+        missing for at least half of some episode, with it (missing less than half) and without it: the demo's
+        "with and without lidar"."""
         out = []
         for e in self.episodes:
             gone = [f"{v} missing {100 * f:.0f} % of the time" for v, f in e["missing"].items() if f > 0]
@@ -86,7 +87,10 @@ class Monitor:
                        f"({', '.join(gone) if gone else 'every view present'})")
         groups = {"with every view": [e for e in self.episodes if max(e["missing"].values(), default=0) <= 0.1]}
         for v in self.views:
-            groups[f"without {v}"] = [e for e in self.episodes if e["missing"].get(v, 0) >= 0.5]
+            without = [e for e in self.episodes if e["missing"].get(v, 0) >= 0.5]
+            if without:
+                groups[f"with {v}"] = [e for e in self.episodes if e["missing"].get(v, 0) < 0.5]
+                groups[f"without {v}"] = without
         parts = [f"{name}: {sum(e['return'] for e in eps) / len(eps):.1f} (episode{'s' if len(eps) > 1 else ''} "
                  f"{', '.join(str(e['episode']) for e in eps)})" for name, eps in groups.items() if eps]
         if parts:

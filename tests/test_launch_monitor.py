@@ -41,8 +41,8 @@ def test_summary_says_which_views_each_episode_missed(capsys) -> None:
     assert mon.summary_lines() == ["[launch] episode 0: return 281.5 in 1600 steps (lidar missing 25 % of the time)",
                                    "[launch] episode 1: return 240.2 in 1288 steps (lidar missing 100 % of the time)",
                                    "[launch] episode 2: return 12.0 in 33 steps (every view present)",
-                                   "[launch] return with every view: 12.0 (episode 2); "
-                                   "without lidar: 240.2 (episode 1)"]
+                                   "[launch] return with every view: 12.0 (episode 2); with lidar: 146.8 "
+                                   "(episodes 0, 2); without lidar: 240.2 (episode 1)"]
     assert mon.returns == [281.5, 240.25, 12.0]
     assert "[monitor] episode 1 finished: return 240.2 (1288 steps)" in capsys.readouterr().out
 

@@ -1,7 +1,7 @@
 """The shipped models: a seeded evaluation of the F2C MV-SSM + latent policy under the demo's missing-view
 conditions (experiments/bipedal/shipped.py CONDITIONS) gives the returns written in models/bipedal_latent_ppo.json
-(same seeds, deterministic actions; tolerance for float differences). Whether they meet the demo's goals
-(shipped.GOALS) is reported in models/README.md: today's policy does not under lidar loss."""
+(same seeds, deterministic actions; tolerance for float differences), and those returns meet the demo's goals
+(shipped.GOALS: every view >= 250, lidar missing >= 200, 1 / 2 views missing at random per step >= 150 / 100)."""
 import json
 from pathlib import Path
 
@@ -11,6 +11,7 @@ from experiments.bipedal.shipped import CONDITIONS, GOALS, MODELS, evaluate_ship
 
 TOLERANCE = 1.0   # return units per episode; identical on this machine, slack for other CPUs / BLAS
 EPISODES = 2      # of the recorded 10 per condition
+GOAL_SLACK = 10.0  # the re-run's mean over EPISODES may fall this far below a goal (the 10-episode means may not)
 
 
 def _recorded() -> dict:
@@ -30,6 +31,13 @@ def test_shipped_pair_reproduces_its_recorded_returns(condition):
     rec = _recorded()["by_condition"][condition]
     got = evaluate_shipped(conditions=[condition], episodes=EPISODES)[condition]
     assert got["returns"] == pytest.approx(rec["returns"][:EPISODES], abs=TOLERANCE)
+    assert got["mean"] >= GOALS[condition] - GOAL_SLACK, (condition, got["returns"])
+
+
+def test_recorded_evaluation_meets_the_demo_goals():
+    rec = _recorded()
+    for name, r in rec["by_condition"].items():
+        assert r["mean"] >= GOALS[name], (name, r["mean"])
 
 
 def test_shipped_files_are_loadable():

@@ -166,6 +166,18 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
         raise ValueError(f"{unit}: the shipped policy acts on the F2C latent; this unit's method is "
                          f"{meta.get('method')!r}")
     representation = Path(resolve_in_run(meta["representation"], unit.parent.parent))
+    previous = models / "bipedal_latent_ppo.json"
+    init = meta.get("init_from")
+    init_info = None
+    if init:
+        init_info = {"path": init, "copy": str(unit / "ppo_0_steps.zip")}
+        if Path(init).resolve() == (models / "bipedal_latent_ppo.zip").resolve() and previous.exists():
+            old = json.loads(previous.read_text())   # the shipped policy this one was warm-started from
+            if old.get("unit") == str(unit):         # re-exporting the same unit: keep what it recorded
+                init_info = old.get("warm_start") or init_info
+            else:
+                init_info.update({k: old.get(k) for k in ("what", "unit", "timesteps", "train_missing_views",
+                                                          "commands")})
     if representation.resolve() != (models / "bipedal_f2c.pt").resolve():
         shutil.copyfile(representation, models / "bipedal_f2c.pt")
     shutil.copyfile(ckpt.zip_path, models / "bipedal_latent_ppo.zip")
@@ -176,10 +188,10 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
     info: dict[str, Any] = {
         "what": "PPO (SB3 checkpoint) on the frozen F2C belief mean (models/bipedal_f2c.pt) for BipedalWalker-v3",
         "unit": str(unit), "representation": str(representation), "timesteps": int(ckpt.steps),
-        "train_missing_views": meta.get("pattern"),
+        "train_missing_views": meta.get("pattern"), "warm_start": init_info,
         "commands": [
             f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k '{meta.get('k')}' --seed "
-            f"{meta.get('seed')} --timesteps {ckpt.steps}",
+            f"{meta.get('seed')} --timesteps {ckpt.steps}" + (f" --set init_from={init}" if init else ""),
             f"python -m experiments.bipedal.shipped export --unit {unit}"
             + (f" --checkpoint {steps}" if steps is not None else "")
             + (f" --baseline {baseline}" if baseline else "")
