@@ -103,12 +103,41 @@ def parse_views(entries: Iterable[dict[str, Any]]) -> list[ViewSpec]:
     return views
 
 
-def load_views(path: str | Path) -> list[ViewSpec]:
-    """Views from a YAML file holding either a list or a mapping with a ``views:`` list."""
+@dataclass(frozen=True)
+class ViewsFile:
+    """A views YAML (``config/bipedal.yaml``): the simulator it describes and its views. The one typed reader of
+    that file (:func:`load_views_file`); the simulator bridges, the ROS scenario and the trainer all use it."""
+
+    env_id: str
+    """``env``: the simulator id (e.g. ``BipedalWalker-v3``)."""
+    action_dim: int
+    """``action_dim``: size of the action vector."""
+    max_episode_steps: int | None
+    """``max_episode_steps``: the step limit (None: the simulator's own)."""
+    views: list[ViewSpec]
+    """``views``: the view specs, in the model's order."""
+
+
+def load_views_file(path: str | Path) -> ViewsFile:
+    """Read a views YAML: a mapping with ``views:`` (and ``env``, ``action_dim``, ``max_episode_steps``), or a bare
+    list of views (then the BipedalWalker defaults). Raises :class:`ViewSpecError` naming the file."""
     with open(path) as f:
         doc = yaml.safe_load(f)
-    entries = doc["views"] if isinstance(doc, dict) else doc
-    return parse_views(entries)
+    if isinstance(doc, list):
+        doc = {"views": doc}
+    if not isinstance(doc, dict) or "views" not in doc:
+        raise ViewSpecError(f"{path}: expected a mapping with `env`, `action_dim` and `views` (or a list of views)")
+    try:
+        steps = doc.get("max_episode_steps")
+        return ViewsFile(env_id=str(doc.get("env", "BipedalWalker-v3")), action_dim=int(doc.get("action_dim", 4)),
+                         max_episode_steps=int(steps) if steps else None, views=parse_views(doc["views"]))
+    except (TypeError, ValueError) as e:
+        raise ViewSpecError(f"{path}: {e}") from None
+
+
+def load_views(path: str | Path) -> list[ViewSpec]:
+    """The views of a views YAML (:func:`load_views_file`)."""
+    return load_views_file(path).views
 
 
 def check_compatible(expected: Sequence[ViewSpec], found: Sequence[ViewSpec], what: str = "data") -> None:

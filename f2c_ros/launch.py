@@ -132,8 +132,12 @@ class LaunchPlan:
     def policy_path(self) -> str:
         if self.policy:
             return self.policy
-        with open(self.scenario) as f:
-            return str((self.scenario.parent / yaml.safe_load(f)["policy"]).resolve())
+        from f2c_ros.scenario import load_scenario
+
+        policy = load_scenario(self.scenario).policy
+        if policy is None:
+            raise LaunchError(f"{self.scenario}: no `policy` to run (give one with --policy)")
+        return str(policy)
 
     def sensor_argv(self, view: str) -> list[str]:
         argv = [sys.executable, "-m", "f2c_ros.sensor", "--ros-args", "-p", f"scenario:={self.scenario}",

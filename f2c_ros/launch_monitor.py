@@ -8,17 +8,16 @@ import threading
 import time
 from pathlib import Path
 
-import yaml
-
 from f2c_ros import adapters
+from f2c_ros.scenario import load_scenario
 
 
 class Monitor:
     def __init__(self, scenario: Path, period_s: float = 1.0):
-        with open(scenario) as f:
-            doc = yaml.safe_load(f)
-        self.topics = doc["topics"]
-        self.views = list(doc["sensors"])
+        scen = load_scenario(scenario)
+        t = scen.topics
+        self.topics = {"clock": t.clock, "reward": t.reward, "episode": t.episode, "diagnostics": t.diagnostics}
+        self.views = list(scen.sensors)
         self.period = period_s
         self.sim_time = 0.0
         self.episode = 0

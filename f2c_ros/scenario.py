@@ -33,7 +33,7 @@ import yaml
 
 from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
-from f2c_core.views import ViewSpec, ViewSpecError, load_views
+from f2c_core.views import ViewSpec, ViewSpecError, load_views_file
 from f2c_ros.message_types import AdapterError, check_spec, default_field
 
 __all__ = [
@@ -336,19 +336,16 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     views_path = _resolve(base, doc["views"], where, "views")
     assert views_path is not None
     try:
-        views = load_views(views_path)
+        views_file = load_views_file(views_path)
     except ViewSpecError as err:
         raise ScenarioError(f"{where}: views {views_path}: {err}") from None
-    with open(views_path) as f:
-        views_doc = yaml.safe_load(f)
-    views_doc = views_doc if isinstance(views_doc, Mapping) else {}
+    views = views_file.views
     tick_hz = doc.get("tick_hz", 50.0)
     _positive(where, "tick_hz", tick_hz)
     tick_hz = float(tick_hz)
 
     sim = _block(doc, "sim", SimSpec, where)
-    sim = SimSpec(**{**sim.__dict__, "env_id": str(views_doc.get("env", "BipedalWalker-v3")),
-                     "action_dim": int(views_doc.get("action_dim", 4))})
+    sim = SimSpec(**{**sim.__dict__, "env_id": views_file.env_id, "action_dim": views_file.action_dim})
     sim.check(where)
     belief = _block(doc, "belief", BeliefSpec, where)
     _positive(where, "belief.window_s", belief.window_s)

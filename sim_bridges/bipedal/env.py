@@ -30,19 +30,17 @@ the bare BipedalWalker's ``numpy.float32`` reward fails SB3's checker).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from gymnasium import spaces
 
 from f2c_core.config_files import config_path
 from f2c_core.dataset import Trajectories
 from f2c_core.missing import MaskStream, MissingPattern, draw_masks, episode_mask, parse_pattern
-from f2c_core.views import ViewSpec, ViewSpecError, check_compatible, parse_views
+from f2c_core.views import ViewsFile, ViewSpec, ViewSpecError, check_compatible, load_views_file
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -70,29 +68,18 @@ DEFAULT_SCENARIO = config_path("bipedal.yaml")
 
 
 # ---------------------------------------------------------------------------------------------- scenario
-@dataclass(frozen=True)
-class BipedalScenario:
-    """A scenario YAML (``config/bipedal.yaml``): simulator id, action size, step limit and the views."""
-
-    env_id: str
-    action_dim: int
-    max_episode_steps: int | None
-    views: list[ViewSpec]
+BipedalScenario = ViewsFile
+"""A scenario YAML (``config/bipedal.yaml``): simulator id, action size, step limit and the views."""
 
 
 def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> BipedalScenario:
-    """Read a scenario YAML; every view must name the ``indices`` of the flat observation it takes."""
-    with open(path) as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or "views" not in doc:
-        raise ViewSpecError(f"{path}: expected a mapping with `env`, `action_dim` and `views`")
-    views = parse_views(doc["views"])
-    for v in views:
+    """Read a scenario YAML (:func:`f2c_core.views.load_views_file`); every view must name the ``indices`` of the
+    flat observation it takes."""
+    scen = load_views_file(path)
+    for v in scen.views:
         if not v.indices:
             raise ViewSpecError(f"{path}: view {v.name!r} has no `indices` into the flat observation")
-    steps = doc.get("max_episode_steps")
-    return BipedalScenario(env_id=str(doc.get("env", "BipedalWalker-v3")), action_dim=int(doc.get("action_dim", 4)),
-                           max_episode_steps=int(steps) if steps else None, views=views)
+    return scen
 
 
 def _views_of(views: str | Path | Sequence[ViewSpec]) -> list[ViewSpec]:
