@@ -25,12 +25,12 @@ setup(
     entry_points={
         "console_scripts": [
             "f2c = f2c_ros.cli:main",
-            "f2c-record = f2c_ros.recorder:main",
-            "f2c-play = f2c_ros.player:main",
+            "f2c-record = f2c_ros.bags.recorder:main",
+            "f2c-play = f2c_ros.bags.player:main",
             "f2c-sim = sim_bridges.bipedal.node:main",
-            "f2c-sensor = f2c_ros.sensor:main",
-            "f2c-belief = f2c_ros.belief_node:main",
-            "f2c-policy = f2c_ros.policy_node:main",
+            "f2c-sensor = f2c_ros.nodes.sensor:main",
+            "f2c-belief = f2c_ros.nodes.belief_node:main",
+            "f2c-policy = f2c_ros.nodes.policy_node:main",
         ],
     },
 )

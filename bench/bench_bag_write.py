@@ -6,7 +6,7 @@
 Writes ``--messages`` messages of ``--size`` bytes (a Float32MultiArray of 8 floats is 64 bytes of CDR) to one
 topic through its handle (``--msg belief``: the belief node's ``f2c_msgs/Belief`` bytes, D = 24 over the 5
 Bipedal views, from its CdrTemplate; the topic's schema is the definition found under the ament index), as
-``f2c_ros.recorder`` does (``bag.write(handle, now_ns, data)``), with the default chunk size (checkpoints when a
+``f2c_ros.bags.recorder`` does (``bag.write(handle, now_ns, data)``), with the default chunk size (checkpoints when a
 chunk is full are included; the flush-interval ones, which the recorder's spin loop triggers, are not). Prints
 the median and best microseconds per message over ``--repeats`` runs and the longest checkpoint. Imports
 ``f2c_ros`` from the repository this file is in, so a copy of an older checkout measures that checkout's writer.
@@ -22,15 +22,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from f2c_ros.bag_writer import BagWriter  # noqa: E402
+from f2c_ros.bags.bag_writer import BagWriter  # noqa: E402
 
 
 def belief_bytes() -> bytes:
     """One belief message as the belief node publishes it (CdrTemplate.for_belief: D = 24, the 5 Bipedal views)."""
     import numpy as np
 
-    from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire.cdr_template import CdrTemplate
 
     scen = load_scenario()
     tpl = CdrTemplate.for_belief(24, scen.view_names, scen.name)

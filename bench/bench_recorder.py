@@ -1,4 +1,4 @@
-"""Zero-loss capacity of the F2C recorder (``python -m f2c_ros.recorder``) vs a bare raw subscriber, and 3 cameras.
+"""Zero-loss capacity of the F2C recorder (``python -m f2c_ros.bags.recorder``) vs a bare raw subscriber, and 3 cameras.
 
 Run inside the private network namespace (every process here starts rclpy)::
 
@@ -62,7 +62,7 @@ MSG_TYPES = {"floats8": "std_msgs/msg/Float32MultiArray", "jointstate": "sensor_
 
 def build_parser() -> argparse.ArgumentParser:
     """Command line."""
-    from f2c_ros.recorder import DEFAULT_QOS_DEPTH
+    from f2c_ros.bags.recorder import DEFAULT_QOS_DEPTH
 
     p = argparse.ArgumentParser(
         prog=PROG, formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -145,8 +145,8 @@ def start_publisher(children: Children, name: str, topic: str, msg: str, rate: f
 
 
 def start_recorder(children: Children, name: str, bag: Path, topics: Sequence[str], args: argparse.Namespace) -> Child:
-    """The product recorder, ``python -m f2c_ros.recorder -o BAG --topics ...``."""
-    rec = children.start(name, ["-m", "f2c_ros.recorder", "-o", str(bag), "--topics", *topics,
+    """The product recorder, ``python -m f2c_ros.bags.recorder -o BAG --topics ...``."""
+    rec = children.start(name, ["-m", "f2c_ros.bags.recorder", "-o", str(bag), "--topics", *topics,
                                 "--qos-depth", str(args.qos_depth), "--executor", args.executor])
     return rec
 

@@ -11,8 +11,8 @@ In ONE run, with the same executor (``--executor``) for every node that spins:
     wall time, it publishes per tick ``/clock``, the episode start/end events (``f2c_msgs/EpisodeEvent``) and the
     full observation (``sensor_msgs/JointState``) from a real BipedalWalker-v3 rollout with seeded random actions
     (or random plausible observations, ``--obs random``). Separate processes: the 5 real sensor nodes
-    (``python -m f2c_ros.sensor``, one per view), the belief node (``f2c_ros.belief_node``, a random MV-SSM
-    checkpoint with the default Bipedal architecture, latent 24) and the policy node (``f2c_ros.policy_node``, an
+    (``python -m f2c_ros.nodes.sensor``, one per view), the belief node (``f2c_ros.nodes.belief_node``, a random MV-SSM
+    checkpoint with the default Bipedal architecture, latent 24) and the policy node (``f2c_ros.nodes.policy_node``, an
     untrained SB3 PPO on Box(24)). Latency of tick t = time the harness receives the action for t minus the
     publish time of the LAST of the 5 sensor messages of t. Publish times (``--observe``):
     ``log`` (default): each sensor runs with ``-p publish_log:=`` and writes (stamp, wall ns just before
@@ -242,8 +242,8 @@ class Harness:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
 
-        from f2c_ros import adapters
         from f2c_ros.scenario import episode_qos, qos_profile
+        from f2c_ros.wire import adapters
 
         self.scen, self.rollout, self.adapters = scen, rollout, adapters
         self.observe = observe
@@ -553,13 +553,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pub_logs[name].unlink(missing_ok=True)
                 plog = ["-p", f"publish_log:={pub_logs[name]}"]
             sensors[f"sensor_{name}"] = children.start(
-                f"sensor_{name}", ["-m", "f2c_ros.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex,
+                f"sensor_{name}", ["-m", "f2c_ros.nodes.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex,
                                    *[a for kv in args.sensor_param for a in ("-p", kv)]])
         fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
-        belief = children.start("belief", ["-m", "f2c_ros.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
+        belief = children.start("belief", ["-m", "f2c_ros.nodes.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
                                            *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex])
         pol = None if args.fused_policy else children.start(
-            "policy", ["-m", "f2c_ros.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
+            "policy", ["-m", "f2c_ros.nodes.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
                        "-p", "vecnormalize:=none", *ex])
         common = str(Path(__file__).resolve().parent / "ros_bench_common.py")
         relay = children.start("relay", [common, "relay", "--src", CHAIN_A, "--dst", CHAIN_B, "--depth",

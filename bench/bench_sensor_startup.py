@@ -1,4 +1,4 @@
-"""Start-up cost of a sensor process: import ``f2c_ros.sensor`` and build its :class:`SensorCore` with a masked
+"""Start-up cost of a sensor process: import ``f2c_ros.nodes.sensor`` and build its :class:`SensorCore` with a masked
 pattern (``random_k:2``, which draws lockstep masks), in a fresh interpreter, ``--repeats`` times.
 
 Reports the median wall time and which heavy modules the process ended up importing (torch, gymnasium,
@@ -24,7 +24,7 @@ PROBE = """
 import json, sys, time
 t = time.perf_counter()
 from f2c_ros.scenario import load_scenario
-from f2c_ros.sensor import SensorCore
+from f2c_ros.nodes.sensor import SensorCore
 scen = load_scenario()
 spec = next(iter(scen.sensors.values()))
 core = SensorCore(spec, scen.tick_hz, 0, scen.view_names, pattern="random_k:2", pattern_seed=1)
@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.ref:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(Path(tmp) / "ref")],
                                check=False)
-    print(f"sensor start-up (import f2c_ros.sensor + SensorCore with pattern random_k:2), {args.repeats} runs each")
+    print(f"sensor start-up (import f2c_ros.nodes.sensor + SensorCore with pattern random_k:2), "
+          f"{args.repeats} runs each")
     print(f"{'tree':<14} {'median s':>9} {'min s':>7}  heavy modules imported")
     for name, med, lo, heavy in rows:
         print(f"{name:<14} {med:>9.3f} {lo:>7.3f}  {', '.join(heavy) or '-'}")

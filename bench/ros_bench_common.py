@@ -298,7 +298,7 @@ def save_json(path: Path, data: Any) -> None:
 # ---------------------------------------------------------------------------------------------- rclpy helpers
 def init_rclpy() -> Any:
     """``rclpy.init`` without rclpy's signal handlers (ours stop the children); returns the rclpy module."""
-    from f2c_ros.ros_env import ensure_ros_env
+    from f2c_ros.wire.ros_env import ensure_ros_env
 
     ensure_ros_env()
     import rclpy
@@ -310,7 +310,7 @@ def init_rclpy() -> Any:
 
 def make_executor(kind: str) -> Any:
     """``events`` (EventsExecutor) or ``single`` (SingleThreadedExecutor), as the F2C nodes choose it."""
-    from f2c_ros.node_main import make_executor as _make
+    from f2c_ros.nodes.node_main import make_executor as _make
 
     executor = _make(kind)
     return executor
@@ -493,7 +493,7 @@ def _rate_message(kind: str) -> tuple[Any, Callable[[Any, int], None]]:
 
         return msg, number_vs
     if kind == "belief":                   # the belief node's message (D = 24 over the 5 Bipedal views)
-        from f2c_ros import adapters
+        from f2c_ros.wire import adapters
 
         msg = adapters.belief_to_msg(np.zeros(24, np.float32), np.ones(24), 0,
                                      views=["angles", "angular_speeds", "hull_velocity", "contacts", "lidar"],
@@ -568,7 +568,7 @@ def role_raw_count(args: argparse.Namespace) -> int:
     stop = _Stop()
     rclpy = init_rclpy()
     node = rclpy.create_node(f"bench_raw_count_{os.getpid()}", start_parameter_services=False)
-    from f2c_ros.ros_env import get_message_class
+    from f2c_ros.wire.ros_env import get_message_class
 
     count = [0]
 

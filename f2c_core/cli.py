@@ -54,7 +54,7 @@ def evaluate_checkpoints(checkpoints: Sequence[str], data: Sequence[str], out: s
     """Missing-view reconstruction (MV-SSMs) and, unless ``representation`` is False, the latent quality measures
     of f2c_core.representation (every checkpoint, CMC included) -> {"reconstruction": ..., "representation": ...}.
     ``loader(paths, views_yaml) -> Trajectories`` reads ``data``, as in ``f2c train`` (default
-    :func:`f2c_core.train.load_data`; the f2c command passes :func:`f2c_ros.bag_dataset.load_data`)."""
+    :func:`f2c_core.train.load_data`; the f2c command passes :func:`f2c_ros.bags.bag_dataset.load_data`)."""
     from .checkpoint import load_model
     from .evaluate import fixed_subset_table, format_table, plot_errors, random_k_table, summarize_by_k
     from .mvssm import MVSSM

@@ -10,7 +10,7 @@ traceback anyway. Every other exception is a bug and keeps its traceback.
 
 The error classes of the project that stand for bad input derive from it (and from ValueError, which
 their callers catch): :class:`f2c_core.views.ViewSpecError`, :class:`f2c_core.checkpoint.CheckpointError`,
-:class:`DataError`, :class:`ConfigError`, :class:`f2c_ros.bag_dataset.BagDatasetError`,
+:class:`DataError`, :class:`ConfigError`, :class:`f2c_ros.bags.bag_dataset.BagDatasetError`,
 :class:`f2c_ros.scenario.ScenarioError`.
 """
 from __future__ import annotations

@@ -252,7 +252,7 @@ def episode_mask(pattern: str | MissingPattern, seed: int, episode_index: int, T
     """The mask ``bool[R, V]`` (R = T, or more blocks of T to cover ``rows``) that a :class:`MaskStream` seeded
     ``seed`` (as ``sim_bridges.bipedal.env.MissingViews`` seeds it) draws for an episode started with
     ``reset(seed=seed + episode_index)``, which is how the ROS simulator (``sim_bridges.bipedal.node``) seeds
-    episode ``episode_index``; the lockstep sensors (``f2c_ros.sensor``) mask their view with it. Pure: same
+    episode ``episode_index``; the lockstep sensors (``f2c_ros.nodes.sensor``) mask their view with it. Pure: same
     arguments, same mask.
 
     ``view_names`` resolves ``fixed:NAME`` patterns given as strings.

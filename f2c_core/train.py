@@ -334,7 +334,7 @@ def train(cfg: TrainConfig, traj: Trajectories, out_dir: str | Path, progress: b
 
 def load_data(paths: Sequence[str | Path], views_yaml: str | Path | None = None) -> Trajectories:
     """Trajectories from ``.npz`` files, concatenated. (rosbag2 directories: ``f2c train`` from the
-    f2c_ros command line, which passes :func:`f2c_ros.bag_dataset.load_data` as the loader.)
+    f2c_ros command line, which passes :func:`f2c_ros.bags.bag_dataset.load_data` as the loader.)
     A missing, unreadable or non-.npz file raises :class:`f2c_core.errors.DataError`."""
     parts = []
     for p in paths:

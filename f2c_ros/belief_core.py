@@ -3,7 +3,7 @@
 :class:`BeliefCore` holds at most the NEWEST accepted message of each view. At a tick ``t`` (sim time,
 integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - window, t]``
 (``config/bipedal_ros.yaml`` ``belief.window_s``). That rule, with the stamp checks below, is
-:class:`f2c_ros.presence.Presence`, which :mod:`f2c_ros.bag_dataset` applies to bags too. The present views
+:class:`f2c_ros.presence.Presence`, which :mod:`f2c_ros.bags.bag_dataset` applies to bags too. The present views
 and the transition prior are fused by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or
 :meth:`f2c_core.mvssm.MVSSM.step` through :class:`TorchBeliefFilter` when the model has image views), with the
 previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal.env.BeliefObservation` feeds it:
@@ -41,7 +41,7 @@ its next message, so a dead sensor costs the node's ``wait_s`` once and is then 
 holds for the action of the previous tick (the policy node's answer).
 
 Announced skips (:meth:`BeliefCore.on_skip`): a sensor that sends nothing for a tick on purpose (a
-missing-view pattern, dropout, decimation; :mod:`f2c_ros.sensor`) says so on the skipped topic. A skip
+missing-view pattern, dropout, decimation; :mod:`f2c_ros.nodes.sensor`) says so on the skipped topic. A skip
 stamped inside a tick's window answers that tick's wait for the view: the tick fuses as soon as every
 expected view delivered a message or a skip, with no ``wait_s`` timeout, and the view stays expected (its
 sensor is alive and on time), so its next message is waited for again rather than raced. A skip never
@@ -370,7 +370,7 @@ class BeliefCore:
         headerless message (stamped ``now_sim_ns``). receive_ns: the caller's wall clock at receipt (rates,
         staleness). now_sim_ns: the current sim time (the latest ``/clock``), None when unknown (no
         ``future`` check then). checked: ``values`` is already a float32 array of the view's size with finite
-        entries (what :meth:`f2c_ros.raw_views.RawViewDecoder.decode` returns): only the stamp is checked.
+        entries (what :meth:`f2c_ros.wire.raw_views.RawViewDecoder.decode` returns): only the stamp is checked.
         Never raises.
         """
         i = self._view_index(view)

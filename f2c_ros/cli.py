@@ -16,24 +16,24 @@ from f2c_core import cli as core_cli
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["record"]:
-        from f2c_ros.recorder import main as record_main
+        from f2c_ros.bags.recorder import main as record_main
         return int(record_main(argv[1:]) or 0)
     if argv[:1] == ["play"]:
-        from f2c_ros.player import main as play_main
+        from f2c_ros.bags.player import main as play_main
         return int(play_main(argv[1:]) or 0)
     model_cmds = core_cli.__doc__.split("\n\n", 1)[1]
     ros_cmds = __doc__.split("this adds the ROS ones:")[1]
     parser, sub = core_cli.build_parser("f2c: the F2C-ROS command line.\n\n" + model_cmds.rstrip() + ros_cmds)
-    from f2c_ros import launch
+    from f2c_ros.launch import plan
 
-    lp = sub.add_parser("launch", help="start a scenario's ROS 2 graph", description=launch.__doc__,
+    lp = sub.add_parser("launch", help="start a scenario's ROS 2 graph", description=plan.__doc__,
                         formatter_class=core_cli.argparse.RawDescriptionHelpFormatter)
-    launch.build_parser(lp)
-    lp.set_defaults(fn=lambda a: launch.main(args=a))
+    plan.build_parser(lp)
+    lp.set_defaults(fn=lambda a: plan.main(args=a))
     sub.add_parser("record", help="record topics into a bag (f2c record --help)", add_help=False)
     sub.add_parser("play", help="replay a bag (f2c play --help)", add_help=False)
     from f2c_core import train as train_mod
-    from f2c_ros.bag_dataset import load_data
+    from f2c_ros.bags.bag_dataset import load_data
 
     sub.choices["train"].set_defaults(fn=lambda a: train_mod.main(args=a, loader=load_data))
     sub.choices["evaluate"].set_defaults(fn=lambda a: core_cli._cmd_evaluate(a, loader=load_data))

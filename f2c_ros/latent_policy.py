@@ -1,5 +1,6 @@
 """The latent policy: an SB3 PPO policy acting on the belief (mean, optionally log-variance), plain logic that
-the policy node (``f2c_ros.policy_node``) and a belief node hosting its policy (``f2c_ros.belief_node``) share.
+the policy node (``f2c_ros.nodes.policy_node``) and a belief node hosting its policy
+(``f2c_ros.nodes.belief_node``) share.
 Testable without a graph; imports neither node.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """One rule for presence: whether a view counts at a tick (no rclpy, no model; plain integers).
 
 Used by the belief node (:class:`f2c_ros.belief_core.BeliefCore`) when it acts and by
-:mod:`f2c_ros.bag_dataset` when it turns a bag into training data, so that training sees exactly the
+:mod:`f2c_ros.bags.bag_dataset` when it turns a bag into training data, so that training sees exactly the
 views acting saw. :class:`Presence` follows the messages of one stream in ARRIVAL order (the order the
 belief node receives them; a bag's log time) and holds, per view, the stamp of its newest ACCEPTED message
 (at most one buffered message per view).

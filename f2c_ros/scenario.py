@@ -18,7 +18,7 @@ the episode topic is additionally transient-local so a late-joining node learns 
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
 can be overridden with ``--ros-args -p name:=value``). Signal handling and the executor are the node runtime's
-(:mod:`f2c_ros.node_main`).
+(:mod:`f2c_ros.nodes.node_main`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import yaml
 from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views_file
-from f2c_ros.message_types import AdapterError, check_spec, default_field
+from f2c_ros.wire.message_types import AdapterError, check_spec, default_field
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -123,7 +123,7 @@ class SensorSpec:
     Attributes:
         view: The view this sensor publishes (name, kind, size/shape, indices into the observation).
         topic: Topic name.
-        type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.adapters.SUPPORTED_TYPES`).
+        type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.wire.adapters.SUPPORTED_TYPES`).
         field: Where the view's values live in the message (``position``, ``linear.xy``, ``data``, ...).
         names: JointState joint names, ViewState value names, or Float32MultiArray element labels
             (informational there).

@@ -10,7 +10,7 @@ the host can never put DDS traffic on a real network.
 Typical use::
 
     ctx = start_context()                       # in-process rclpy context for the test itself
-    proc = start_node("f2c_ros.recorder", "-o", str(bag), "--topics", "/js")
+    proc = start_node("f2c_ros.bags.recorder", "-o", str(bag), "--topics", "/js")
     with MessageCollector(ctx, {"/js": JointState}) as col:
         ...
         col.wait_for({"/js": 100}, timeout=10)
@@ -141,7 +141,7 @@ def start_context() -> Any:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from f2c_ros.ros_env import ensure_ros_env
+    from f2c_ros.wire.ros_env import ensure_ros_env
 
     ensure_ros_env()
     context = rclpy.Context()

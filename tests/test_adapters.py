@@ -1,4 +1,4 @@
-"""Message <-> array adapters (f2c_ros.adapters) and the scenario loader (f2c_ros.scenario); no ROS graph."""
+"""Message <-> array adapters (f2c_ros.wire.adapters) and the scenario loader (f2c_ros.scenario); no ROS graph."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from f2c_core.views import ViewSpec
-from f2c_ros import adapters as A
 from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, SensorSpec, load_scenario, qos_profile
+from f2c_ros.wire import adapters as A
 
 SCEN = load_scenario()
 CONTACTS_ARRAY = replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)

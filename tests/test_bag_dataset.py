@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from f2c_ros import adapters
-from f2c_ros.bag_dataset import BagDatasetError, read_ticks, trajectories_from_bag
-from f2c_ros.bag_writer import BagWriter
+from f2c_ros.bags.bag_dataset import BagDatasetError, read_ticks, trajectories_from_bag
+from f2c_ros.bags.bag_writer import BagWriter
 from f2c_ros.scenario import load_scenario
+from f2c_ros.wire import adapters
 
 SC = load_scenario()
 TICK = SC.stamp_ns(1)

@@ -1,4 +1,4 @@
-"""What f2c_ros.bag_writer puts on disk, read by the libraries that read rosbag2 / MCAP (no ROS graph needed).
+"""What f2c_ros.bags.bag_writer puts on disk, read by the libraries that read rosbag2 / MCAP (no ROS graph needed).
 
 * rosbags: ``AnyReader`` opens the bag, every message deserialises strictly (typestore ``deserialize_cdr``) to
   the values written, and ``rosbags.rosbag2.Reader`` reads metadata.yaml;
@@ -31,7 +31,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from f2c_ros.bag_writer import BagWriter, dump_offered_qos, qos_profile_dicts, recover_bag
+from f2c_ros.bags.bag_writer import BagWriter, dump_offered_qos, qos_profile_dicts, recover_bag
 
 from .ros_helpers import ROOT
 
@@ -227,7 +227,7 @@ def test_qos_profiles_in_every_form() -> None:
 
 
 def test_writer_uses_rosbags_only_for_message_definitions() -> None:
-    code = ("import sys, f2c_ros.bag_writer; "
+    code = ("import sys, f2c_ros.bags.bag_writer; "
             "print(sorted({m.split('.')[0] + '.' + m.split('.')[1] for m in sys.modules "
             "if m.startswith('rosbags.') and m.count('.') >= 1}))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60,
@@ -235,7 +235,8 @@ def test_writer_uses_rosbags_only_for_message_definitions() -> None:
     used = set(eval(out))  # noqa: S307 - our own printed list
     assert "rosbags.rosbag2" not in used and "rosbags.highlevel" not in used
     assert used <= {"rosbags.typesys", "rosbags.interfaces", "rosbags.serde"}, used
-    out = subprocess.run([sys.executable, "-c", "import sys, f2c_ros.bag_writer; print('ruamel' in str(sys.modules))"],
+    out = subprocess.run([sys.executable, "-c",
+                          "import sys, f2c_ros.bags.bag_writer; print('ruamel' in str(sys.modules))"],
                          cwd=ROOT, capture_output=True, text=True, timeout=60, check=True).stdout
     assert out.strip() == "False"
 
@@ -250,9 +251,9 @@ def test_f2c_msgs_topics_carry_their_full_definitions_and_read_without_the_proje
 
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from f2c_ros import adapters
-    from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire import adapters
+    from f2c_ros.wire.cdr_template import CdrTemplate
 
     from .wire_helpers import msg_tree, read_bag_strictly, read_bag_without_project
 

@@ -26,9 +26,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
 
-from f2c_ros.bag_writer import BagExistsError, BagWriter, dump_offered_qos, recover_bag
-from f2c_ros.player import BagMessage, PlaybackSchedule
-from f2c_ros.recorder import TopicSelection, choose_subscription_qos
+from f2c_ros.bags.bag_writer import BagExistsError, BagWriter, dump_offered_qos, recover_bag
+from f2c_ros.bags.player import BagMessage, PlaybackSchedule
+from f2c_ros.bags.recorder import TopicSelection, choose_subscription_qos
 
 from .ros_helpers import (
     ROOT,
@@ -159,7 +159,7 @@ KILLED_WRITER = """
 import os, sys, time
 sys.path.insert(0, sys.argv[2])
 from rosbags.typesys import Stores, get_typestore
-from f2c_ros.bag_writer import BagWriter
+from f2c_ros.bags.bag_writer import BagWriter
 ts = get_typestore(Stores.ROS2_JAZZY)
 String = ts.types["std_msgs/msg/String"]
 bag = BagWriter(sys.argv[1], flush_interval_s=0.05, chunk_size=1 << 20).open()
@@ -245,7 +245,7 @@ def test_topic_selection_and_qos_choice() -> None:
 
 
 def test_recorder_core_plans_from_a_fake_graph(tmp_path: Path) -> None:
-    from f2c_ros.recorder import PublisherInfo, RecorderCore
+    from f2c_ros.bags.recorder import PublisherInfo, RecorderCore
 
     graph = {"/js": [PublisherInfo(JS, qos(), TS.hash_rihs01(JS))],
              "/be": [PublisherInfo(ARR, qos(QosReliability.BEST_EFFORT))],
@@ -267,17 +267,17 @@ def test_recorder_core_plans_from_a_fake_graph(tmp_path: Path) -> None:
 
 
 def test_record_cli_errors_and_help(tmp_path: Path) -> None:
-    from f2c_ros.recorder import parse_args
+    from f2c_ros.bags.recorder import parse_args
 
     (tmp_path / "exists").mkdir()
     with pytest.raises(SystemExit):
         parse_args(["-o", str(tmp_path / "exists"), "--all"])
     with pytest.raises(SystemExit):
         parse_args(["-o", str(tmp_path / "new")])  # neither --topics nor --all
-    out = subprocess.run([sys.executable, "-m", "f2c_ros.recorder", "-o", str(tmp_path / "exists"), "--all"],
+    out = subprocess.run([sys.executable, "-m", "f2c_ros.bags.recorder", "-o", str(tmp_path / "exists"), "--all"],
                          cwd=ROOT, env=ros_env(), capture_output=True, text=True, timeout=30)
     assert out.returncode == 2 and "exists already" in out.stderr
-    help_text = subprocess.run([sys.executable, "-m", "f2c_ros.player", "--help"], cwd=ROOT, env=ros_env(),
+    help_text = subprocess.run([sys.executable, "-m", "f2c_ros.bags.player", "--help"], cwd=ROOT, env=ros_env(),
                                capture_output=True, text=True, timeout=30).stdout
     assert "--rate" in help_text and "--clock" in help_text and "--exclude" in help_text
 
@@ -359,13 +359,13 @@ def _publishers(node: Any, best_effort_topic: str | None = None) -> dict[str, An
 
 @functools.cache
 def _templates() -> tuple[Any, Any]:
-    """The byte templates the sensor nodes publish with (f2c_ros.cdr_template): angles (JointState) and contacts
+    """The byte templates the sensor nodes publish with (f2c_ros.wire.cdr_template): angles (JointState) and contacts
     as a headerless Float32MultiArray (the type a scenario may still give a view)."""
     from dataclasses import replace
 
-    from f2c_ros import adapters
-    from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire import adapters
+    from f2c_ros.wire.cdr_template import CdrTemplate
 
     scen = load_scenario()
     angles = CdrTemplate.for_spec(scen.sensor("angles"))
@@ -413,7 +413,7 @@ def test_record_then_sigint(ctx: Any, tmp_path: Path) -> None:
 
     n = 400
     bag = tmp_path / "rec"
-    proc = start_node("f2c_ros.recorder", "-o", str(bag), "--topics", "/js", "/arr", "/be",
+    proc = start_node("f2c_ros.bags.recorder", "-o", str(bag), "--topics", "/js", "/arr", "/be",
                       "--discovery-period", "0.2")
     node = Node("test_publisher", context=ctx)
     try:
@@ -456,7 +456,7 @@ def test_record_sigkill_mid_run(ctx: Any, tmp_path: Path) -> None:
     from rclpy.node import Node
 
     bag = tmp_path / "killed"
-    proc = start_node("f2c_ros.recorder", "-o", str(bag), "--topics", "/js", "/arr",
+    proc = start_node("f2c_ros.bags.recorder", "-o", str(bag), "--topics", "/js", "/arr",
                       "--flush-interval", "0.2", "--discovery-period", "0.2")
     node = Node("test_publisher_kill", context=ctx)
     try:
@@ -501,7 +501,7 @@ def test_player_replays_with_topic_excluded(ctx: Any, tmp_path: Path) -> None:
     bag = write_sample_bag(tmp_path / "play", n=n, period_ns=20_000_000)  # 0.6 s of bag time
     with MessageCollector(ctx, {"/js": JointState, "/arr": Float32MultiArray, "/clock": Clock}) as col:
         t0 = time.monotonic()
-        proc = start_node("f2c_ros.player", str(bag), "--exclude", "/arr", "--rate", "2", "--clock", "50",
+        proc = start_node("f2c_ros.bags.player", str(bag), "--exclude", "/arr", "--rate", "2", "--clock", "50",
                           "--wait-for-subscribers", "15")
         wait_for_output(proc, "playing", timeout=20)
         rc = proc.wait(timeout=20)
@@ -540,9 +540,9 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
     from rclpy.node import Node
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from f2c_ros import adapters
-    from f2c_ros.cdr_template import CdrTemplate
     from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
+    from f2c_ros.wire import adapters
+    from f2c_ros.wire.cdr_template import CdrTemplate
 
     from .wire_helpers import msg_tree, read_bag_without_project
 
@@ -553,7 +553,7 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
     view_tpl = CdrTemplate.for_spec(contacts)
     assert belief_tpl is not None and view_tpl is not None
     bag = tmp_path / "f2c"
-    proc = start_node("f2c_ros.recorder", "-o", str(bag), "--topics", "/belief", "/episode", "/contacts",
+    proc = start_node("f2c_ros.bags.recorder", "-o", str(bag), "--topics", "/belief", "/episode", "/contacts",
                       "--discovery-period", "0.2")
     node = Node("test_f2c_publisher", context=ctx)
     meant: dict[str, list[Any]] = {"/belief": [], "/episode": [], "/contacts": []}

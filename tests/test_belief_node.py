@@ -189,7 +189,7 @@ def test_policy_missing_files(tmp_path, tiny_policy):
         LatentPolicy.load(tiny_policy, tmp_path / "nope.pkl")
 
 
-@pytest.mark.parametrize("module", ["f2c_ros.belief_node", "f2c_ros.policy_node"])
+@pytest.mark.parametrize("module", ["f2c_ros.nodes.belief_node", "f2c_ros.nodes.policy_node"])
 def test_help_lists_the_parameters(module):
     import subprocess
     import sys
@@ -246,7 +246,7 @@ class _Driver:
         return [self.clock, self.action, self.episode, *self.sensors.values()]
 
     def publish_views(self, t: int, names: list[str]) -> None:
-        from f2c_ros import adapters
+        from f2c_ros.wire import adapters
 
         for n in names:
             x = self.rng.normal(size=self.scen.sensors[n].view.size).astype(np.float32)
@@ -263,7 +263,7 @@ class _Driver:
 
 
 def _msg_class(spec: Any) -> type:
-    from f2c_ros.ros_env import get_message_class
+    from f2c_ros.wire.ros_env import get_message_class
 
     return get_message_class(spec.type)
 
@@ -293,10 +293,11 @@ def test_belief_node_graph(ctx, checkpoint, tmp_path, executor):
     from std_srvs.srv import Trigger
 
     from f2c_msgs.msg import Belief
-    from f2c_ros import adapters
+    from f2c_ros.wire import adapters
 
     wait_s = 0.25
-    proc = start_node("f2c_ros.belief_node", "--ros-args", "-p", f"model:={checkpoint}", "-p", f"wait_s:={wait_s}",
+    proc = start_node("f2c_ros.nodes.belief_node", "--ros-args", "-p", f"model:={checkpoint}",
+                      "-p", f"wait_s:={wait_s}",
                       "-p", "diagnostics_hz:=20.0", "-p", "stale_after_s:=0.5", "-p", "log_every_s:=0.5",
                       "-p", f"executor:={executor}", log=tmp_path / "belief.log")
     drv = None
@@ -441,11 +442,12 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
     from rclpy.node import Node
 
     from f2c_msgs.msg import Belief
-    from f2c_ros import adapters
     from f2c_ros.scenario import load_scenario, qos_profile
+    from f2c_ros.wire import adapters
 
     scen = load_scenario(SCENARIO_YAML)
-    proc = start_node("f2c_ros.belief_node", "--ros-args", "-p", f"model:={checkpoint}", "-p", "tick_source:=timer",
+    proc = start_node("f2c_ros.nodes.belief_node", "--ros-args", "-p", f"model:={checkpoint}",
+                      "-p", "tick_source:=timer",
                       "-p", "tick_hz:=50.0", "-p", "window_s:=0.2", "-p", "diagnostics_hz:=5.0",
                       log=tmp_path / "belief_timer.log")
     node = None
@@ -512,11 +514,11 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
     from stable_baselines3 import PPO
 
     from f2c_msgs.msg import Belief
-    from f2c_ros import adapters
     from f2c_ros.scenario import load_scenario, qos_profile
+    from f2c_ros.wire import adapters
 
     scen = load_scenario(SCENARIO_YAML)
-    proc = start_node("f2c_ros.policy_node", "--ros-args", "-p", f"policy:={tiny_policy}",
+    proc = start_node("f2c_ros.nodes.policy_node", "--ros-args", "-p", f"policy:={tiny_policy}",
                       log=tmp_path / "policy.log")
     node = None
     try:
@@ -620,8 +622,8 @@ def test_policy_node_raw_belief_rejections(ctx, tiny_policy):
     import rclpy
     from rclpy.serialization import serialize_message
 
-    from f2c_ros import adapters
-    from f2c_ros.policy_node import PolicyNode
+    from f2c_ros.nodes.policy_node import PolicyNode
+    from f2c_ros.wire import adapters
 
     node = None
     sub_ctx = rclpy.Context()

@@ -1,4 +1,4 @@
-"""CdrTemplate (f2c_ros/cdr_template.py): its bytes read back as rclpy's serialisation of adapters.to_msg does,
+"""CdrTemplate (f2c_ros/wire/cdr_template.py): its bytes read back as rclpy's serialisation of adapters.to_msg does,
 field for field, and they are what a stock publisher sends for that message (canonical CDR: strict readers such as
 rosbags accept them; captured from another process, equal to a stock rclpy publisher's bytes off the padding)."""
 from __future__ import annotations
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from f2c_ros import adapters
-from f2c_ros.cdr_padding import ignored_bytes
-from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.scenario import DEFAULT_SCENARIO, load_scenario
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_padding import ignored_bytes
+from f2c_ros.wire.cdr_template import CdrTemplate
 from tests.ros_helpers import random_belief
 
 SCEN = load_scenario(DEFAULT_SCENARIO)
@@ -77,8 +77,8 @@ def test_belief_template_equals_the_canonical_belief(frame_id):
     publisher sends), and they deserialise to that message: the variance bit for bit in float64 (log gives the
     float32 log-variance back). RawViewDecoder.for_belief (what the policy node reads) returns what the slow path
     (deserialise + belief_from_msg) returns; another layout (names, size, frame id) falls back to it (None)."""
-    from f2c_ros.cdr_padding import canonical_bytes
-    from f2c_ros.raw_views import RawViewDecoder
+    from f2c_ros.wire.cdr_padding import canonical_bytes
+    from f2c_ros.wire.raw_views import RawViewDecoder
 
     Belief = adapters.get_message_class(adapters.BELIEF)
     D, views = 24, SCEN.view_names
@@ -192,7 +192,7 @@ def test_template_bytes_are_canonical_cdr_that_strict_readers_accept(tmp_path):
     the mcap ROS 2 decoder, to the values encoded."""
     from rclpy.serialization import serialize_message
 
-    from f2c_ros.bag_writer import BagWriter
+    from f2c_ros.bags.bag_writer import BagWriter
     from tests.wire_helpers import TS_F2C, assert_stock_bytes, msg_tree, read_bag_strictly
     from tests.wire_publisher import wire_values
 

@@ -78,7 +78,7 @@ def one_line_error(argv, capsys, entry=None) -> str:
 @pytest.fixture(scope="module")
 def bad_inputs(data, tmp_path_factory):
     """Files for every failure case, and a checkpoint trained on synthetic data (views != the bag's)."""
-    from f2c_ros.bag_writer import BagWriter
+    from f2c_ros.bags.bag_writer import BagWriter
     from f2c_ros.scenario import load_scenario
 
     d = tmp_path_factory.mktemp("bad")
@@ -143,7 +143,8 @@ def test_bad_input_from_the_installed_command_has_no_traceback(tmp_path):
 
 
 def test_evaluate_reads_bags_like_train(tmp_path, capsys):
-    """f2c evaluate takes the rosbag2 directories f2c train takes (the same loader, f2c_ros.bag_dataset.load_data)."""
+    """f2c evaluate takes the rosbag2 directories f2c train takes (the same loader,
+    f2c_ros.bags.bag_dataset.load_data)."""
     from f2c_ros.cli import main as f2c_main
 
     assert f2c_main(["train", "--data", BAG, "--out", str(tmp_path / "run"), "--preset", "smoke", "--no-progress",

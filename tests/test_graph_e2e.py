@@ -14,11 +14,11 @@ import torch
 from f2c_core.checkpoint import load_model, save_checkpoint
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.views import load_views
-from f2c_ros import adapters
-from f2c_ros.bag_dataset import read_ticks, trajectories_from_bag
+from f2c_ros.bags.bag_dataset import read_ticks, trajectories_from_bag
 from f2c_ros.belief_core import make_belief_filter
-from f2c_ros.launch import DEFAULT_SCENARIO
+from f2c_ros.launch.plan import DEFAULT_SCENARIO
 from f2c_ros.scenario import load_scenario
+from f2c_ros.wire import adapters
 from sim_bridges.bipedal.env import episode_mask
 
 from .ros_helpers import require_private_netns
@@ -213,11 +213,11 @@ def test_replay_without_a_topic_masks_it_and_the_bag_trains(models, tmp_path):
     assert traj.masks.all(), traj.masks.mean(0)        # no pattern, nothing dropped: every view at every tick
     # replay the bag with lidar excluded into a belief node that ticks on the replayed /clock
     require_private_netns()
-    belief = subprocess.Popen([sys.executable, "-m", "f2c_ros.belief_node", "--ros-args", "-p",
+    belief = subprocess.Popen([sys.executable, "-m", "f2c_ros.nodes.belief_node", "--ros-args", "-p",
                                f"model:={models / 'f2c.pt'}", "-p", "wait_s:=0.02"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        subprocess.run([sys.executable, "-m", "f2c_ros.player", str(tmp_path / "bag"), "--exclude",
+        subprocess.run([sys.executable, "-m", "f2c_ros.bags.player", str(tmp_path / "bag"), "--exclude",
                         "/f2c/sensors/lidar", "/f2c/belief", "/diagnostics", "--wait-for-subscribers", "5"],
                        check=True, timeout=60, capture_output=True)
     finally:

@@ -1,11 +1,11 @@
-"""The launcher's episode summary (f2c_ros/launch_monitor.py), driven without a ROS graph."""
+"""The launcher's episode summary (f2c_ros/launch/monitor.py), driven without a ROS graph."""
 from __future__ import annotations
 
 from pathlib import Path
 from types import SimpleNamespace
 
-from f2c_ros import adapters
-from f2c_ros.launch_monitor import Monitor
+from f2c_ros.launch.monitor import Monitor
+from f2c_ros.wire import adapters
 
 SCENARIO = Path(__file__).resolve().parent.parent / "config" / "bipedal_ros.yaml"
 

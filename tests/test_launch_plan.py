@@ -1,7 +1,7 @@
 """The launcher's plain logic: which processes, in which order, and --drop parsing (no ROS graph)."""
 import pytest
 
-from f2c_ros.launch import DEFAULT_SCENARIO, LaunchPlan, parse_timed_views
+from f2c_ros.launch.plan import DEFAULT_SCENARIO, LaunchPlan, parse_timed_views
 
 
 def test_plan_starts_recorder_first_and_sim_last(tmp_path):

@@ -3,7 +3,7 @@
 The same stream of (view, stamp, arrival) events, with late, duplicate, future, out-of-order and headerless
 messages and episode starts, goes (a) through :class:`f2c_ros.belief_core.BeliefCore` driven as the belief
 node drives it (a tick is fused when the next /clock preempts it) and (b) into a bag (log time = arrival)
-read by :func:`f2c_ros.bag_dataset.read_ticks`: masks, values and rejection counts must be equal.
+read by :func:`f2c_ros.bags.bag_dataset.read_ticks`: masks, values and rejection counts must be equal.
 No ROS graph (rclpy only serialises).
 """
 from __future__ import annotations
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from f2c_ros import adapters
-from f2c_ros.bag_dataset import read_ticks
-from f2c_ros.bag_writer import BagWriter
+from f2c_ros.bags.bag_dataset import read_ticks
+from f2c_ros.bags.bag_writer import BagWriter
 from f2c_ros.belief_core import BeliefCore
 from f2c_ros.presence import STAMP_REASONS, Presence
 from f2c_ros.scenario import load_scenario
+from f2c_ros.wire import adapters
 
 _SC = load_scenario()
 SC0 = dataclasses.replace(_SC, sensors={**_SC.sensors, "contacts": dataclasses.replace(

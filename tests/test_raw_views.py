@@ -1,4 +1,4 @@
-"""Raw CDR fast path of the belief node (f2c_ros.raw_views): equal to deserialise + from_msg, or None."""
+"""Raw CDR fast path of the belief node (f2c_ros.wire.raw_views): equal to deserialise + from_msg, or None."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -8,9 +8,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from f2c_core.views import ViewSpec
-from f2c_ros import adapters as A
-from f2c_ros.raw_views import RawViewDecoder
 from f2c_ros.scenario import SensorSpec, load_scenario
+from f2c_ros.wire import adapters as A
+from f2c_ros.wire.raw_views import RawViewDecoder
 
 SCEN = load_scenario()
 SPECS = {**SCEN.sensors, "contacts_array": replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)}
@@ -171,7 +171,7 @@ def _messages():
 def test_padding_bytes_are_ignored_like_rclpy_ignores_them():
     """rclpy leaves CDR padding and trailing bytes uninitialised (they differ between processes): the decoder
     must not compare them. Random garbage there: rclpy reads the same message, the decoder the same values."""
-    from f2c_ros.cdr_padding import ignored_bytes
+    from f2c_ros.wire.cdr_padding import ignored_bytes
 
     rng = np.random.default_rng(5)
     obs_pad = ignored_bytes(A.observation_to_msg(np.zeros(24, np.float32), 0),
@@ -203,8 +203,8 @@ def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
     script = (
         "import pickle, sys, numpy as np\n"
         "from rclpy.serialization import serialize_message\n"
-        "from f2c_ros import adapters as A\n"
-        "from f2c_ros.cdr_template import CdrTemplate\n"
+        "from f2c_ros.wire import adapters as A\n"
+        "from f2c_ros.wire.cdr_template import CdrTemplate\n"
         "from f2c_ros.scenario import load_scenario\n"
         "s = load_scenario()\n"
         "out = {n: CdrTemplate.for_spec(sp).encode(np.arange(sp.view.size, dtype=np.float32), 5_000_000_007)\n"

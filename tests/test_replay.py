@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from f2c_ros import adapters
-from f2c_ros.player import BagMessage, PlayError, header_frame_id, main, plan_replay
+from f2c_ros.bags.player import BagMessage, PlayError, header_frame_id, main, plan_replay
 from f2c_ros.scenario import load_scenario
+from f2c_ros.wire import adapters
 
 from .ros_helpers import (
     ROOT,
@@ -82,7 +82,7 @@ def test_a_bag_recorded_before_f2c_msgs_is_flagged():
     """The sample bag predates the f2c_msgs types: its episode events (std_msgs/Header) and contacts
     (Float32MultiArray) would not reach a fresh node, which takes f2c_msgs/EpisodeEvent and ViewState; the player
     says so (its belief, JointState then, is not replayed with --sensors-only, so not flagged)."""
-    from f2c_ros.player import Player
+    from f2c_ros.bags.player import Player
 
     player = Player(ROOT / "bags" / "sample_bipedal", sensors_only=True, scenario=SC)
     try:
@@ -109,7 +109,7 @@ def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, t
 
     from f2c_core.checkpoint import load_model
     from f2c_msgs.msg import Belief
-    from f2c_ros.bag_dataset import read_ticks
+    from f2c_ros.bags.bag_dataset import read_ticks
     from f2c_ros.belief_core import make_belief_filter
 
     launch(models, tmp_path)                           # lockstep, no pattern: every view at every tick
@@ -140,13 +140,13 @@ def test_replay_without_a_view_gives_the_offline_belief_with_it_masked(models, t
     # replay: a fresh belief node, the player with --sensors-only --exclude lidar, the beliefs collected
     require_private_netns()
     ctx = start_context()
-    belief = start_node("f2c_ros.belief_node", "--ros-args", "-p", f"model:={models / 'f2c.pt'}",
+    belief = start_node("f2c_ros.nodes.belief_node", "--ros-args", "-p", f"model:={models / 'f2c.pt'}",
                         log=tmp_path / "belief.log")
     try:
         wait_for_output(belief, "belief over", timeout=60)
         with MessageCollector(ctx, {TP.belief: Belief}) as col:
             assert wait_until(lambda: col.subscriptions[0].get_publisher_count() > 0, 20)
-            play = start_node("f2c_ros.player", str(bag), "--sensors-only", "--exclude", "lidar", "--rate", "0.5",
+            play = start_node("f2c_ros.bags.player", str(bag), "--sensors-only", "--exclude", "lidar", "--rate", "0.5",
                               "--wait-for-subscribers", "20", log=tmp_path / "play.log")
             try:
                 rc = play.wait(timeout=120)

@@ -1,4 +1,4 @@
-"""The simulator node (sim_bridges.bipedal.node) and the sensor node (f2c_ros.sensor): plain logic, then one
+"""The simulator node (sim_bridges.bipedal.node) and the sensor node (f2c_ros.nodes.sensor): plain logic, then one
 graph test (sim in lockstep + 2 sensor processes + a test-side action responder) that must run inside
 ``scripts/netns.sh``."""
 
@@ -12,9 +12,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from f2c_ros import adapters as A
+from f2c_ros.nodes.sensor import SensorCore
 from f2c_ros.scenario import load_scenario
-from f2c_ros.sensor import SensorCore
+from f2c_ros.wire import adapters as A
 from sim_bridges.bipedal.env import episode_mask, make_bipedal_env
 from sim_bridges.bipedal.node import BipedalSim, SimDriver, tick_messages
 
@@ -279,7 +279,7 @@ def test_sensor_node_reads_raw_observations_like_deserialising(monkeypatch):
     import rclpy
     from rclpy.serialization import serialize_message
 
-    import f2c_ros.sensor as sensor_mod
+    import f2c_ros.nodes.sensor as sensor_mod
 
     ctx = start_context()
     node = sensor_mod.SensorNode(context=ctx, view="lidar")
@@ -364,8 +364,8 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         col.__enter__()
         t_start = time.monotonic()
         t_start_ns = time.time_ns()
-        procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=hull_velocity"))
-        procs.append(start_node("f2c_ros.sensor", "--ros-args", "-p", "view:=lidar", "-p", f"pattern:={pattern}",
+        procs.append(start_node("f2c_ros.nodes.sensor", "--ros-args", "-p", "view:=hull_velocity"))
+        procs.append(start_node("f2c_ros.nodes.sensor", "--ros-args", "-p", "view:=lidar", "-p", f"pattern:={pattern}",
                                 "-p", f"pattern_seed:={seed}", "-p", f"max_episode_steps:={T}",
                                 "-p", f"publish_log:={tmp_path / 'lidar_publish_log.npy'}"))
         assert wait_until(lambda: all(s.get_publisher_count() >= 1 for s in col.subscriptions[:2]), 30), \
@@ -443,7 +443,7 @@ def test_a_masking_sensor_needs_neither_torch_nor_gymnasium() -> None:
     import subprocess
     import sys
 
-    probe = ("import sys\nfrom f2c_ros.scenario import load_scenario\nfrom f2c_ros.sensor import SensorCore\n"
+    probe = ("import sys\nfrom f2c_ros.scenario import load_scenario\nfrom f2c_ros.nodes.sensor import SensorCore\n"
              "scen = load_scenario()\nspec = scen.sensor('lidar')\n"
              "core = SensorCore(spec, scen.tick_hz, scen.view_index('lidar'), scen.view_names, "
              "pattern='random_k:2', pattern_seed=3)\n"

@@ -1,5 +1,5 @@
 """What is on the wire: strict reading of bags (rosbags, mcap_ros2) and comparison of CDR bytes with what a
-stock ROS 2 publisher sends (f2c_ros.cdr_padding's layout: canonical length, padding positions).
+stock ROS 2 publisher sends (f2c_ros.wire.cdr_padding's layout: canonical length, padding positions).
 
 Bags are read with the definitions they embed and nothing else: rosbags' ``AnyReader`` without a default
 typestore (its store is built from the bag's schemas alone, so the ``f2c_msgs`` types decode as a machine without
@@ -22,8 +22,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from f2c_ros import adapters
-from f2c_ros.cdr_padding import layout
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_padding import layout
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 """The stock ROS 2 Jazzy types (no f2c_msgs)."""
@@ -31,8 +31,8 @@ TS = get_typestore(Stores.ROS2_JAZZY)
 
 def typestore_with(*msgtypes: str) -> Any:
     """A fresh Jazzy typestore that also knows ``msgtypes`` (e.g. ``f2c_msgs/msg/Belief``), read from the installed
-    .msg files as the bag writer reads them (:func:`f2c_ros.bag_writer.load_ament_msg_types`)."""
-    from f2c_ros.bag_writer import load_ament_msg_types
+    .msg files as the bag writer reads them (:func:`f2c_ros.bags.bag_writer.load_ament_msg_types`)."""
+    from f2c_ros.bags.bag_writer import load_ament_msg_types
 
     store = get_typestore(Stores.ROS2_JAZZY)
     for t in msgtypes:

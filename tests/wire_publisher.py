@@ -3,7 +3,8 @@ send and, for each such message, what a stock rclpy publisher sends for the same
 
 Each kind (every sensor view, the belief (``f2c_msgs/Belief``), the action) gets two topics,
 ``/wire/<kind>/service`` and ``/wire/<kind>/stock``. The views go through the sensor node itself
-(:class:`f2c_ros.sensor.SensorNode`, its ``_send``: CDR bytes from its :class:`~f2c_ros.cdr_template.CdrTemplate`);
+(:class:`f2c_ros.nodes.sensor.SensorNode`, its ``_send``: CDR bytes from its
+:class:`~f2c_ros.wire.cdr_template.CdrTemplate`);
 the belief and the action through the templates the belief and policy nodes publish with
 (``publisher.publish(template.encode_fields(...))`` / ``template.encode(...)``). The
 stock message is the service's bytes deserialised, published as a message object. Everything is reliable, so
@@ -45,7 +46,7 @@ def belief_fields(x: np.ndarray, stamp: int) -> tuple[int, int, np.ndarray, np.n
 
 def belief_message(x: np.ndarray, stamp: int, frame_id: str = "bipedal") -> object:
     """The belief message the service means for ``x`` at ``stamp`` (:func:`belief_fields`)."""
-    from f2c_ros import adapters
+    from f2c_ros.wire import adapters
 
     tick, episode, mean, var, fused = belief_fields(x, stamp)
     return adapters.belief_to_msg(mean, var, stamp, tick=tick, episode=episode, views=belief_views(), fused=fused,
@@ -73,8 +74,8 @@ def wire_values(kind: str, k: int) -> tuple[np.ndarray, int]:
 
 def stock_message(kind: str, x: np.ndarray, stamp: int) -> object:
     """The message object the service means (what it publishes with its template path off)."""
-    from f2c_ros import adapters
     from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire import adapters
 
     if kind == "belief":
         return belief_message(x, stamp)
@@ -103,11 +104,11 @@ def main(argv: list[str]) -> int:
     from sensor_msgs.msg import JointState
 
     from f2c_msgs.msg import Belief
-    from f2c_ros import adapters
-    from f2c_ros.cdr_template import CdrTemplate
-    from f2c_ros.ros_env import ensure_ros_env
+    from f2c_ros.nodes.sensor import Reading, SensorNode
     from f2c_ros.scenario import load_scenario
-    from f2c_ros.sensor import Reading, SensorNode
+    from f2c_ros.wire import adapters
+    from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.ros_env import ensure_ros_env
 
     n = int(argv[0]) if argv else 5
     ensure_ros_env()

@@ -30,7 +30,7 @@ the action topic a publisher, then ``start_delay_s`` more, so that the sensors a
 Structure: :class:`BipedalSim` (the simulator, no ROS) and :class:`SimDriver` (when to step, which action,
 timeouts; no ROS) hold the logic; :class:`BipedalSimNode` is the thin rclpy node. No executor timers: the
 node drives the driver from a ``spin_once`` loop (callbacks stay responsive, no thread, works with the
-EventsExecutor whose timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.recorder`).
+EventsExecutor whose timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.bags.recorder`).
 """
 
 from __future__ import annotations
@@ -45,8 +45,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from f2c_ros import adapters
-from f2c_ros.node_main import StopFlag, node_parser, run_node
+from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
@@ -55,6 +54,7 @@ from f2c_ros.scenario import (
     qos_profile,
     stamp_ns_of_tick,
 )
+from f2c_ros.wire import adapters
 
 __all__ = ["BipedalSim", "BipedalSimNode", "SimDriver", "SimTick", "main", "parameter_table", "tick_messages"]
 

@@ -2,7 +2,7 @@
 functions over a spec's ``type``, ``field``, ``names`` and ``view`` (no ROS import, no scenario import).
 
 :mod:`f2c_ros.scenario` validates every sensor entry with :func:`check_spec` and fills a missing field with
-:func:`default_field`; :mod:`f2c_ros.adapters` converts messages of these types (and re-exports these names).
+:func:`default_field`; :mod:`f2c_ros.wire.adapters` converts messages of these types (and re-exports these names).
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ VIEW_STATE = "f2c_msgs/msg/ViewState"
 """The project's own view message (``f2c_msgs/msg/ViewState``: header, names, float32 data) for readings no
 standard message fits (binary contacts, ...)."""
 SUPPORTED_TYPES = (JOINT_STATE, TWIST_STAMPED, FLOAT32_MULTI_ARRAY, LASER_SCAN, IMAGE, VIEW_STATE)
-"""View message types :func:`f2c_ros.adapters.to_msg` / :func:`f2c_ros.adapters.from_msg` handle."""
+"""View message types :func:`f2c_ros.wire.adapters.to_msg` / :func:`f2c_ros.wire.adapters.from_msg` handle."""
 
 BELIEF = "f2c_msgs/msg/Belief"
 """The belief topic's type (the belief node publishes it, the policy node reads it)."""

@@ -1,6 +1,6 @@
 """``f2c-policy``: the latent policy node: belief in, action out, one action per belief message.
 
-    python -m f2c_ros.policy_node --ros-args -p policy:=models/bipedal_latent_ppo.zip
+    python -m f2c_ros.nodes.policy_node --ros-args -p policy:=models/bipedal_latent_ppo.zip
 
 Loads an SB3 PPO policy trained on the frozen MV-SSM belief (``experiments/bipedal/policy.py``; paper 5.1)
 with its VecNormalize statistics when there are any (``<zip stem>_vecnormalize.pkl`` beside the zip by
@@ -30,18 +30,18 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from f2c_ros import adapters
-from f2c_ros.cdr_template import CdrTemplate
 from f2c_ros.latent_policy import LatentPolicy, PolicyError
-from f2c_ros.node_main import StopFlag, node_parser, run_node
-from f2c_ros.rate_limited_log import RateLimitedLog
-from f2c_ros.raw_views import RawViewDecoder, SizedDecoder
+from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
+from f2c_ros.nodes.rate_limited_log import RateLimitedLog
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
     declare_scenario_parameters,
     qos_profile,
 )
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.raw_views import RawViewDecoder, SizedDecoder
 
 __all__ = ["LatentPolicy", "PolicyError", "PolicyNode", "main", "parameter_table"]   # (LatentPolicy and
 # PolicyError live in f2c_ros.latent_policy; re-exported here)
@@ -58,8 +58,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                                  "size (auto)"),
         ("deterministic", True, "deterministic actions (false: sample from the policy)"),
         ("raw_belief", True, "read canonical belief messages straight from their CDR bytes and publish the action "
-                             "as CDR bytes (f2c_ros.raw_views, f2c_ros.cdr_template); any other belief message "
-                             "is deserialised as usual"),
+                             "as CDR bytes (f2c_ros.wire.raw_views, f2c_ros.wire.cdr_template); any other belief "
+                             "message is deserialised as usual"),
         ("log_every_s", 5.0, "at most one log line per rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]

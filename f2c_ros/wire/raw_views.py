@@ -1,23 +1,23 @@
 """Fast path for messages that arrive as raw CDR bytes (``create_subscription(..., raw=True)``).
 
 The belief node receives five small view messages per tick, and every sensor node the simulator's full
-observation. Deserialising each into a Python message and reading it with :func:`f2c_ros.adapters.from_msg`
+observation. Deserialising each into a Python message and reading it with :func:`f2c_ros.wire.adapters.from_msg`
 costs 11-17 us per message here warm (JointState with five names: 17 us) and several times that right after
 the process slept; most of it builds Python objects (names, header, arrays) that are thrown away. A
 :class:`RawViewDecoder` instead reads the stamp and the values straight from the bytes, in 2-3 us, for
-messages laid out exactly like the ones :func:`~f2c_ros.adapters.to_msg` builds for that sensor (same frame
+messages laid out exactly like the ones :func:`~f2c_ros.wire.adapters.to_msg` builds for that sensor (same frame
 id, names, array lengths, LaserScan geometry, MultiArray layout), or like
-:func:`~f2c_ros.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`) or
-:func:`~f2c_ros.adapters.belief_to_msg` (:meth:`RawViewDecoder.for_belief`: the policy node's read of the
+:func:`~f2c_ros.wire.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`) or
+:func:`~f2c_ros.wire.adapters.belief_to_msg` (:meth:`RawViewDecoder.for_belief`: the policy node's read of the
 belief's mean and variance): every byte except the stamp, the patched fields and the bytes no reader looks
 at (alignment padding and trailing bytes, which rclpy leaves uninitialised, so they differ from one process
-to the next: :mod:`f2c_ros.cdr_padding`) must equal a template serialised from the spec. Anything else
+to the next: :mod:`f2c_ros.wire.cdr_padding`) must equal a template serialised from the spec. Anything else
 (other names or their order, another frame id, extra fields, truncated or garbage bytes) makes
 :meth:`RawViewDecoder.decode` return ``None`` and the caller takes the slow path (deserialise +
 ``from_msg``), so results and rejection reasons are always those of ``from_msg``; values go through the
 same finite/length check.
 
-The layout is the one :class:`f2c_ros.cdr_template.CdrTemplate` (what the sensors publish with) locates and
+The layout is the one :class:`f2c_ros.wire.cdr_template.CdrTemplate` (what the sensors publish with) locates and
 checks, not hand-written CDR offsets: the stamp and value positions come from there.
 """
 from __future__ import annotations
@@ -28,9 +28,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from f2c_ros import adapters
-from f2c_ros.cdr_padding import ignored_bytes
-from f2c_ros.cdr_template import CdrTemplate
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_padding import ignored_bytes
+from f2c_ros.wire.cdr_template import CdrTemplate
 
 if TYPE_CHECKING:
     from f2c_ros.scenario import SensorSpec
@@ -65,19 +65,19 @@ class RawViewDecoder:
     @classmethod
     def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
         """The decoder of ``adapters.to_msg(spec, ...)`` messages; ``None`` for types without a fast path (images)
-        or layouts :class:`~f2c_ros.cdr_template.CdrTemplate` cannot pin down."""
+        or layouts :class:`~f2c_ros.wire.cdr_template.CdrTemplate` cannot pin down."""
         return cls.from_template(CdrTemplate.for_spec(spec))
 
     @classmethod
     def for_observation(cls, size: int) -> RawViewDecoder | None:
-        """The simulator's full observation of ``size`` values as :func:`f2c_ros.adapters.observation_to_msg`
+        """The simulator's full observation of ``size`` values as :func:`f2c_ros.wire.adapters.observation_to_msg`
         publishes it (a JointState without names); what the sensor nodes read. ``decode`` then returns what
         ``observation_from_msg(deserialize_message(data, JointState), size)`` returns for such messages."""
         return cls.from_template(CdrTemplate.for_observation(size))
 
     @classmethod
     def for_belief(cls, dim: int, views: Sequence[str] = (), frame_id: str = "") -> RawViewDecoder | None:
-        """The belief message of :func:`f2c_ros.adapters.belief_to_msg` (``f2c_msgs/msg/Belief``) of size ``dim``
+        """The belief message of :func:`f2c_ros.wire.adapters.belief_to_msg` (``f2c_msgs/msg/Belief``) of size ``dim``
         over ``views`` with header ``frame_id``: ``decode`` returns the 2 ``dim`` values ``[mean, variance]`` as
         float64, as they were sent (the float32 mean cast exactly), and the stamp (what the policy node reads;
         tick, episode and the fused flags may be anything)."""

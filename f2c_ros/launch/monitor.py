@@ -8,8 +8,8 @@ import threading
 import time
 from pathlib import Path
 
-from f2c_ros import adapters
 from f2c_ros.scenario import load_scenario
+from f2c_ros.wire import adapters
 
 
 class Monitor:

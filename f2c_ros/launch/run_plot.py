@@ -1,7 +1,7 @@
 """Plot a recorded run from its bag: episode return, which views were present, belief variance.
 
 Everything is on the simulator's time axis and follows the belief node's window rule
-(:func:`f2c_ros.bag_dataset.read_ticks`): a view is present at a tick iff one of its messages is stamped
+(:func:`f2c_ros.bags.bag_dataset.read_ticks`): a view is present at a tick iff one of its messages is stamped
 within the window before it.
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag_dataset import read_ticks
+from f2c_ros.bags.bag_dataset import read_ticks
 
 
 def plot_run(bag: str | Path, scenario: str | Path | None = None, out: str | Path | None = None) -> Path:

@@ -9,7 +9,7 @@ VIEW@SECONDS`` starts it again (with --no-monitor: wall seconds after the simula
 The launcher's own small rclpy node prints a status line every second
 (sim time, episode, return so far, which views the belief node sees) and each finished episode's return.
 When the simulator has run its episodes everything is stopped cleanly (the recorder last), and with
-``--record`` a plot of the run is written next to the bag (:mod:`f2c_ros.run_plot`).
+``--record`` a plot of the run is written next to the bag (:mod:`f2c_ros.launch.run_plot`).
 
 Discovery defaults to localhost (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless already set.
 The plain logic (:class:`LaunchPlan`, :func:`parse_timed_views`) needs no ROS graph.
@@ -105,15 +105,15 @@ class LaunchPlan:
         sc = ["-p", f"scenario:={self.scenario}"]
         procs: list[ProcessSpec] = []
         if self.record is not None:
-            procs.append(ProcessSpec("recorder", py + ["f2c_ros.recorder", "-o", str(self.record), "--all"]))
-        belief = py + ["f2c_ros.belief_node", "--ros-args"] + sc
+            procs.append(ProcessSpec("recorder", py + ["f2c_ros.bags.recorder", "-o", str(self.record), "--all"]))
+        belief = py + ["f2c_ros.nodes.belief_node", "--ros-args"] + sc
         if self.model:
             belief += ["-p", f"model:={Path(self.model).resolve()}"]
         if self.fused_policy:
             belief += ["-p", f"policy:={Path(self.policy_path()).resolve()}"]
         procs.append(ProcessSpec("belief", belief))
         if not self.fused_policy:
-            policy = py + ["f2c_ros.policy_node", "--ros-args"] + sc
+            policy = py + ["f2c_ros.nodes.policy_node", "--ros-args"] + sc
             if self.policy:
                 policy += ["-p", f"policy:={Path(self.policy).resolve()}"]
             procs.append(ProcessSpec("policy", policy))
@@ -140,7 +140,7 @@ class LaunchPlan:
         return str(policy)
 
     def sensor_argv(self, view: str) -> list[str]:
-        argv = [sys.executable, "-m", "f2c_ros.sensor", "--ros-args", "-p", f"scenario:={self.scenario}",
+        argv = [sys.executable, "-m", "f2c_ros.nodes.sensor", "--ros-args", "-p", f"scenario:={self.scenario}",
                 "-p", f"view:={view}"]
         if self.pattern:
             argv += ["-p", f"pattern:={self.pattern}", "-p", f"pattern_seed:={self.seed or 0}"]
@@ -200,7 +200,7 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
     specs = {s.name: s for s in plan.processes()}
     mon = None
     if monitor:
-        from f2c_ros.launch_monitor import Monitor  # rclpy only here
+        from f2c_ros.launch.monitor import Monitor  # rclpy only here
         mon = Monitor(plan.scenario)
         mon.start()
     try:
@@ -239,7 +239,7 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
         for line in mon.summary_lines():
             print(line, flush=True)
     if plan.record is not None and plot:
-        from f2c_ros.run_plot import plot_run
+        from f2c_ros.launch.run_plot import plot_run
         out = plot_run(plan.record, plan.scenario)
         print(f"[launch] bag: {plan.record}\n[launch] plot: {out}", flush=True)
     return rc

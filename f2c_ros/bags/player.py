@@ -43,8 +43,8 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from f2c_core.errors import UserError, exit_with_error, one_line, run_command
-from f2c_ros.message_types import BELIEF, EPISODE_EVENT, JOINT_STATE
-from f2c_ros.ros_env import ensure_ros_env, get_message_class
+from f2c_ros.wire.message_types import BELIEF, EPISODE_EVENT, JOINT_STATE
+from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 
 __all__ = ["BagMessage", "PlayError", "PlaybackEvent", "PlaybackSchedule", "Player", "ReplayPlan", "main",
            "plan_replay", "type_mismatches"]

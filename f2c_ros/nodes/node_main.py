@@ -93,7 +93,7 @@ def run_node(prog: str, make_node: Callable[[list[str]], Any],
     ros_argv = argv[ros_at:]
     make_parser(ros_argv).parse_args(argv[:ros_at])
 
-    from f2c_ros.ros_env import ensure_ros_env
+    from f2c_ros.wire.ros_env import ensure_ros_env
 
     ensure_ros_env()
     import rclpy

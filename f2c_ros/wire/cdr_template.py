@@ -12,7 +12,7 @@ encapsulation header, the fields and CDR's alignment padding (zeros), nothing pa
 ``serialize_message`` appends trailing bytes (8 for a JointState with names) and leaves the padding
 uninitialised; publishing that serialisation as it is put messages on the wire (and into bags) that strict
 readers reject ("CDR message size mismatch" in ``rosbags``). So the template is the canonical form of the
-serialisation (:func:`f2c_ros.cdr_padding.canonical_bytes`); ``encode`` only overwrites stamp and values,
+serialisation (:func:`f2c_ros.wire.cdr_padding.canonical_bytes`); ``encode`` only overwrites stamp and values,
 so every message it makes is canonical too (nothing is added to the per-message path).
 
 A template patches one or more fields (:class:`TemplateField`), each an array or a scalar of its own dtype:
@@ -30,13 +30,15 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from f2c_ros import adapters
-from f2c_ros.cdr_padding import canonical_bytes
-from f2c_ros.scenario import SensorSpec
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_padding import canonical_bytes
+
+if TYPE_CHECKING:
+    from f2c_ros.scenario import SensorSpec
 
 __all__ = ["CdrTemplate", "TemplateField"]
 
@@ -152,7 +154,8 @@ def _serialise(build: Build, values: Values, stamp_ns: int) -> bytes:
 
 
 def _canonical(build: Build, values: Values, stamp_ns: int) -> bytes | None:
-    """What a stock publisher sends for ``build(values, stamp_ns)`` (:func:`~f2c_ros.cdr_padding.canonical_bytes`)."""
+    """What a stock publisher sends for ``build(values, stamp_ns)``
+    (:func:`~f2c_ros.wire.cdr_padding.canonical_bytes`)."""
     from rclpy.serialization import serialize_message
 
     msg = build(values, stamp_ns)
@@ -217,20 +220,20 @@ class CdrTemplate:
 
     @classmethod
     def for_action(cls) -> CdrTemplate | None:
-        """The template of :func:`f2c_ros.adapters.action_to_msg` (JointState, ``effort`` float64)."""
+        """The template of :func:`f2c_ros.wire.adapters.action_to_msg` (JointState, ``effort`` float64)."""
         return cls.locate(adapters.action_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
                           len(adapters.ACTION_NAMES), stamped=True, what="action")
 
     @classmethod
     def for_observation(cls, size: int) -> CdrTemplate | None:
-        """The template of :func:`f2c_ros.adapters.observation_to_msg` for ``size`` values (JointState without
+        """The template of :func:`f2c_ros.wire.adapters.observation_to_msg` for ``size`` values (JointState without
         names, ``position`` float64)."""
         return cls.locate(adapters.observation_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
                           int(size), stamped=True, what="observation")
 
     @classmethod
     def for_belief(cls, dim: int, views: Sequence[str] = (), frame_id: str = "") -> CdrTemplate | None:
-        """The template of :func:`f2c_ros.adapters.belief_to_msg` (``f2c_msgs/msg/Belief``) for a belief of size
+        """The template of :func:`f2c_ros.wire.adapters.belief_to_msg` (``f2c_msgs/msg/Belief``) for a belief of size
         ``dim`` over ``views`` with header ``frame_id``: the stamp and the fields ``tick`` (uint64), ``episode``
         (uint32), ``mean`` (float32), ``variance`` (float64, exactly: ``log`` of it gives the filter's float32
         log-variance back) and ``fused`` (one bool per view) are patched; the frame id and the view names are

@@ -48,7 +48,7 @@ skipped      ``std_msgs/msg/Header``                the header a view's message 
 ===========  =====================================  ==========================================================
 
 The ``f2c_msgs`` types are the project's interface package (``f2c_msgs/``); every bag the project records embeds
-their definitions (:mod:`f2c_ros.bag_writer`), so strict readers decode them without the package installed.
+their definitions (:mod:`f2c_ros.bags.bag_writer`), so strict readers decode them without the package installed.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from f2c_ros.message_types import (
+from f2c_ros.wire.message_types import (
     BELIEF,
     EPISODE_EVENT,
     FLOAT32_MULTI_ARRAY,
@@ -79,7 +79,7 @@ from f2c_ros.message_types import (
     field_of,
     twist_parts,
 )
-from f2c_ros.ros_env import get_message_class
+from f2c_ros.wire.ros_env import get_message_class
 
 if TYPE_CHECKING:
     from f2c_ros.scenario import SensorSpec

@@ -1,8 +1,9 @@
-"""``f2c-sensor``: one simulated sensor = one view's topic (``python -m f2c_ros.sensor --ros-args -p view:=lidar``).
+"""``f2c-sensor``: one simulated sensor = one view's topic
+(``python -m f2c_ros.nodes.sensor --ros-args -p view:=lidar``).
 
 One executable serves every view of the scenario (``config/bipedal_ros.yaml``, ``sensors:``). The node
 subscribes to the simulator's ground-truth observation, cuts out its view (``obs[view.indices]``) and
-publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.adapters`: a stock type,
+publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.wire.adapters`: a stock type,
 or ``f2c_msgs/ViewState`` for a reading no standard message fits, such as the Bipedal contacts) and QoS,
 stamped with the observation's stamp (the tick; a headerless Float32MultiArray view carries none). On the way
 the sensor can be imperfect:
@@ -25,7 +26,7 @@ Skips are announced: for every observation it receives, the sensor sends exactly
 reading or, when it decided to send nothing for that tick (decimated, masked by the pattern, dropped, or
 dropped because its episode never became known), a SKIP on the scenario's ``skipped`` topic: a
 ``std_msgs/Header`` equal to the header the reading would have carried (stamp = the tick, ``frame_id`` = the
-view name; :func:`f2c_ros.adapters.skip_to_msg`), sent when the reading would have been (after its
+view name; :func:`f2c_ros.wire.adapters.skip_to_msg`), sent when the reading would have been (after its
 latency). The belief node then knows at once that the view will not come for that tick instead of waiting
 ``wait_s`` for it (issue 11); whether a view is present stays the belief's window rule, and whether the sensor
 sends stays this module's rule. ``announce_skips:=false`` turns the announcements off (silent loss).
@@ -52,10 +53,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from f2c_core.missing import NoMissing, episode_mask, parse_pattern
-from f2c_ros import adapters
-from f2c_ros.cdr_template import CdrTemplate
-from f2c_ros.node_main import node_parser, param_from_argv, run_node
-from f2c_ros.raw_views import RawViewDecoder, SizedDecoder
+from f2c_ros.nodes.node_main import node_parser, param_from_argv, run_node
 from f2c_ros.scenario import (
     DEFAULT_SCENARIO,
     SCENARIO_DOC,
@@ -67,6 +65,9 @@ from f2c_ros.scenario import (
     load_scenario,
     qos_profile,
 )
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.raw_views import RawViewDecoder, SizedDecoder
 
 __all__ = ["Reading", "SensorCore", "SensorNode", "main", "parameter_table"]
 
@@ -313,9 +314,9 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("announce_skips", True, "for every tick this sensor sends nothing for (pattern, dropout, decimation), "
                                  "publish a std_msgs/Header (stamp = the tick, frame_id = the view) on the "
                                  "scenario's skipped topic, so the belief does not wait for it (false = silent)"),
-        ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.cdr_template: "
+        ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.wire.cdr_template: "
                               "2-2.5 us, and rclpy converts nothing inside publish) instead of message objects"),
-        ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.raw_views: "
+        ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.wire.raw_views: "
                                   "~10 us cold against ~300 us to deserialise a JointState and convert it here); "
                                   "any other layout is deserialised as usual"),
         ("publish_log", "", "benchmarks: at exit write every sent message's (stamp ns, wall ns just before "

@@ -14,7 +14,7 @@ Behaviour worth knowing:
   transient-local when every publisher is transient-local (to get latched messages).
 * ``log_time`` is the system time at which the callback runs (ns), like rosbag2.
 * The bag is checkpointed every ``--flush-interval`` seconds or ``--chunk-size`` bytes
-  (see :mod:`f2c_ros.bag_writer`): after SIGKILL it is still a readable bag holding everything up
+  (see :mod:`f2c_ros.bags.bag_writer`): after SIGKILL it is still a readable bag holding everything up
   to the last checkpoint. SIGINT/SIGTERM finish cleanly: the queues are drained, the bag closed,
   and per-topic counts printed.
 """
@@ -42,7 +42,7 @@ from rosbags.interfaces import (
 )
 
 from f2c_core.errors import exit_with_error
-from f2c_ros.bag_writer import (
+from f2c_ros.bags.bag_writer import (
     DEFAULT_CHUNK_SIZE,
     DEFAULT_FLUSH_INTERVAL_S,
     BagExistsError,
@@ -50,8 +50,8 @@ from f2c_ros.bag_writer import (
     UnknownMessageTypeError,
     recover_bag,
 )
-from f2c_ros.node_main import StopFlag, make_executor
-from f2c_ros.ros_env import ensure_ros_env, get_message_class
+from f2c_ros.nodes.node_main import StopFlag, make_executor
+from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 
 __all__ = [
     "DEFAULT_QOS_DEPTH",
@@ -175,7 +175,7 @@ class RecorderCore:
     """Decides what to subscribe to and writes what arrives; knows nothing about rclpy.
 
     Args:
-        bag: An open :class:`~f2c_ros.bag_writer.BagWriter`.
+        bag: An open :class:`~f2c_ros.bags.bag_writer.BagWriter`.
         selection: Which topics to record.
         qos_depth: Keep-last depth of the subscriptions.
         now_ns: Clock for log_time (receive time), ``time.time_ns`` by default.

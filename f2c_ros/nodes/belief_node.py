@@ -1,6 +1,6 @@
 """``f2c-belief``: the belief-state node: fuses whichever views arrived in time into the MV-SSM belief.
 
-    python -m f2c_ros.belief_node --ros-args -p scenario:=config/bipedal_ros.yaml -p model:=models/bipedal_f2c.pt
+    python -m f2c_ros.nodes.belief_node --ros-args -p scenario:=config/bipedal_ros.yaml -p model:=models/bipedal_f2c.pt
 
 Per the scenario contract (``config/bipedal_ros.yaml``) it subscribes to every sensor topic (QoS: the
 sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic
@@ -13,7 +13,7 @@ reading them back), and publishes
   START stamped at or before it; 0 before any), ``mean`` float32, ``variance`` float64 (exp of the filter's
   log-variance, exactly), ``views`` = the scenario's views and ``fused`` = which of them were present in the
   window and fused) once per tick, every tick, whatever is missing; serialised by patching a
-  :class:`~f2c_ros.cdr_template.CdrTemplate` (no message object per tick);
+  :class:`~f2c_ros.wire.cdr_template.CdrTemplate` (no message object per tick);
 * ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per view: OK / WARN (missing at the
   last tick, missing ticks or rejections since the last report) / STALE (silent for ``stale_after_s``),
   with rate, age, missing and rejected counts by reason, and the fusion step latency) at ``diagnostics_hz``;
@@ -29,7 +29,7 @@ time when there is no ``/clock``), for free-running graphs.
 
 All logic (window, validation, fusion, health) is :class:`f2c_ros.belief_core.BeliefCore`; this module
 wires it to rclpy. The spin loop calls ``spin_once`` and checks its deadlines itself (no executor timers:
-the EventsExecutor's timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.recorder`).
+the EventsExecutor's timers misbehave in the 7.1.6 wheels, see :mod:`f2c_ros.bags.recorder`).
 """
 from __future__ import annotations
 
@@ -45,18 +45,18 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from f2c_ros import adapters
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
-from f2c_ros.cdr_template import CdrTemplate
-from f2c_ros.node_main import StopFlag, node_parser, run_node
-from f2c_ros.rate_limited_log import RateLimitedLog
-from f2c_ros.raw_views import RawViewDecoder
+from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
+from f2c_ros.nodes.rate_limited_log import RateLimitedLog
 from f2c_ros.scenario import (
     SCENARIO_DOC,
     Scenario,
     declare_scenario_parameters,
     qos_profile,
 )
+from f2c_ros.wire import adapters
+from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.raw_views import RawViewDecoder
 
 __all__ = ["BeliefNode", "main", "parameter_table"]
 
@@ -88,7 +88,7 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                               "tick's last view arrives (act p50 58 -> 40 us here, bench/README.md)"),
         ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
         ("raw_views", True, "subscribe to vector views as raw CDR and read canonical messages straight from the "
-                            "bytes (f2c_ros.raw_views; any other message is deserialised as usual)"),
+                            "bytes (f2c_ros.wire.raw_views; any other message is deserialised as usual)"),
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
@@ -336,7 +336,7 @@ class BeliefNode(Node):
             start = time.perf_counter_ns()
             action = self.policy.act(mean, var)
             acted = time.perf_counter_ns()
-            cdr = self._action_cdr                # serialised bytes (f2c_ros.cdr_template): no conversion
+            cdr = self._action_cdr                # serialised bytes (f2c_ros.wire.cdr_template): no conversion
             self.action_pub.publish(cdr.encode(action, t_ns) if cdr is not None
                                     else self._action_msg.fill(action, t_ns))
             self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
@@ -349,7 +349,7 @@ class BeliefNode(Node):
             self.episode = starts.popleft()[1]
         tick = self.core.ticks - 1
         # float64 variance: log(variance) gives back the float32 logvar exactly
-        if self._belief_cdr is not None:          # serialised bytes (f2c_ros.cdr_template): no conversion
+        if self._belief_cdr is not None:          # serialised bytes (f2c_ros.wire.cdr_template): no conversion
             self.belief_pub.publish(self._belief_cdr.encode_fields(t_ns, tick, self.episode, mean, var, fused))
         else:
             self.belief_pub.publish(adapters.belief_to_msg(mean, var, t_ns, tick=tick, episode=self.episode,

@@ -50,10 +50,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
-
-from . import adapters
-from .presence import Presence
-from .scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+from f2c_ros.presence import Presence
+from f2c_ros.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+from f2c_ros.wire import adapters
 
 
 class BagDatasetError(UserError, ValueError):

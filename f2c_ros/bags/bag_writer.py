@@ -91,7 +91,7 @@ ROSBAG2_VERSION = 9
 """rosbag2 metadata version written (ROS 2 Jazzy's)."""
 ROS_DISTRO = "jazzy"
 """``ros_distro`` in metadata.yaml: the distribution whose message definitions the bag uses."""
-LIBRARY = "f2c_ros.bag_writer"
+LIBRARY = "f2c_ros.bags.bag_writer"
 """The MCAP header's ``library`` field."""
 
 _YAML_DUMPER: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)

@@ -3,11 +3,11 @@ canonical serialisation: what a DDS writer sends for the message.
 
 rclpy's ``serialize_message`` leaves the padding bytes uninitialised and appends a few trailing bytes past
 the last field (8 for a JointState with names), so two processes (or two calls) serialise the same message
-to bytes that differ there. :class:`f2c_ros.raw_views.RawViewDecoder` compares the bytes of each received
+to bytes that differ there. :class:`f2c_ros.wire.raw_views.RawViewDecoder` compares the bytes of each received
 message with a template; it must skip them, or a sensor process's messages never match the belief node's
 template. A stock publisher (``Publisher.publish(msg)``) sends neither: its bytes end with the last field
 (strict readers such as ``rosbags`` reject more than 3 bytes past it). :func:`canonical_bytes` turns a
-serialisation into those bytes (cut at the last field, padding zeroed); :class:`f2c_ros.cdr_template.CdrTemplate`
+serialisation into those bytes (cut at the last field, padding zeroed); :class:`f2c_ros.wire.cdr_template.CdrTemplate`
 publishes from such a template.
 
 The layout is walked from the message type's own introspection (``SLOT_TYPES``; plain CDR, little endian,
