@@ -30,7 +30,6 @@ left out, and which replayed topics were recorded in another message type than t
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import textwrap
 import time
@@ -43,6 +42,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from f2c_core.errors import UserError, exit_with_error, one_line, run_command
+from f2c_ros.nodes.node_main import RosSession
 from f2c_ros.wire.message_types import BELIEF, EPISODE_EVENT, JOINT_STATE
 from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 
@@ -611,34 +611,24 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _play(args: argparse.Namespace) -> int:
     ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
     try:
         player = Player(args.bag, rate=args.rate, start_offset_s=args.start_offset, exclude=args.exclude,
                         loop=args.loop, clock_hz=args.clock, qos_depth=args.qos_depth,
                         sensors_only=args.sensors_only, scenario=args.scenario)
     except (UserError, ValueError, FileNotFoundError, AnyReaderError, ReaderError) as err:
         raise PlayError(f"{args.bag}: {one_line(err)}") from err
-    stopped: list[int] = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda s, _f: stopped.append(s))
     for topic in player.unknown_excludes:
         print(f"f2c-play: warning: --exclude {topic}: no such topic in the bag", file=sys.stderr)
     for topic, (rec, want) in player.type_mismatches.items():
         print(f"f2c-play: warning: {topic} is recorded as {rec}, the scenario's nodes take {want}: they will not "
               "receive it (a bag recorded before the f2c_msgs types?)", file=sys.stderr)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    try:
+    with RosSession() as ros:
         player.open()
         if args.wait_for_subscribers > 0:
-            player.wait_for_subscribers(args.wait_for_subscribers, lambda: bool(stopped))
+            player.wait_for_subscribers(args.wait_for_subscribers, lambda: bool(ros.stop))
         print(f"f2c-play: playing {args.bag} at rate {args.rate:g}", flush=True)
-        player.play(lambda: bool(stopped))
+        player.play(lambda: bool(ros.stop))
         player.finish()
-    finally:
-        if rclpy.ok():
-            rclpy.shutdown()
     print(player.summary(), flush=True)
     return 0
 

@@ -50,7 +50,7 @@ from f2c_ros.bags.bag_writer import (
     UnknownMessageTypeError,
     recover_bag,
 )
-from f2c_ros.nodes.node_main import StopFlag, make_executor
+from f2c_ros.nodes.node_main import RosSession
 from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 
 __all__ = [
@@ -466,7 +466,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ensure_ros_env()
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
     selection = TopicSelection(topics=args.topics, exclude=args.exclude, include_hidden=args.include_hidden)
     try:
@@ -475,33 +474,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BagExistsError, FileNotFoundError) as err:
         print(f"f2c-record: error: {err}", file=sys.stderr)
         return 2
-    stop = StopFlag()
-    stop.install()
     core = RecorderCore(bag, selection, qos_depth=args.qos_depth)
     node = None
-    executor = None
     try:
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = Recorder(core, discovery_period_s=args.discovery_period)
-        executor = make_executor(args.executor)
-        executor.add_node(node)
-        stop.install()  # again: the EventsExecutor may set up signal handling of its own
-        print(f"f2c-record: recording into {args.output} with {type(executor).__name__}", flush=True)
-        deadline = None if args.duration is None else time.monotonic() + args.duration
-        spin_until(executor, lambda: bool(stop) or not rclpy.ok()
-                   or (deadline is not None and time.monotonic() >= deadline), tick=node.tick)
-        if rclpy.ok():
-            drain(executor, core.total)
+        with RosSession() as ros:
+            try:
+                node = Recorder(core, discovery_period_s=args.discovery_period)
+                executor = ros.executor(args.executor, node)
+                print(f"f2c-record: recording into {args.output} with {type(executor).__name__}", flush=True)
+                deadline = None if args.duration is None else time.monotonic() + args.duration
+                spin_until(executor, lambda: not ros.ok or (deadline is not None and time.monotonic() >= deadline),
+                           tick=node.tick)
+                if rclpy.ok():
+                    drain(executor, core.total)
+            finally:
+                ros.close_executor()
+                if node is not None:
+                    node.destroy_node()
     finally:
-        try:
-            bag.close()
-        finally:
-            if executor is not None:
-                executor.shutdown()
-            if node is not None:
-                node.destroy_node()
-            if rclpy.ok():
-                rclpy.shutdown()
+        bag.close()
     print(core.summary(), flush=True)
     for warning in bag.warnings:
         print(f"warning: {warning}", file=sys.stderr)

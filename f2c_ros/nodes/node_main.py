@@ -1,11 +1,12 @@
-"""The shared entry point of the project's nodes (f2c-sim, f2c-sensor, f2c-belief, f2c-policy).
+"""The shared entry point of the project's nodes (f2c-sim, f2c-sensor, f2c-belief, f2c-policy) and the one ROS
+lifecycle every executable uses (:class:`RosSession`: the nodes, f2c-record and f2c-play).
 
 Every node executable parses ``--help`` itself (before ``--ros-args``: what the node does and its ROS
 parameters with their scenario defaults), then starts rclpy with its own signal handling (SIGINT/SIGTERM
 set a :class:`StopFlag`, so a node finishes its work and prints its summary; :func:`make_executor` picks
 the executor), builds the node
 (configuration errors exit with status 2 and a one-line message), spins it on the chosen executor and
-shuts everything down in order.
+shuts everything down in order (executor, node, rclpy).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import argparse
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from types import TracebackType
 from typing import Any
 
 from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario, parameter_help
@@ -54,6 +56,67 @@ def make_executor(kind: str = "events", context: Any = None) -> Any:
     return SingleThreadedExecutor(context=context)
 
 
+class RosSession:
+    """One executable's ROS lifecycle, in one place: the ROS environment (:func:`f2c_ros.wire.ros_env.ensure_ros_env`),
+    SIGINT/SIGTERM -> :attr:`stop` (a :class:`StopFlag`; rclpy's own handlers off), ``rclpy.init``, the executor
+    (:meth:`executor`: :func:`make_executor`, with the handlers installed again after it, since the
+    EventsExecutor may install its own), and on exit the executor's and rclpy's shutdown, in that order::
+
+        with RosSession(ros_args) as ros:
+            executor = ros.executor("events", node)
+            while not ros.stop:
+                executor.spin_once(timeout_sec=0.1)
+    """
+
+    def __init__(self, args: Sequence[str] | None = None) -> None:
+        self.args = None if args is None else list(args)
+        self.stop = StopFlag()
+        self._executor: Any = None
+
+    def __enter__(self) -> RosSession:
+        from f2c_ros.wire.ros_env import ensure_ros_env
+
+        ensure_ros_env()
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.stop.install()
+        rclpy.init(args=self.args, signal_handler_options=SignalHandlerOptions.NO)
+        return self
+
+    def executor(self, kind: str = "events", *nodes: Any) -> Any:
+        """The session's executor (made once) with ``nodes`` added."""
+        if self._executor is None:
+            self._executor = make_executor(kind)
+            self.stop.install()   # again: the EventsExecutor may install handlers of its own
+        for node in nodes:
+            self._executor.add_node(node)
+        return self._executor
+
+    def close_executor(self) -> None:
+        """Shut the executor down (before its nodes are destroyed); idempotent."""
+        if self._executor is not None:
+            executor, self._executor = self._executor, None
+            executor.shutdown()
+
+    @property
+    def ok(self) -> bool:
+        """Neither stopped by a signal nor rclpy shut down."""
+        import rclpy
+
+        return not self.stop and rclpy.ok()
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        import rclpy
+
+        try:
+            self.close_executor()
+        finally:
+            if rclpy.ok():
+                rclpy.shutdown()
+
+
 def param_from_argv(ros_argv: Sequence[str], name: str) -> str | None:
     """The value of ``-p name:=value`` in a ``--ros-args`` list, if given."""
     for i, a in enumerate(ros_argv):
@@ -93,41 +156,27 @@ def run_node(prog: str, make_node: Callable[[list[str]], Any],
     ros_argv = argv[ros_at:]
     make_parser(ros_argv).parse_args(argv[:ros_at])
 
-    from f2c_ros.wire.ros_env import ensure_ros_env
-
-    ensure_ros_env()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    stop = StopFlag()
-    stop.install()
     node = None
-    executor = None
-    try:
-        rclpy.init(args=[prog, *ros_argv], signal_handler_options=SignalHandlerOptions.NO)
+    with RosSession([prog, *ros_argv]) as ros:
         try:
-            node = make_node(ros_argv)
-        except (ScenarioError, ValueError, FileNotFoundError) as err:
-            print(f"{prog}: error: {err}", file=sys.stderr)
-            return 2
-        executor = make_executor(str(node.params["executor"]))
-        executor.add_node(node)
-        stop.install()  # again: the EventsExecutor may install handlers of its own
-        print(f"{prog}: running with {type(executor).__name__}", flush=True)
-        if hasattr(node, "run"):
-            node.run(executor, stop)
-        else:
-            while not stop and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-        if hasattr(node, "summary"):
-            print(node.summary(), flush=True)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            if hasattr(node, "close"):
-                node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+            try:
+                node = make_node(ros_argv)
+            except (ScenarioError, ValueError, FileNotFoundError) as err:
+                print(f"{prog}: error: {err}", file=sys.stderr)
+                return 2
+            executor = ros.executor(str(node.params["executor"]), node)
+            print(f"{prog}: running with {type(executor).__name__}", flush=True)
+            if hasattr(node, "run"):
+                node.run(executor, ros.stop)
+            else:
+                while ros.ok:
+                    executor.spin_once(timeout_sec=0.1)
+            if hasattr(node, "summary"):
+                print(node.summary(), flush=True)
+        finally:
+            ros.close_executor()
+            if node is not None:
+                if hasattr(node, "close"):
+                    node.close()
+                node.destroy_node()
     return 0
