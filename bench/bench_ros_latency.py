@@ -244,6 +244,7 @@ class Harness:
 
         from f2c_ros.scenario import episode_qos, qos_profile
         from f2c_ros.wire import adapters
+        from f2c_ros.wire.codecs import codec_for
 
         self.scen, self.rollout, self.adapters = scen, rollout, adapters
         self.observe = observe
@@ -265,7 +266,7 @@ class Harness:
         self.subs = []
         self.headerless: list[str] = []
         for name, spec in scen.sensors.items():
-            cls = adapters.message_class(spec)
+            cls = codec_for(spec).message_class
             has_header = next(iter(cls.get_fields_and_field_types()), "") == "header"
             if not has_header:
                 self.headerless.append(name)

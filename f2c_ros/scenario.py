@@ -34,7 +34,8 @@ import yaml
 from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views_file
-from f2c_ros.wire.message_types import AdapterError, check_spec, default_field
+from f2c_ros.wire.codecs import check_spec, default_field
+from f2c_ros.wire.message_types import AdapterError
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -123,7 +124,7 @@ class SensorSpec:
     Attributes:
         view: The view this sensor publishes (name, kind, size/shape, indices into the observation).
         topic: Topic name.
-        type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.wire.adapters.SUPPORTED_TYPES`).
+        type: Message type, ``pkg/msg/Name`` (see :data:`f2c_ros.wire.codecs.SUPPORTED_TYPES`).
         field: Where the view's values live in the message (``position``, ``linear.xy``, ``data``, ...).
         names: JointState joint names, ViewState value names, or Float32MultiArray element labels
             (informational there).

@@ -1,4 +1,5 @@
-"""Message <-> array adapters (f2c_ros.wire.adapters) and the scenario loader (f2c_ros.scenario); no ROS graph."""
+"""Message <-> array adapters (f2c_ros.wire.adapters, the view codecs of f2c_ros.wire.codecs) and the scenario
+loader (f2c_ros.scenario); no ROS graph."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import yaml
 from f2c_core.views import ViewSpec
 from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, SensorSpec, load_scenario, qos_profile
 from f2c_ros.wire import adapters as A
+from f2c_ros.wire.codecs import check_spec, codec_for, default_field
 
 SCEN = load_scenario()
 CONTACTS_ARRAY = replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)
@@ -25,7 +27,7 @@ def _vec(n: int, seed: int = 0) -> np.ndarray:
 
 def _image_spec(shape: tuple[int, int, int], field: str = "") -> SensorSpec:
     view = ViewSpec(name="cam0", kind="image", shape=shape)
-    return SensorSpec(view=view, topic="/cam0", type=A.IMAGE, field=field or A.default_field(A.IMAGE, view))
+    return SensorSpec(view=view, topic="/cam0", type=A.IMAGE, field=field or default_field(A.IMAGE, view))
 
 
 # ---------------------------------------------------------------------------------------------- scenario
@@ -105,9 +107,9 @@ def test_per_sensor_defaults(tmp_path):
 def test_view_round_trip(view):
     spec = SCEN.sensor(view)
     x = _vec(spec.view.size)
-    msg = A.to_msg(spec, x, 1_234_567_890_123)
-    assert isinstance(msg, A.message_class(spec))
-    values, stamp = A.from_msg(spec, msg)
+    msg = codec_for(spec).to_msg(x, 1_234_567_890_123)
+    assert isinstance(msg, codec_for(spec).message_class)
+    values, stamp = codec_for(spec).from_msg(msg)
     assert values.dtype == np.float32
     np.testing.assert_array_equal(values, x)
     assert stamp == 1_234_567_890_123 and msg.header.frame_id == view
@@ -121,8 +123,8 @@ def test_view_round_trip(view):
 
 def test_float32_multiarray_round_trip_is_headerless():
     x = _vec(2)
-    msg = A.to_msg(CONTACTS_ARRAY, x, 1_234_567_890_123)
-    values, stamp = A.from_msg(CONTACTS_ARRAY, msg)
+    msg = codec_for(CONTACTS_ARRAY).to_msg(x, 1_234_567_890_123)
+    values, stamp = codec_for(CONTACTS_ARRAY).from_msg(msg)
     np.testing.assert_array_equal(values, x)
     assert stamp is None  # headerless
     assert msg.layout.dim[0].label == "contacts" and msg.layout.dim[0].size == 2
@@ -130,16 +132,16 @@ def test_float32_multiarray_round_trip_is_headerless():
 
 def test_view_state_names_reorder_and_default_field():
     spec = SCEN.sensor("contacts")
-    assert spec.type == A.VIEW_STATE and spec.field == "data" == A.default_field(A.VIEW_STATE, spec.view)
-    msg = A.to_msg(spec, [1.0, 0.0], 7)
+    assert spec.type == A.VIEW_STATE and spec.field == "data" == default_field(A.VIEW_STATE, spec.view)
+    msg = codec_for(spec).to_msg([1.0, 0.0], 7)
     msg.names, msg.data = ["leg2", "leg1"], [0.0, 1.0]
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [1.0, 0.0])
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], [1.0, 0.0])
     msg.names = []                                  # no names: the order as sent
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [0.0, 1.0])
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], [0.0, 1.0])
     msg.header.frame_id = ""                        # no frame id: accepted (as for the other stamped types)
-    assert A.from_msg(spec, msg)[1] == 7
+    assert codec_for(spec).from_msg(msg)[1] == 7
     unnamed = replace(spec, names=())               # a spec without names takes any
-    assert A.from_msg(unnamed, A.to_msg(spec, [1.0, 1.0], 0))[0].tolist() == [1.0, 1.0]
+    assert codec_for(unnamed).from_msg(codec_for(spec).to_msg([1.0, 1.0], 0))[0].tolist() == [1.0, 1.0]
     with pytest.raises(ScenarioError, match="ViewState field must be 'data'"):
         replace(spec, field="values").check("test")
     with pytest.raises(ScenarioError, match="3 names for 2 values"):
@@ -150,22 +152,22 @@ def test_twist_fields():
     view = ViewSpec(name="twist", kind="real", size=6)
     spec = SensorSpec(view=view, topic="/t", type=A.TWIST_STAMPED, field="linear.xyz,angular.xyz")
     x = _vec(6)
-    msg = A.to_msg(spec, x, 5)
+    msg = codec_for(spec).to_msg(x, 5)
     assert msg.twist.angular.z == pytest.approx(float(x[5]))
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], x)
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], x)
     xy = SCEN.sensor("hull_velocity")
-    msg = A.to_msg(xy, [1.5, -2.0], 0)
+    msg = codec_for(xy).to_msg([1.5, -2.0], 0)
     assert (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z) == (1.5, -2.0, 0.0)
 
 
 def test_joint_state_names_reorder():
     spec = SCEN.sensor("angles")
-    msg = A.to_msg(spec, np.arange(5, dtype=np.float32), 0)
+    msg = codec_for(spec).to_msg(np.arange(5, dtype=np.float32), 0)
     msg.name = list(reversed(msg.name))
     msg.position = list(reversed(msg.position))
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], np.arange(5))
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], np.arange(5))
     msg.name = []  # no names: the order as sent
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], np.arange(5)[::-1])
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], np.arange(5)[::-1])
 
 
 @pytest.mark.parametrize("shape", [(3, 4, 5), (1, 6, 2)])
@@ -173,23 +175,23 @@ def test_image_round_trip(shape):
     spec = _image_spec(shape)
     assert spec.field == ("rgb8" if shape[0] == 3 else "mono8")
     x = np.random.default_rng(1).integers(0, 256, size=shape, dtype=np.uint8)
-    msg = A.to_msg(spec, x, 42)
+    msg = codec_for(spec).to_msg(x, 42)
     assert (msg.height, msg.width, msg.step, msg.encoding) == (shape[1], shape[2], shape[2] * shape[0], spec.field)
-    values, stamp = A.from_msg(spec, msg)
+    values, stamp = codec_for(spec).from_msg(msg)
     assert values.dtype == np.uint8 and stamp == 42
     np.testing.assert_array_equal(values, x)
     # floats in [0, 1] are scaled to 0..255
-    np.testing.assert_array_equal(A.from_msg(spec, A.to_msg(spec, x / 255.0, 0))[0], x)
+    np.testing.assert_array_equal(codec_for(spec).from_msg(codec_for(spec).to_msg(x / 255.0, 0))[0], x)
 
 
 def test_image_with_row_padding():
     spec = _image_spec((3, 2, 2))
     x = np.arange(12, dtype=np.uint8).reshape(3, 2, 2)
-    msg = A.to_msg(spec, x, 0)
+    msg = codec_for(spec).to_msg(x, 0)
     rows = np.frombuffer(bytes(msg.data), np.uint8).reshape(2, 6)
     msg.step = 8
     msg.data = np.concatenate([rows, np.zeros((2, 2), np.uint8)], 1).tobytes()
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], x)
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], x)
 
 
 # ---------------------------------------------------------------------------------------------- rejections
@@ -208,40 +210,41 @@ def test_every_rejection_reason():
         assert _reason(fn, *args) == expected
         seen.add(expected)
 
-    msg = A.to_msg(lidar, _vec(10), 0)
-    check("wrong_type", A.from_msg, angles, msg)                         # a LaserScan is no JointState
-    check("wrong_type", A.check_spec, replace(lidar, type="sensor_msgs/msg/Range"))
+    msg = codec_for(lidar).to_msg(_vec(10), 0)
+    check("wrong_type", codec_for(angles).from_msg, msg)                         # a LaserScan is no JointState
+    check("wrong_type", check_spec, replace(lidar, type="sensor_msgs/msg/Range"))
     msg.ranges = list(_vec(9))
-    check("wrong_length", A.from_msg, lidar, msg)
-    check("wrong_length", A.to_msg, lidar, _vec(11), 0)                  # never publishes a malformed message
+    check("wrong_length", codec_for(lidar).from_msg, msg)
+    check("wrong_length", codec_for(lidar).to_msg, _vec(11), 0)                  # never publishes a malformed message
     bad = _vec(10)
     bad[3] = np.nan
     msg.ranges = list(bad)
-    check("non_finite", A.from_msg, lidar, msg)
+    check("non_finite", codec_for(lidar).from_msg, msg)
     bad[3] = np.inf
-    check("non_finite", A.to_msg, lidar, bad, 0)
-    js = A.to_msg(angles, _vec(5), 0)
+    check("non_finite", codec_for(lidar).to_msg, bad, 0)
+    js = codec_for(angles).to_msg(_vec(5), 0)
     js.name = ["a", "b", "c", "d", "e"]
-    check("wrong_names", A.from_msg, angles, js)
-    fa = A.to_msg(CONTACTS_ARRAY, [0.0, 1.0], 0)
+    check("wrong_names", codec_for(angles).from_msg, js)
+    fa = codec_for(CONTACTS_ARRAY).to_msg([0.0, 1.0], 0)
     fa.layout.dim[0].label = "lidar"
-    check("wrong_label", A.from_msg, CONTACTS_ARRAY, fa)
-    vs = A.to_msg(contacts, [0.0, 1.0], 0)
+    check("wrong_label", codec_for(CONTACTS_ARRAY).from_msg, fa)
+    vs = codec_for(contacts).to_msg([0.0, 1.0], 0)
     vs.header.frame_id = "lidar"                                          # a ViewState of another view
-    check("wrong_label", A.from_msg, contacts, vs)
+    check("wrong_label", codec_for(contacts).from_msg, vs)
     spec = _image_spec((3, 4, 5))
-    im = A.to_msg(spec, np.zeros((3, 4, 5), np.uint8), 0)
+    im = codec_for(spec).to_msg(np.zeros((3, 4, 5), np.uint8), 0)
     im.encoding = "bgr8"
-    check("wrong_encoding", A.from_msg, spec, im)
-    im = A.to_msg(spec, np.zeros((3, 4, 5), np.uint8), 0)
+    check("wrong_encoding", codec_for(spec).from_msg, im)
+    im = codec_for(spec).to_msg(np.zeros((3, 4, 5), np.uint8), 0)
     im.width = 6
-    check("wrong_size", A.from_msg, spec, im)
-    check("wrong_size", A.to_msg, spec, np.zeros((3, 4, 4), np.uint8), 0)
+    check("wrong_size", codec_for(spec).from_msg, im)
+    check("wrong_size", codec_for(spec).to_msg, np.zeros((3, 4, 4), np.uint8), 0)
     from std_msgs.msg import Header
 
     check("bad_frame_id", A.skip_from_msg, Header())
     check("bad_kind", A.episode_from_msg, A.get_message_class(A.EPISODE_EVENT)(kind=7))
     check("bad_kind", A.episode_to_msg, A.EpisodeEvent("restart", 3, 0))
+    check("bad_stamp", codec_for(lidar).encode, _vec(10), -1)            # never publishes a stamp Time cannot hold
     assert seen == set(A.REASONS)
 
 
@@ -249,13 +252,13 @@ def test_float32_multiarray_offset_and_missing_layout():
     spec = CONTACTS_ARRAY
     from std_msgs.msg import Float32MultiArray
 
-    values, stamp = A.from_msg(spec, Float32MultiArray(data=[1.0, 0.0]))  # no layout at all: accepted
+    values, stamp = codec_for(spec).from_msg(Float32MultiArray(data=[1.0, 0.0]))  # no layout at all: accepted
     np.testing.assert_array_equal(values, [1.0, 0.0])
     assert stamp is None
-    msg = A.to_msg(spec, [1.0, 1.0], 0)
+    msg = codec_for(spec).to_msg([1.0, 1.0], 0)
     msg.layout.data_offset = 1
     msg.data = [9.0, 1.0, 1.0]
-    np.testing.assert_array_equal(A.from_msg(spec, msg)[0], [1.0, 1.0])
+    np.testing.assert_array_equal(codec_for(spec).from_msg(msg)[0], [1.0, 1.0])
 
 
 # ---------------------------------------------------------------------------------------------- contract topics
@@ -318,7 +321,7 @@ def test_contract_topic_round_trips():
 
     # a skip announcement is the header the view's message would have carried at that tick
     skip = A.skip_to_msg("lidar", 120_000_000)
-    assert skip == A.to_msg(SCEN.sensor("lidar"), np.zeros(10, np.float32), 120_000_000).header
+    assert skip == codec_for(SCEN.sensor("lidar")).to_msg(np.zeros(10, np.float32), 120_000_000).header
     assert A.skip_from_msg(skip) == ("lidar", 120_000_000)
     from std_msgs.msg import Header
 
@@ -394,8 +397,8 @@ def test_a_hostile_episode_event_is_rejected():
 ])
 def test_a_hostile_view_state_is_rejected(edit, reason):
     spec = SCEN.sensor("contacts")
-    msg = A.to_msg(spec, [1.0, 0.0], 5)
+    msg = codec_for(spec).to_msg([1.0, 0.0], 5)
     edit(msg)
-    assert _reason(A.from_msg, spec, msg) == reason
-    assert _reason(A.to_msg, spec, [1.0, np.nan], 0) == "non_finite"
-    assert _reason(A.to_msg, spec, [1.0], 0) == "wrong_length"
+    assert _reason(codec_for(spec).from_msg, msg) == reason
+    assert _reason(codec_for(spec).to_msg, [1.0, np.nan], 0) == "non_finite"
+    assert _reason(codec_for(spec).to_msg, [1.0], 0) == "wrong_length"

@@ -10,6 +10,7 @@ from f2c_ros.bags.bag_dataset import BagDatasetError, read_ticks, trajectories_f
 from f2c_ros.bags.bag_writer import BagWriter
 from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
+from f2c_ros.wire.codecs import codec_for
 
 SC = load_scenario()
 TICK = SC.stamp_ns(1)
@@ -65,7 +66,7 @@ def write_bag(path, episodes=((0, 6), (1, 5)), drop=None, malformed=None, legacy
                     continue
                 spec = specs[v.name]
                 vals = np.full(v.size, float(tick), np.float32)
-                msg = adapters.to_msg(spec, vals, stamp)
+                msg = codec_for(spec).to_msg(vals, stamp)
                 if (v.name, tick) in malformed:
                     msg.ranges = [float("nan")] * v.size
                 log += 10

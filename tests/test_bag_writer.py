@@ -32,6 +32,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from f2c_ros.bags.bag_writer import BagWriter, dump_offered_qos, qos_profile_dicts, recover_bag
+from f2c_ros.wire.codecs import codec_for
 
 from .ros_helpers import ROOT
 
@@ -261,7 +262,7 @@ def test_f2c_msgs_topics_carry_their_full_definitions_and_read_without_the_proje
     views = scen.view_names
     belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
     contacts = scen.sensor("contacts")
-    view_tpl = CdrTemplate.for_spec(contacts)
+    view_tpl = codec_for(contacts).template
     assert belief_tpl is not None and view_tpl is not None
     rng = np.random.default_rng(0)
     meant: dict[str, list[Any]] = {"/belief": [], "/episode": [], "/contacts": []}
@@ -279,7 +280,7 @@ def test_f2c_msgs_topics_carry_their_full_definitions_and_read_without_the_proje
                                                            fused=fused, frame_id=scen.name))
             x = (rng.random(2) < 0.5).astype(np.float32)
             bag.write("/contacts", T0 + i * 1000 + 1, view_tpl.encode(x, stamp))
-            meant["/contacts"].append(adapters.to_msg(contacts, x, stamp))
+            meant["/contacts"].append(codec_for(contacts).to_msg(x, stamp))
             if i % 5 in (0, 4):
                 ev = (adapters.EpisodeEvent("start", i // 5, stamp) if i % 5 == 0 else
                       adapters.EpisodeEvent("end", i // 5, stamp, -100.0 / 3 * (i + 1), 4))

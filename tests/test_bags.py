@@ -365,11 +365,11 @@ def _templates() -> tuple[Any, Any]:
 
     from f2c_ros.scenario import load_scenario
     from f2c_ros.wire import adapters
-    from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.codecs import codec_for
 
     scen = load_scenario()
-    angles = CdrTemplate.for_spec(scen.sensor("angles"))
-    contacts = CdrTemplate.for_spec(replace(scen.sensor("contacts"), type=adapters.FLOAT32_MULTI_ARRAY))
+    angles = codec_for(scen.sensor("angles")).template
+    contacts = codec_for(replace(scen.sensor("contacts"), type=adapters.FLOAT32_MULTI_ARRAY)).template
     assert angles is not None and contacts is not None
     return angles, contacts
 
@@ -543,6 +543,7 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
     from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
     from f2c_ros.wire import adapters
     from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.codecs import codec_for
 
     from .wire_helpers import msg_tree, read_bag_without_project
 
@@ -550,7 +551,7 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
     views, n = scen.view_names, 40
     belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
     contacts = scen.sensor("contacts")
-    view_tpl = CdrTemplate.for_spec(contacts)
+    view_tpl = codec_for(contacts).template
     assert belief_tpl is not None and view_tpl is not None
     bag = tmp_path / "f2c"
     proc = start_node("f2c_ros.bags.recorder", "-o", str(bag), "--topics", "/belief", "/episode", "/contacts",
@@ -579,7 +580,7 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
                                                            fused=fused, frame_id=scen.name))
             x = (rng.random(2) < 0.5).astype(np.float32)
             pubs["/contacts"].publish(view_tpl.encode(x, stamp))
-            meant["/contacts"].append(adapters.to_msg(contacts, x, stamp))
+            meant["/contacts"].append(codec_for(contacts).to_msg(x, stamp))
             if i % 20 == 19:
                 msg = adapters.episode_to_msg(adapters.EpisodeEvent("end", i // 20, stamp, -12.25 * (i + 1) / 7, 19))
                 pubs["/episode"].publish(msg)

@@ -25,6 +25,7 @@ from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.views import load_views
 from f2c_ros.belief_core import BeliefCore
 from f2c_ros.latent_policy import LatentPolicy, PolicyError, vecnormalize_path_for
+from f2c_ros.wire.codecs import codec_for
 
 from .ros_helpers import (
     ROOT,
@@ -246,13 +247,12 @@ class _Driver:
         return [self.clock, self.action, self.episode, *self.sensors.values()]
 
     def publish_views(self, t: int, names: list[str]) -> None:
-        from f2c_ros.wire import adapters
 
         for n in names:
             x = self.rng.normal(size=self.scen.sensors[n].view.size).astype(np.float32)
             if n == "contacts":
                 x = (x > 0).astype(np.float32)
-            self.sensors[n].publish(adapters.to_msg(self.scen.sensors[n], x, t))
+            self.sensors[n].publish(codec_for(self.scen.sensors[n]).to_msg(x, t))
             self.last[n], self.values[n] = t, x
 
     def expected(self, t: int) -> tuple[np.ndarray, np.ndarray, list[bool]]:
@@ -443,7 +443,6 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
 
     from f2c_msgs.msg import Belief
     from f2c_ros.scenario import load_scenario, qos_profile
-    from f2c_ros.wire import adapters
 
     scen = load_scenario(SCENARIO_YAML)
     proc = start_node("f2c_ros.nodes.belief_node", "--ros-args", "-p", f"model:={checkpoint}",
@@ -468,7 +467,7 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
                 now = time.time_ns()
                 sent.add(now)
                 for name, spec in scen.sensors.items():
-                    pubs[name].publish(adapters.to_msg(spec, rng.normal(size=spec.view.size), now))
+                    pubs[name].publish(codec_for(spec).to_msg(rng.normal(size=spec.view.size), now))
                 time.sleep(0.01)
             # ~50 beliefs in 1 s on an idle machine; the rate is a benchmark figure, not asserted here (a
             # loaded 2-core CI machine stalls the timer): the timer ticks, each tick stamped with the system

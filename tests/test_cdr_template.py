@@ -1,9 +1,8 @@
-"""CdrTemplate (f2c_ros/wire/cdr_template.py): its bytes read back as rclpy's serialisation of adapters.to_msg does,
+"""CdrTemplate (f2c_ros/wire/cdr_template.py): its bytes read back as rclpy's serialisation of codec.to_msg does,
 field for field, and they are what a stock publisher sends for that message (canonical CDR: strict readers such as
 rosbags accept them; captured from another process, equal to a stock rclpy publisher's bytes off the padding)."""
 from __future__ import annotations
 
-import functools
 from dataclasses import replace
 
 import numpy as np
@@ -14,6 +13,7 @@ from f2c_ros.scenario import DEFAULT_SCENARIO, load_scenario
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_padding import ignored_bytes
 from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.codecs import codec_for
 from tests.ros_helpers import random_belief
 
 SCEN = load_scenario(DEFAULT_SCENARIO)
@@ -24,19 +24,19 @@ SPECS = {**SCEN.sensors, "contacts_array": replace(SCEN.sensor("contacts"), type
 @pytest.mark.parametrize("view", list(SPECS))
 def test_template_bytes_read_back_as_the_message(view):
     spec = SPECS[view]
-    tpl = CdrTemplate.for_spec(spec)
+    tpl = codec_for(spec).template
     assert tpl is not None, f"{view}: no template for {spec.type}"
     rng = np.random.default_rng(1)
-    cls = adapters.message_class(spec)
+    cls = codec_for(spec).message_class
     for _ in range(20):
         x = rng.normal(0, 3, spec.view.size).astype(np.float32)
         stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
         data = tpl.encode(x, stamp)
-        values, got_stamp = adapters.from_msg(spec, deserialize_message(data, cls))
+        values, got_stamp = codec_for(spec).from_msg(deserialize_message(data, cls))
         np.testing.assert_array_equal(values, x)
         if spec.type != adapters.FLOAT32_MULTI_ARRAY:             # headerless: no stamp
             assert got_stamp == stamp
-        ref = deserialize_message(serialize_message(adapters.to_msg(spec, x, stamp)), cls)
+        ref = deserialize_message(serialize_message(codec_for(spec).to_msg(x, stamp)), cls)
         assert deserialize_message(data, cls) == ref                  # every field
     with pytest.raises(adapters.AdapterError):
         tpl.encode(np.full(spec.view.size, np.nan), 0)
@@ -174,7 +174,7 @@ def _cases():
     def plain(tpl):
         return tpl.encode
 
-    out = [(v, CdrTemplate.for_spec(s), plain, functools.partial(adapters.to_msg, s), s.type)
+    out = [(v, codec_for(s).template, plain, codec_for(s).to_msg, s.type)
            for v, s in SPECS.items()]
     out.append(("action", CdrTemplate.for_action(), plain, adapters.action_to_msg, adapters.JOINT_STATE))
     out.append(("belief", CdrTemplate.for_belief(24, SCEN.view_names, SCEN.name),
@@ -241,7 +241,7 @@ def test_service_bytes_on_the_wire_equal_a_stock_publishers():
     ctx = start_context()
     try:
         names = kinds()
-        classes = {k: adapters.message_class(SCEN.sensors[k]) if k in SCEN.sensors
+        classes = {k: codec_for(SCEN.sensors[k]).message_class if k in SCEN.sensors
                    else adapters.get_message_class(adapters.BELIEF if k == "belief" else adapters.JOINT_STATE)
                    for k in names}
         topics = {f"/wire/{k}/{side}": classes[k] for k in names for side in ("service", "stock")}

@@ -19,6 +19,7 @@ from f2c_ros.belief_core import make_belief_filter
 from f2c_ros.launch.plan import DEFAULT_SCENARIO
 from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
+from f2c_ros.wire.codecs import codec_for
 from sim_bridges.bipedal.env import episode_mask
 
 from .ros_helpers import require_private_netns
@@ -109,7 +110,7 @@ def assert_the_bag_holds_what_the_nodes_meant(bag, models):
     for name, spec in scen.sensors.items():
         idx = list(spec.view.indices)
         for m in msgs[spec.topic]:
-            values, stamp = adapters.from_msg(spec, m.rclpy)
+            values, stamp = codec_for(spec).from_msg(m.rclpy)
             if stamp is None:
                 stamp = clock[bisect_right([c[0] for c in clock], m.log_ns) - 1][1]
             np.testing.assert_array_equal(values, obs[stamp][idx], err_msg=f"{name} at {stamp}")

@@ -21,6 +21,7 @@ from f2c_ros.belief_core import BeliefCore
 from f2c_ros.presence import STAMP_REASONS, Presence
 from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
+from f2c_ros.wire.codecs import codec_for
 
 _SC = load_scenario()
 SC0 = dataclasses.replace(_SC, sensors={**_SC.sensors, "contacts": dataclasses.replace(
@@ -138,7 +139,7 @@ def write_bag(path, sc, events):
                 adapters.EpisodeEvent("start", ev[1], ev[2]))))
         else:
             spec = sc.sensor(ev[1])
-            w.write(spec.topic, log, serialize_message(adapters.to_msg(spec, ev[3], 0 if ev[2] is None else ev[2])))
+            w.write(spec.topic, log, serialize_message(codec_for(spec).to_msg(ev[3], 0 if ev[2] is None else ev[2])))
     w.close()
 
 

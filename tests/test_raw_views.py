@@ -10,6 +10,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from f2c_core.views import ViewSpec
 from f2c_ros.scenario import SensorSpec, load_scenario
 from f2c_ros.wire import adapters as A
+from f2c_ros.wire.codecs import codec_for
 from f2c_ros.wire.raw_views import RawViewDecoder
 
 SCEN = load_scenario()
@@ -22,13 +23,13 @@ def _bytes(msg) -> bytes:
 
 
 def _slow(spec: SensorSpec, data: bytes):
-    return A.from_msg(spec, deserialize_message(data, A.message_class(spec)))
+    return codec_for(spec).from_msg(deserialize_message(data, codec_for(spec).message_class))
 
 
 @pytest.mark.parametrize("view", list(SPECS))
 def test_decode_equals_deserialise_then_from_msg(view):
     spec = SPECS[view]
-    dec = RawViewDecoder.for_spec(spec)
+    dec = codec_for(spec).decoder
     assert dec is not None, view
     rng = np.random.default_rng(0)
     for _ in range(100):
@@ -36,7 +37,7 @@ def test_decode_equals_deserialise_then_from_msg(view):
         if spec.view.kind == "binary":
             values = (values > 0).astype(np.float32)
         stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
-        data = _bytes(A.to_msg(spec, values, stamp))
+        data = _bytes(codec_for(spec).to_msg(values, stamp))
         got, want = dec.decode(data), _slow(spec, data)
         assert got is not None
         np.testing.assert_array_equal(got[0], want[0])
@@ -48,8 +49,8 @@ def test_decode_equals_deserialise_then_from_msg(view):
 @pytest.mark.parametrize("view", list(SPECS))
 def test_non_finite_values_are_rejected_like_from_msg(view):
     spec = SPECS[view]
-    msg = A.to_msg(spec, np.zeros(spec.view.size, np.float32), 5)
-    field = A.field_of(spec)
+    msg = codec_for(spec).to_msg(np.zeros(spec.view.size, np.float32), 5)
+    field = codec_for(spec).field
     if spec.type == A.JOINT_STATE:
         setattr(msg, field, [float("nan")] + [0.0] * (spec.view.size - 1))
     elif spec.type == A.TWIST_STAMPED:
@@ -60,7 +61,7 @@ def test_non_finite_values_are_rejected_like_from_msg(view):
         msg.ranges = [float("inf")] + [0.5] * (spec.view.size - 1)
     data = _bytes(msg)
     with pytest.raises(A.AdapterError) as fast:
-        RawViewDecoder.for_spec(spec).decode(data)
+        codec_for(spec).decoder.decode(data)
     with pytest.raises(A.AdapterError) as slow:
         _slow(spec, data)
     assert fast.value.reason == slow.value.reason == "non_finite"
@@ -68,44 +69,45 @@ def test_non_finite_values_are_rejected_like_from_msg(view):
 
 def test_other_layouts_fall_back_to_the_slow_path():
     angles = SCEN.sensor("angles")
-    dec = RawViewDecoder.for_spec(angles)
+    dec = codec_for(angles).decoder
     values = np.arange(5, dtype=np.float32)
-    canonical = A.to_msg(angles, values, 7)
+    canonical = codec_for(angles).to_msg(values, 7)
     # names in another order: not canonical; the slow path reorders them
-    swapped = A.to_msg(angles, values[::-1].copy(), 7)
+    swapped = codec_for(angles).to_msg(values[::-1].copy(), 7)
     swapped.name = list(angles.names)[::-1]
     assert dec.decode(_bytes(swapped)) is None
     np.testing.assert_array_equal(_slow(angles, _bytes(swapped))[0], values)
     # another frame id, extra velocity values, truncated or garbage bytes
-    other_frame = A.to_msg(angles, values, 7)
+    other_frame = codec_for(angles).to_msg(values, 7)
     other_frame.header.frame_id = "base_link"
-    extra = A.to_msg(angles, values, 7)
+    extra = codec_for(angles).to_msg(values, 7)
     extra.velocity = [0.0] * 5
     full = _bytes(canonical)
     for data in (_bytes(other_frame), _bytes(extra), full[:dec.content_end - 1], bytes(len(full))):
         assert dec.decode(data) is None
     # trailing bytes are not read (serialize_message appends some, a DDS writer none): same values either way
     for data in (full[:dec.content_end], full + b"\0"):
-        assert deserialize_message(data, A.message_class(angles)) == deserialize_message(full, A.message_class(angles))
+        cls = codec_for(angles).message_class
+        assert deserialize_message(data, cls) == deserialize_message(full, cls)
         np.testing.assert_array_equal(dec.decode(data)[0], values)
     # a MultiArray labelled for another view: the slow path rejects it with its reason
     array = SPECS["contacts_array"]
-    msg = A.to_msg(array, np.ones(2, np.float32), 0)
+    msg = codec_for(array).to_msg(np.ones(2, np.float32), 0)
     msg.layout.dim[0].label = "lidar"
-    assert RawViewDecoder.for_spec(array).decode(_bytes(msg)) is None
+    assert codec_for(array).decoder.decode(_bytes(msg)) is None
     with pytest.raises(A.AdapterError, match="label"):
         _slow(array, _bytes(msg))
     # a ViewState: its names in another order (the slow path reorders), another view's frame id (rejected),
     # more values (rejected): never the fast path
     contacts = SCEN.sensor("contacts")
-    dec = RawViewDecoder.for_spec(contacts)
-    swapped = A.to_msg(contacts, np.array([0.0, 1.0], np.float32), 3)
+    dec = codec_for(contacts).decoder
+    swapped = codec_for(contacts).to_msg(np.array([0.0, 1.0], np.float32), 3)
     swapped.names = ["leg2", "leg1"]
     assert dec.decode(_bytes(swapped)) is None
     np.testing.assert_array_equal(_slow(contacts, _bytes(swapped))[0], [1.0, 0.0])
-    other = A.to_msg(contacts, np.ones(2, np.float32), 3)
+    other = codec_for(contacts).to_msg(np.ones(2, np.float32), 3)
     other.header.frame_id = "lidar"
-    longer = A.to_msg(contacts, np.ones(2, np.float32), 3)
+    longer = codec_for(contacts).to_msg(np.ones(2, np.float32), 3)
     longer.data = [1.0, 1.0, 1.0]
     for bad, reason in ((other, "wrong_label"), (longer, "wrong_length")):
         assert dec.decode(_bytes(bad)) is None
@@ -117,12 +119,12 @@ def test_other_layouts_fall_back_to_the_slow_path():
 def test_twist_with_a_non_contiguous_field_and_images():
     hull = SCEN.sensor("hull_velocity")
     spec = replace(hull, field="linear.x,angular.z")
-    dec = RawViewDecoder.for_spec(spec)
-    data = _bytes(A.to_msg(spec, np.array([1.5, -2.0], np.float32), 3))
+    dec = codec_for(spec).decoder
+    data = _bytes(codec_for(spec).to_msg(np.array([1.5, -2.0], np.float32), 3))
     assert dec is None or np.array_equal(dec.decode(data)[0], _slow(spec, data)[0])
     image = SensorSpec(view=ViewSpec(name="cam0", kind="image", shape=(3, 8, 8)), topic="/cam0", type=A.IMAGE,
                        field="rgb8")
-    assert RawViewDecoder.for_spec(image) is None
+    assert codec_for(image).decoder is None
 
 
 def test_observation_decoder_equals_observation_from_msg():
@@ -162,7 +164,7 @@ def _messages():
         values = rng.normal(0, 2, spec.view.size).astype(np.float32)
         if spec.view.kind == "binary":
             values = (values > 0).astype(np.float32)
-        out.append((RawViewDecoder.for_spec(spec), A.to_msg(spec, values, 77_000_000_123), values))
+        out.append((codec_for(spec).decoder, codec_for(spec).to_msg(values, 77_000_000_123), values))
     obs = rng.normal(0, 2, 24).astype(np.float32)
     out.append((RawViewDecoder.for_observation(24), A.observation_to_msg(obs, 77_000_000_123), obs))
     return out
@@ -204,10 +206,10 @@ def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
         "import pickle, sys, numpy as np\n"
         "from rclpy.serialization import serialize_message\n"
         "from f2c_ros.wire import adapters as A\n"
-        "from f2c_ros.wire.cdr_template import CdrTemplate\n"
+        "from f2c_ros.wire.codecs import codec_for\n"
         "from f2c_ros.scenario import load_scenario\n"
         "s = load_scenario()\n"
-        "out = {n: CdrTemplate.for_spec(sp).encode(np.arange(sp.view.size, dtype=np.float32), 5_000_000_007)\n"
+        "out = {n: codec_for(sp).encode(np.arange(sp.view.size, dtype=np.float32), 5_000_000_007)\n"
         "       for n, sp in s.sensors.items()}\n"
         "out['observation'] = bytes(serialize_message(A.observation_to_msg(np.arange(24, dtype=np.float32), 9)))\n"
         "pickle.dump(out, open(sys.argv[1], 'wb'))\n")
@@ -216,7 +218,7 @@ def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
     sent = pickle.loads(path.read_bytes())
     for view in SCEN.view_names:
         spec = SCEN.sensor(view)
-        got = RawViewDecoder.for_spec(spec).decode(sent[view])
+        got = codec_for(spec).decoder.decode(sent[view])
         assert got is not None, view
         np.testing.assert_array_equal(got[0], np.arange(spec.view.size, dtype=np.float32))
     got = RawViewDecoder.for_observation(24).decode(sent["observation"])

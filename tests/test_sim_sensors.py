@@ -15,6 +15,7 @@ import pytest
 from f2c_ros.nodes.sensor import SensorCore
 from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters as A
+from f2c_ros.wire.codecs import codec_for
 from sim_bridges.bipedal.env import episode_mask, make_bipedal_env
 from sim_bridges.bipedal.node import BipedalSim, SimDriver, tick_messages
 
@@ -419,10 +420,10 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         np.testing.assert_array_equal(obs, o)
     # sensors: one message per tick with the tick's stamp (lidar: exactly at its unmasked ticks)
     msgs = col.messages
-    assert [A.from_msg(hv, m)[1] for m in msgs[hv.topic]] == stamps
+    assert [codec_for(hv).from_msg(m)[1] for m in msgs[hv.topic]] == stamps
     for m, (_, obs) in zip(msgs[hv.topic], observations):
-        np.testing.assert_array_equal(A.from_msg(hv, m)[0], obs[[2, 3]])
-    assert [A.from_msg(lidar, m)[1] for m in msgs[lidar.topic]] == [s for s, keep in zip(stamps, mask) if keep]
+        np.testing.assert_array_equal(codec_for(hv).from_msg(m)[0], obs[[2, 3]])
+    assert [codec_for(lidar).from_msg(m)[1] for m in msgs[lidar.topic]] == [s for s, keep in zip(stamps, mask) if keep]
     # ... and a skip announcement (the header its message would have had) at every masked tick; hull_velocity
     # (no pattern, dropout or decimation) never skips
     assert [A.skip_from_msg(m) for m in msgs[topics.skipped]] == [("lidar", s) for s, keep in zip(stamps, mask)

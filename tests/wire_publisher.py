@@ -76,12 +76,13 @@ def stock_message(kind: str, x: np.ndarray, stamp: int) -> object:
     """The message object the service means (what it publishes with its template path off)."""
     from f2c_ros.scenario import load_scenario
     from f2c_ros.wire import adapters
+    from f2c_ros.wire.codecs import codec_for
 
     if kind == "belief":
         return belief_message(x, stamp)
     if kind == "action":
         return adapters.action_to_msg(x, stamp)
-    return adapters.to_msg(load_scenario().sensor(kind), x, stamp)
+    return codec_for(load_scenario().sensor(kind)).to_msg(x, stamp)
 
 
 def _publish_encoded(pub: object, tpl: object, x: np.ndarray, stamp: int) -> None:
@@ -106,8 +107,8 @@ def main(argv: list[str]) -> int:
     from f2c_msgs.msg import Belief
     from f2c_ros.nodes.sensor import Reading, SensorNode
     from f2c_ros.scenario import load_scenario
-    from f2c_ros.wire import adapters
     from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.codecs import codec_for
     from f2c_ros.wire.ros_env import ensure_ros_env
 
     n = int(argv[0]) if argv else 5
@@ -119,8 +120,8 @@ def main(argv: list[str]) -> int:
     service, stock, send, classes = {}, {}, {}, {}
     for view, spec in scen.sensors.items():
         sensor = SensorNode(node_name=f"wire_sensor_{view}", view=view)
-        assert sensor.cdr is not None, f"{view}: the sensor node has no template"
-        classes[view] = adapters.message_class(spec)
+        assert sensor.codec.encodes_raw, f"{view}: the sensor node has no template"
+        classes[view] = codec_for(spec).message_class
         service[view] = node.create_publisher(classes[view], f"/wire/{view}/service", reliable)
         sensor.destroy_publisher(sensor.pub)
         sensor.pub = service[view]           # what the node sends (SensorNode._send) goes out on /wire/<view>/service

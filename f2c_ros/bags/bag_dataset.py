@@ -52,7 +52,7 @@ from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
 from f2c_ros.presence import Presence
 from f2c_ros.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
-from f2c_ros.wire import adapters
+from f2c_ros.wire import adapters, codecs
 
 
 class BagDatasetError(UserError, ValueError):
@@ -111,11 +111,11 @@ def _belief(raw: bytes, msgtype: str) -> tuple[np.ndarray, int]:
 def _view_spec(spec: Any, msgtype: str) -> Any:
     """The sensor spec to read a view recorded as ``msgtype`` with: the scenario's, or (a bag recorded when the
     view travelled in another supported type) the same view in the recorded type, with its default field."""
-    if msgtype == spec.type or msgtype not in adapters.SUPPORTED_TYPES:
+    if msgtype == spec.type or msgtype not in codecs.SUPPORTED_TYPES:
         return spec
     try:
-        other = replace(spec, type=msgtype, field=adapters.default_field(msgtype, spec.view))
-        adapters.check_spec(other)
+        other = replace(spec, type=msgtype, field=codecs.default_field(msgtype, spec.view))
+        codecs.check_spec(other)
     except adapters.AdapterError:
         return spec
     return other
@@ -198,7 +198,7 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
     presence = Presence(len(views), sc.belief.window_s, sc.belief.max_future_s)
     view_of = {sc.sensor(v.name).topic: k for k, v in enumerate(views)}
     specs = [sc.sensor(v.name) for v in views]
-    read_as: dict[tuple[int, str], Any] = {}   # (view, recorded type) -> the spec that reads it (_view_spec)
+    read_as: dict[tuple[int, str], Any] = {}   # (view, recorded type) -> the codec that reads it (_view_spec)
     masks = np.zeros((len(ticks), len(views)), bool)
     values = {v.name: np.zeros((len(ticks), *v.shape), np.float32) for v in views}
     buf: list[np.ndarray | None] = [None] * len(views)
@@ -232,10 +232,10 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
         elif topic in view_of:
             k = view_of[topic]
             raw, msgtype = msgs[topic][j][1:]
-            if (spec := read_as.get((k, msgtype))) is None:
-                spec = read_as[k, msgtype] = _view_spec(specs[k], msgtype)
+            if (codec := read_as.get((k, msgtype))) is None:
+                codec = read_as[k, msgtype] = codecs.codec_for(_view_spec(specs[k], msgtype))
             try:
-                vals, stamp = adapters.from_msg(spec, _deserialize(raw, msgtype))
+                vals, stamp = codec.from_msg(_deserialize(raw, msgtype))
             except adapters.AdapterError as e:
                 stats[f"{views[k].name}/{e.reason}"] += 1
                 continue

@@ -43,7 +43,6 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
@@ -56,7 +55,8 @@ from f2c_ros.scenario import (
 )
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_template import CdrTemplate
-from f2c_ros.wire.raw_views import RawViewDecoder
+from f2c_ros.wire.codec import ViewCodec
+from f2c_ros.wire.codecs import codec_for
 
 __all__ = ["BeliefNode", "main", "parameter_table"]
 
@@ -88,7 +88,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                               "tick's last view arrives (act p50 58 -> 40 us here, bench/README.md)"),
         ("stale_after_s", 1.0, "a view silent for this many wall seconds reports STALE"),
         ("raw_views", True, "subscribe to vector views as raw CDR and read canonical messages straight from the "
-                            "bytes (f2c_ros.wire.raw_views; any other message is deserialised as usual)"),
+                            "bytes (the view's codec, f2c_ros.wire.codecs; any other message is deserialised as "
+                            "usual)"),
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
@@ -161,15 +162,13 @@ class BeliefNode(Node):
         t = scen.topics
         reliable = qos_profile("reliable")
         self.subs = []
-        self.raw_decoders = {}
-        self.slow_reads = dict.fromkeys(scen.sensors, 0)   # raw views that missed the fast path
+        # one codec per view: raw CDR read straight from the bytes when its type has a fast path (its
+        # slow_decodes count the raw messages that missed it), message objects otherwise
+        self.codecs = {name: codec_for(spec, fast=p["raw_views"]) for name, spec in scen.sensors.items()}
         for name, spec in scen.sensors.items():
-            decoder = RawViewDecoder.for_spec(spec) if p["raw_views"] else None
-            if decoder is not None:
-                self.raw_decoders[name] = decoder
-            self.subs.append(self.create_subscription(adapters.message_class(spec), spec.topic,
-                                                      self._view_callback(name, spec, decoder),
-                                                      qos_profile(spec.qos), raw=decoder is not None))
+            codec = self.codecs[name]
+            self.subs.append(self.create_subscription(codec.message_class, spec.topic, self._view_callback(name, codec),
+                                                      qos_profile(spec.qos), raw=codec.decodes_raw))
         # /clock best effort: matches reliable and best-effort clock publishers alike
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
@@ -200,29 +199,17 @@ class BeliefNode(Node):
             + (f", wait {self.wait_s} s" if p["tick_source"] == "clock" else f" at {p['tick_hz']} Hz"))
 
     # ------------------------------------------------------------------ callbacks
-    def _view_callback(self, name: str, spec: Any, decoder: RawViewDecoder | None = None) -> Any:
-        """The subscription callback of one view: a message object, or raw CDR bytes when ``decoder`` is given
-        (canonical messages read by the decoder, any other deserialised and read by ``from_msg``)."""
-        core, from_msg, AdapterError = self.core, adapters.from_msg, adapters.AdapterError
-        cls = adapters.message_class(spec)
-        slow_reads = self.slow_reads
-
-        def read(msg: Any) -> tuple[Any, int | None, bool]:
-            """(values, stamp, checked): checked when the raw decoder read a canonical message."""
-            if decoder is None:
-                return (*from_msg(spec, msg), False)
-            fast = decoder.decode(msg)
-            if fast is not None:
-                return (*fast, True)
-            slow_reads[name] += 1                 # not laid out like the template: deserialised
-            return (*from_msg(spec, deserialize_message(msg, cls)), False)
+    def _view_callback(self, name: str, codec: ViewCodec) -> Any:
+        """The subscription callback of one view: a message object or raw CDR bytes, read by the view's codec
+        (``checked``: its raw decoder read a canonical message)."""
+        core, decode, AdapterError = self.core, codec.decode, adapters.AdapterError
 
         def callback(msg: Any) -> None:
             receive = time.monotonic_ns()
             detail = ""
             checked = False
             try:
-                values, stamp, checked = read(msg)
+                values, stamp, checked = decode(msg)
             except AdapterError as err:
                 values, stamp, detail = err.reason, None, str(err)
             except Exception as err:  # a message the adapter did not expect: count it, never crash
@@ -426,8 +413,8 @@ class BeliefNode(Node):
             lines.append(f"  hosted policy: act p50 {_us(float(act))}, action publish p50 {_us(float(pub))}")
         for name, h in c.health.items():
             rej = ", ".join(f"{k} {v}" for k, v in sorted(h.rejected.items())) or "none"
-            raw = (f", deserialised (not the raw fast path) {self.slow_reads[name]}"
-                   if name in self.raw_decoders else "")
+            codec = self.codecs[name]
+            raw = (f", deserialised (not the raw fast path) {codec.slow_decodes}" if codec.decodes_raw else "")
             lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "
                          f"announced skips {h.skips} (ignored {h.skips_ignored}), rejected: {rej}{raw}")
         if c.action_rejected:

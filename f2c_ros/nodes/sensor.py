@@ -3,7 +3,7 @@
 
 One executable serves every view of the scenario (``config/bipedal_ros.yaml``, ``sensors:``). The node
 subscribes to the simulator's ground-truth observation, cuts out its view (``obs[view.indices]``) and
-publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.wire.adapters`: a stock type,
+publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.wire.codecs`: a stock type,
 or ``f2c_msgs/ViewState`` for a reading no standard message fits, such as the Bipedal contacts) and QoS,
 stamped with the observation's stamp (the tick; a headerless Float32MultiArray view carries none). On the way
 the sensor can be imperfect:
@@ -66,7 +66,7 @@ from f2c_ros.scenario import (
     qos_profile,
 )
 from f2c_ros.wire import adapters
-from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.codecs import codec_for
 from f2c_ros.wire.raw_views import RawViewDecoder, SizedDecoder
 
 __all__ = ["Reading", "SensorCore", "SensorNode", "main", "parameter_table"]
@@ -314,8 +314,9 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("announce_skips", True, "for every tick this sensor sends nothing for (pattern, dropout, decimation), "
                                  "publish a std_msgs/Header (stamp = the tick, frame_id = the view) on the "
                                  "scenario's skipped topic, so the belief does not wait for it (false = silent)"),
-        ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (f2c_ros.wire.cdr_template: "
-                              "2-2.5 us, and rclpy converts nothing inside publish) instead of message objects"),
+        ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (the view's codec, "
+                              "f2c_ros.wire.codecs: 2-2.5 us, and rclpy converts nothing inside publish) instead of "
+                              "message objects"),
         ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.wire.raw_views: "
                                   "~10 us cold against ~300 us to deserialise a JointState and convert it here); "
                                   "any other layout is deserialised as usual"),
@@ -359,8 +360,8 @@ class SensorNode(Node):
                                values["pattern_seed"], values["max_episode_steps"], values["noise_seed"])
         self.rejected = 0
         self.publish_log: list[tuple[int, int]] | None = [] if values["publish_log"] else None
-        self.pub = self.create_publisher(adapters.message_class(spec), spec.topic, qos_profile(spec.qos))
-        self.cdr = CdrTemplate.for_spec(spec) if values["publish_cdr"] else None
+        self.codec = codec_for(spec, fast=values["publish_cdr"])
+        self.pub = self.create_publisher(self.codec.message_class, spec.topic, qos_profile(spec.qos))
         t = scen.topics
         self.skip_pub = None
         if values["announce_skips"] and self.core.can_skip:
@@ -384,12 +385,13 @@ class SensorNode(Node):
         self.get_logger().info(
             f"view {name!r} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate {spec.rate_hz:g} Hz, noise "
             f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
-            f"{values['pattern']} (seed {values['pattern_seed']})" + (", as CDR bytes" if self.cdr else "")
+            f"{values['pattern']} (seed {values['pattern_seed']})"
+            + (", as CDR bytes" if self.codec.encodes_raw else "")
             + (f", skips announced on {t.skipped}" if self.skip_pub is not None else ""))
 
     def _send(self, readings: list[Reading]) -> None:
         log = self.publish_log
-        cdr = self.cdr
+        encode = self.codec.encode
         for r in readings:
             if r.values is None:                  # nothing for this tick: say so (announce_skips)
                 if self.skip_pub is not None:
@@ -397,8 +399,7 @@ class SensorNode(Node):
                     msg.stamp.sec, msg.stamp.nanosec = divmod(int(r.stamp_ns), 1_000_000_000)
                     self.skip_pub.publish(msg)
                 continue
-            msg = cdr.encode(r.values, r.stamp_ns) if cdr is not None else adapters.to_msg(self.spec, r.values,
-                                                                                            r.stamp_ns)
+            msg = encode(r.values, r.stamp_ns)      # CDR bytes (template) or the message (counted: slow_encodes)
             if log is not None:
                 log.append((r.stamp_ns, time.time_ns()))
             self.pub.publish(msg)

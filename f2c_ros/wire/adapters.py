@@ -1,30 +1,9 @@
-"""Message <-> array adapters for the scenario contract (``config/bipedal_ros.yaml``); pure functions, no Node.
+"""Message <-> array adapters for the scenario contract's non-view topics (``config/bipedal_ros.yaml``), and the
+helpers the view codecs share; pure functions, no Node.
 
-View messages, by the sensor's :class:`~f2c_ros.scenario.SensorSpec` (``type`` + ``field`` + ``names``):
-
-=====================================  ================================  =========================================
-type                                   field                             values
-=====================================  ================================  =========================================
-``sensor_msgs/msg/JointState``         ``position|velocity|effort``      that array; ``name`` = the spec's names
-``geometry_msgs/msg/TwistStamped``     ``linear.xy`` (any of ``linear``/ the named axes, in order; several groups
-                                       ``angular`` + axes ``xyz``, e.g.  joined by ``,``: ``linear.xy,angular.z``)
-                                       ``linear.xyz,angular.z``)
-``f2c_msgs/msg/ViewState``             ``data``                          ``data`` (float32); ``names`` = the spec's
-                                                                         names (a permutation reorders, as for
-                                                                         JointState)
-``std_msgs/msg/Float32MultiArray``     ``data``                          ``data``; one layout dim labelled with the
-                                                                         view name (headerless: stamp ``None``)
-``sensor_msgs/msg/LaserScan``          ``ranges``                        ``ranges`` (BipedalWalker lidar geometry:
-                                                                         angles ``i * 1.5 / n``, range in [0, 1])
-``sensor_msgs/msg/Image``              ``rgb8`` | ``mono8`` (default by  uint8 ``[C, H, W]`` (C = 3 for rgb8,
-                                       the view's channels)              1 for mono8)
-=====================================  ================================  =========================================
-
-:func:`to_msg` builds a message stamped ``stamp_ns`` (header ``frame_id`` = the view name);
-:func:`from_msg` returns ``(values, stamp_ns)`` (float32 for vectors, uint8 for images; ``stamp_ns`` is
-``None`` for headerless types) and raises :class:`AdapterError` when the message does not fit the spec
-(a ViewState or MultiArray labelled for another view: ``wrong_label``).
-``AdapterError.reason`` is one of :data:`REASONS` (the belief node counts rejections by it).
+The view messages (by the sensor's :class:`~f2c_ros.scenario.SensorSpec`: ``type`` + ``field`` + ``names``) have
+one codec per type: :mod:`f2c_ros.wire.codecs` (``codec_for(spec).to_msg`` / ``from_msg`` / ``encode`` /
+``decode``). ``AdapterError.reason`` is one of :data:`REASONS` (the belief node counts rejections by it).
 
 The contract's other topics have their own pairs:
 
@@ -58,7 +37,7 @@ import math
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -70,26 +49,22 @@ from f2c_ros.wire.message_types import (
     JOINT_STATE,
     LASER_SCAN,
     REASONS,
-    SUPPORTED_TYPES,
     TWIST_STAMPED,
     VIEW_STATE,
     AdapterError,
-    check_spec,
-    default_field,
-    field_of,
-    twist_parts,
 )
 from f2c_ros.wire.ros_env import get_message_class
-
-if TYPE_CHECKING:
-    from f2c_ros.scenario import SensorSpec
 
 __all__ = [
     "ACTION_NAMES",
     "BELIEF",
     "EPISODE_EVENT",
+    "FLOAT32_MULTI_ARRAY",
+    "IMAGE",
+    "JOINT_STATE",
+    "LASER_SCAN",
     "REASONS",
-    "SUPPORTED_TYPES",
+    "TWIST_STAMPED",
     "VIEW_STATE",
     "ActionMessage",
     "AdapterError",
@@ -100,29 +75,29 @@ __all__ = [
     "action_to_msg",
     "belief_from_msg",
     "belief_to_msg",
-    "check_spec",
+    "check_type",
+    "check_vector",
     "clock_from_msg",
     "clock_to_msg",
-    "default_field",
     "episode_from_msg",
     "episode_to_msg",
-    "from_msg",
-    "message_class",
+    "f32_array",
+    "f64_array",
+    "get_message_class",
+    "header",
     "ns_to_stamp",
     "observation_from_msg",
     "observation_to_msg",
+    "ordered",
     "reward_from_msg",
     "reward_to_msg",
     "skip_from_msg",
     "skip_to_msg",
     "stamp_to_ns",
-    "to_msg",
 ]
 
 ACTION_NAMES = ("hip1", "knee1", "hip2", "knee2")
 """Joint names of the action message (BipedalWalker's motor order)."""
-
-_LIDAR_SPAN_RAD = 1.5  # BipedalWalker: ray i at angle 1.5 * i / n
 
 
 # ---------------------------------------------------------------------------------------------- time
@@ -139,22 +114,25 @@ def ns_to_stamp(ns: int) -> Any:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def _header(stamp_ns: int, frame_id: str = "") -> Any:
+def header(stamp_ns: int, frame_id: str = "") -> Any:
+    """``std_msgs/Header`` stamped ``stamp_ns`` with ``frame_id``."""
     from std_msgs.msg import Header
 
     return Header(stamp=ns_to_stamp(stamp_ns), frame_id=frame_id)
 
 
 # ---------------------------------------------------------------------------------------------- helpers
-def _f32(values: Any) -> array.array:
+def f32_array(values: Any) -> array.array:
+    """A float32 ``array.array`` (what rclpy takes for a float32[] field without converting)."""
     return array.array("f", np.ascontiguousarray(values, dtype=np.float32).reshape(-1).tobytes())
 
 
-def _f64(values: Any) -> array.array:
+def f64_array(values: Any) -> array.array:
+    """A float64 ``array.array`` (a float64[] field)."""
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).reshape(-1).tobytes())
 
 
-def _vector(values: Any, size: int, what: str, dtype: Any = np.float32) -> np.ndarray:
+def check_vector(values: Any, size: int, what: str, dtype: Any = np.float32) -> np.ndarray:
     """Validate an outgoing or incoming vector: length ``size``, all finite; returns ``dtype`` (float32)."""
     x = np.asarray(values, dtype=dtype).reshape(-1)
     if x.shape[0] != size:
@@ -176,13 +154,14 @@ def _uint(value: Any, bits: int, what: str) -> int:
     return v
 
 
-def _check_type(msg: Any, msgtype: str, what: str) -> None:
+def check_type(msg: Any, msgtype: str, what: str) -> None:
+    """:class:`AdapterError` ``wrong_type`` unless ``msg`` is a ``msgtype`` message."""
     cls = get_message_class(msgtype)
     if not isinstance(msg, cls):
         raise AdapterError("wrong_type", f"{what}: expected {msgtype}, got {type(msg).__name__}")
 
 
-def _ordered(values: np.ndarray, got: Sequence[str], want: Sequence[str], what: str) -> np.ndarray:
+def ordered(values: np.ndarray, got: Sequence[str], want: Sequence[str], what: str) -> np.ndarray:
     """Values in the order of ``want`` when the message names them (empty names: order as sent)."""
     got = list(got)
     if not got or not want or got == list(want):
@@ -192,128 +171,20 @@ def _ordered(values: np.ndarray, got: Sequence[str], want: Sequence[str], what: 
     return values[[got.index(n) for n in want]]
 
 
-def message_class(spec: SensorSpec) -> type:
-    """The Python message class of a sensor's topic."""
-    return get_message_class(spec.type)
-
-
-# ---------------------------------------------------------------------------------------------- view messages
-def to_msg(spec: SensorSpec, values: Any, stamp_ns: int) -> Any:
-    """Build the view message of ``spec`` holding ``values`` (vector: ``view.size`` floats; image: ``[C, H, W]``
-    uint8, or floats in [0, 1] scaled to 0..255), stamped ``stamp_ns`` where the type has a header.
-
-    Raises:
-        AdapterError: Wrong length/shape or non-finite values (nothing malformed is ever published).
-    """
-    t, f, view = spec.type, field_of(spec), spec.view
-    cls = get_message_class(t)
-    what = f"view {view.name!r}"
-    if t == IMAGE:
-        return _image_to_msg(cls, values, f, view, stamp_ns)
-    x = _vector(values, view.size, what)
-    if t == JOINT_STATE:
-        msg = cls(header=_header(stamp_ns, view.name), name=list(spec.names))
-        setattr(msg, f, _f64(x))
-        return msg
-    if t == TWIST_STAMPED:
-        msg = cls(header=_header(stamp_ns, view.name))
-        for (vec, axis), v in zip(twist_parts(f), x.tolist()):
-            setattr(getattr(msg.twist, vec), axis, float(v))
-        return msg
-    if t == VIEW_STATE:
-        return cls(header=_header(stamp_ns, view.name), names=list(spec.names), data=_f32(x))
-    if t == FLOAT32_MULTI_ARRAY:
-        from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
-
-        layout = MultiArrayLayout(dim=[MultiArrayDimension(label=view.name, size=view.size, stride=view.size)],
-                                  data_offset=0)
-        return cls(layout=layout, data=_f32(x))
-    if t == LASER_SCAN:
-        n = view.size
-        inc = _LIDAR_SPAN_RAD / n
-        return cls(header=_header(stamp_ns, view.name), angle_min=0.0, angle_max=inc * (n - 1), angle_increment=inc,
-                   time_increment=0.0, scan_time=0.0, range_min=0.0, range_max=1.0, ranges=_f32(x))
-    raise AdapterError("wrong_type", f"{what}: unsupported message type {t!r}")
-
-
-def from_msg(spec: SensorSpec, msg: Any) -> tuple[np.ndarray, int | None]:
-    """Read a view message: ``(values, stamp_ns)``; values float32 ``[size]`` (uint8 ``[C, H, W]`` for images),
-    ``stamp_ns`` ``None`` for headerless types (Float32MultiArray; a ViewState is stamped).
-
-    Raises:
-        AdapterError: Wrong type, length, names, label, encoding or size, or NaN/Inf values.
-    """
-    t, f, view = spec.type, field_of(spec), spec.view
-    what = f"view {view.name!r}"
-    _check_type(msg, t, what)
-    if t == IMAGE:
-        return _image_from_msg(msg, f, view), stamp_to_ns(msg.header.stamp)
-    if t == JOINT_STATE:
-        raw = np.asarray(getattr(msg, f), dtype=np.float32)
-        x = _vector(raw, view.size, what)
-        return _ordered(x, msg.name, spec.names, what), stamp_to_ns(msg.header.stamp)
-    if t == TWIST_STAMPED:
-        vals = [getattr(getattr(msg.twist, vec), axis) for vec, axis in twist_parts(f)]
-        return _vector(vals, view.size, what), stamp_to_ns(msg.header.stamp)
-    if t == VIEW_STATE:
-        frame = msg.header.frame_id
-        if frame and frame != view.name:
-            raise AdapterError("wrong_label", f"{what}: frame_id {frame!r}, expected {view.name!r}")
-        x = _vector(np.asarray(msg.data, dtype=np.float32), view.size, what)
-        return _ordered(x, msg.names, spec.names, what), stamp_to_ns(msg.header.stamp)
-    if t == FLOAT32_MULTI_ARRAY:
-        dims = list(msg.layout.dim)
-        if dims and dims[0].label and dims[0].label != view.name:
-            raise AdapterError("wrong_label", f"{what}: layout label {dims[0].label!r}, expected {view.name!r}")
-        data = np.asarray(msg.data, dtype=np.float32)[int(msg.layout.data_offset):]
-        return _vector(data, view.size, what), None
-    if t == LASER_SCAN:
-        return _vector(np.asarray(msg.ranges, dtype=np.float32), view.size, what), stamp_to_ns(msg.header.stamp)
-    raise AdapterError("wrong_type", f"{what}: unsupported message type {t!r}")
-
-
-def _image_to_msg(cls: type, values: Any, encoding: str, view: Any, stamp_ns: int) -> Any:
-    C, H, W = (int(s) for s in view.shape)
-    x = np.asarray(values)
-    if x.size != C * H * W:
-        raise AdapterError("wrong_size", f"image view {view.name!r}: {x.size} values, expected {C}x{H}x{W}")
-    x = x.reshape(C, H, W)
-    if x.dtype != np.uint8:
-        if not np.isfinite(x).all():
-            raise AdapterError("non_finite", f"image view {view.name!r}: NaN/Inf pixels")
-        x = np.clip(np.rint(np.asarray(x, np.float64) * 255.0), 0, 255).astype(np.uint8)
-    hwc = np.ascontiguousarray(x.transpose(1, 2, 0))
-    return cls(header=_header(stamp_ns, view.name), height=H, width=W, encoding=encoding, is_bigendian=0,
-               step=W * C, data=hwc.tobytes())
-
-
-def _image_from_msg(msg: Any, encoding: str, view: Any) -> np.ndarray:
-    C, H, W = (int(s) for s in view.shape)
-    w = f"image view {view.name!r}"
-    if msg.encoding != encoding:
-        raise AdapterError("wrong_encoding", f"{w}: encoding {msg.encoding!r}, expected {encoding!r}")
-    if (msg.height, msg.width) != (H, W):
-        raise AdapterError("wrong_size", f"{w}: {msg.height}x{msg.width}, expected {H}x{W}")
-    if msg.step < W * C or len(msg.data) < msg.step * H:
-        raise AdapterError("wrong_size", f"{w}: step {msg.step}, {len(msg.data)} bytes for {H} rows of {W * C}")
-    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8)[: msg.step * H].reshape(H, msg.step)[:, : W * C]
-    return np.ascontiguousarray(buf.reshape(H, W, C).transpose(2, 0, 1))
-
-
 # ---------------------------------------------------------------------------------------------- contract topics
 def observation_to_msg(obs: Any, stamp_ns: int) -> Any:
     """The simulator's full observation as a JointState (``position`` = the observation, no names)."""
     from sensor_msgs.msg import JointState
 
     x = np.asarray(obs, dtype=np.float32).reshape(-1)
-    return JointState(header=_header(stamp_ns), position=_f64(x))
+    return JointState(header=header(stamp_ns), position=f64_array(x))
 
 
 def observation_from_msg(msg: Any, size: int | None = None) -> tuple[np.ndarray, int]:
     """``(observation float32, stamp_ns)``; ``size`` (when given) is checked, as is finiteness."""
-    _check_type(msg, JOINT_STATE, "observation")
+    check_type(msg, JOINT_STATE, "observation")
     x = np.asarray(msg.position, dtype=np.float32)
-    return _vector(x, len(x) if size is None else size, "observation"), stamp_to_ns(msg.header.stamp)
+    return check_vector(x, len(x) if size is None else size, "observation"), stamp_to_ns(msg.header.stamp)
 
 
 def action_to_msg(action: Any, stamp_ns: int) -> Any:
@@ -321,8 +192,8 @@ def action_to_msg(action: Any, stamp_ns: int) -> Any:
     tick it answers."""
     from sensor_msgs.msg import JointState
 
-    x = _vector(action, len(ACTION_NAMES), "action")
-    return JointState(header=_header(stamp_ns), name=list(ACTION_NAMES), effort=_f64(x))
+    x = check_vector(action, len(ACTION_NAMES), "action")
+    return JointState(header=header(stamp_ns), name=list(ACTION_NAMES), effort=f64_array(x))
 
 
 class ActionMessage:
@@ -342,22 +213,22 @@ class ActionMessage:
         Raises:
             AdapterError: wrong length or NaN/Inf.
         """
-        x = _vector(action, len(ACTION_NAMES), "action")
+        x = check_vector(action, len(ACTION_NAMES), "action")
         msg = self.msg
         if stamp is not None:
             msg.header.stamp = stamp
         else:
             t = msg.header.stamp
             t.sec, t.nanosec = divmod(int(stamp_ns), 1_000_000_000)
-        msg.effort = _f64(x)
+        msg.effort = f64_array(x)
         return msg
 
 
 def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:
     """``(action float32[4] in the order hip1 knee1 hip2 knee2, stamp_ns)`` (names, when sent, reorder)."""
-    _check_type(msg, JOINT_STATE, "action")
-    x = _vector(np.asarray(msg.effort, dtype=np.float32), len(ACTION_NAMES), "action")
-    return _ordered(x, msg.name, ACTION_NAMES, "action"), stamp_to_ns(msg.header.stamp)
+    check_type(msg, JOINT_STATE, "action")
+    x = check_vector(np.asarray(msg.effort, dtype=np.float32), len(ACTION_NAMES), "action")
+    return ordered(x, msg.name, ACTION_NAMES, "action"), stamp_to_ns(msg.header.stamp)
 
 
 @dataclass(frozen=True, eq=False)
@@ -394,15 +265,15 @@ def belief_to_msg(mean: Any, variance: Any, stamp_ns: int, *, tick: int = 0, epi
     """
     with np.errstate(over="ignore"):               # out of float32 range -> inf: rejected below
         m = np.asarray(mean, dtype=np.float32).reshape(-1)
-    v = _vector(variance, m.shape[0], "belief variance", np.float64)   # kept float64, as the belief node sends it
-    m = _vector(m, m.shape[0], "belief mean")
+    v = check_vector(variance, m.shape[0], "belief variance", np.float64)   # kept float64, as the belief node sends it
+    m = check_vector(m, m.shape[0], "belief mean")
     names = [str(n) for n in views]
     f = np.zeros(len(names), bool) if fused is None else np.asarray(fused, dtype=bool).reshape(-1)
     if f.shape[0] != len(names):
         raise AdapterError("wrong_length", f"belief: {f.shape[0]} fused flags for {len(names)} views")
     cls = get_message_class(BELIEF)
-    return cls(header=_header(stamp_ns, frame_id), tick=_uint(tick, 64, "belief tick"),
-               episode=_uint(episode, 32, "belief episode"), mean=_f32(m), variance=_f64(v), views=names,
+    return cls(header=header(stamp_ns, frame_id), tick=_uint(tick, 64, "belief tick"),
+               episode=_uint(episode, 32, "belief episode"), mean=f32_array(m), variance=f64_array(v), views=names,
                fused=f.tolist())
 
 
@@ -414,11 +285,11 @@ def belief_from_msg(msg: Any, dim: int | None = None, views: Sequence[str] | Non
         AdapterError: not a Belief (``wrong_type``), mean or variance of another length, or ``fused`` not one
             flag per view (``wrong_length``), NaN/Inf (``non_finite``), other view names (``wrong_names``).
     """
-    _check_type(msg, BELIEF, "belief")
+    check_type(msg, BELIEF, "belief")
     m = np.asarray(msg.mean, dtype=np.float32)
     d = len(m) if dim is None else int(dim)
-    mean = _vector(m, d, "belief mean")
-    var = _vector(np.asarray(msg.variance, dtype=np.float64), d, "belief variance", np.float64)
+    mean = check_vector(m, d, "belief mean")
+    var = check_vector(np.asarray(msg.variance, dtype=np.float64), d, "belief variance", np.float64)
     names = tuple(msg.views)
     if views is not None and list(names) != list(views):
         raise AdapterError("wrong_names", f"belief: views {list(names)}, expected {list(views)}")
@@ -443,15 +314,15 @@ def reward_to_msg(reward: float, episode_return: float, done: bool, stamp_ns: in
     """Vector3Stamped: x reward, y return so far, z 1.0 at episode end (else 0.0)."""
     from geometry_msgs.msg import Vector3, Vector3Stamped
 
-    return Vector3Stamped(header=_header(stamp_ns),
+    return Vector3Stamped(header=header(stamp_ns),
                           vector=Vector3(x=float(reward), y=float(episode_return), z=1.0 if done else 0.0))
 
 
 def reward_from_msg(msg: Any) -> RewardSample:
     """Read a reward message (NaN/Inf rejected)."""
-    _check_type(msg, "geometry_msgs/msg/Vector3Stamped", "reward")
+    check_type(msg, "geometry_msgs/msg/Vector3Stamped", "reward")
     v = msg.vector
-    _vector([v.x, v.y, v.z], 3, "reward")
+    check_vector([v.x, v.y, v.z], 3, "reward")
     return RewardSample(float(v.x), float(v.y), v.z >= 0.5, stamp_to_ns(msg.header.stamp))
 
 
@@ -485,7 +356,7 @@ def episode_to_msg(event: EpisodeEvent) -> Any:
         kind, ret, steps = cls.END, float(event.episode_return), _uint(event.steps, 32, "episode steps")
     else:
         raise AdapterError("bad_kind", f"episode event kind must be 'start' or 'end', got {event.kind!r}")
-    return cls(header=_header(event.stamp_ns), kind=kind, episode=_uint(event.index, 32, "episode index"),
+    return cls(header=header(event.stamp_ns), kind=kind, episode=_uint(event.index, 32, "episode index"),
                episode_return=ret, steps=steps)
 
 
@@ -496,7 +367,7 @@ def episode_from_msg(msg: Any) -> EpisodeEvent:
         AdapterError: not an EpisodeEvent (``wrong_type``), a kind that is neither START nor END (``bad_kind``),
             a NaN/Inf return (``non_finite``).
     """
-    _check_type(msg, EPISODE_EVENT, "episode")
+    check_type(msg, EPISODE_EVENT, "episode")
     ret = float(msg.episode_return)
     if not math.isfinite(ret):
         raise AdapterError("non_finite", f"episode {msg.episode}: return {ret}")
@@ -510,14 +381,15 @@ def episode_from_msg(msg: Any) -> EpisodeEvent:
 
 def skip_to_msg(view: str, stamp_ns: int) -> Any:
     """The skip announcement of ``view`` for the tick ``stamp_ns``: a std_msgs/Header equal to the header the
-    view's message would have carried (:func:`to_msg`: ``frame_id`` = the view name, stamped with the tick)."""
-    return _header(stamp_ns, view)
+    view's message would have carried (its codec's ``to_msg``: ``frame_id`` = the view name, stamped with the
+    tick)."""
+    return header(stamp_ns, view)
 
 
 def skip_from_msg(msg: Any) -> tuple[str, int]:
     """``(view name, stamp ns)`` of a skip announcement (raises :class:`AdapterError` ``bad_frame_id`` for an
     empty frame_id)."""
-    _check_type(msg, "std_msgs/msg/Header", "skipped")
+    check_type(msg, "std_msgs/msg/Header", "skipped")
     if not msg.frame_id:
         raise AdapterError("bad_frame_id", "skipped: the frame_id must name the view")
     return msg.frame_id, stamp_to_ns(msg.stamp)

@@ -30,22 +30,16 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_padding import canonical_bytes
 
-if TYPE_CHECKING:
-    from f2c_ros.scenario import SensorSpec
-
 __all__ = ["CdrTemplate", "TemplateField"]
 
 _NS = 1_000_000_000
-_STAMPED = (adapters.JOINT_STATE, adapters.TWIST_STAMPED, adapters.LASER_SCAN, adapters.VIEW_STATE)
-_FLOAT = {adapters.JOINT_STATE: "<f8", adapters.TWIST_STAMPED: "<f8", adapters.LASER_SCAN: "<f4",
-          adapters.FLOAT32_MULTI_ARRAY: "<f4", adapters.VIEW_STATE: "<f4"}
 _UINT = {"<u4": (struct.Struct("<I"), 32, 0x5EED_1357), "<u8": (struct.Struct("<Q"), 64, 0x5EED_F2C0_2468_ACE1)}
 """uint fields: (packer, bits, marker base): markers no float, length or string byte run of a message matches."""
 
@@ -167,9 +161,10 @@ class CdrTemplate:
     ``encode_fields(stamp_ns, *values)`` (one value per field, in field order) returns the bytes of serialising
     the message the template's builder makes from those values.
 
-    Build with :meth:`for_spec` (a sensor's view message), :meth:`for_action` (the action message),
-    :meth:`for_observation` (the simulator's observation) or :meth:`for_belief` (the belief message); they give
-    None for what they do not handle (images, unknown layouts).
+    Build with :meth:`locate` (a message of one patched array: a view's, built by its codec,
+    :attr:`f2c_ros.wire.codec.ViewCodec.template`), :meth:`for_action` (the action message), :meth:`for_observation`
+    (the simulator's observation) or :meth:`for_belief` (the belief message); they give None for what they do not
+    handle (unknown layouts).
     """
 
     def __init__(self, template: bytes, stamp_at: int | None, patches: Sequence[_Patch], what: str,
@@ -208,15 +203,6 @@ class CdrTemplate:
             for where, _, _ in p.runs:
                 out.update(range(where.start, where.stop))
         return out
-
-    @classmethod
-    def for_spec(cls, spec: SensorSpec) -> CdrTemplate | None:
-        """The template of ``adapters.to_msg(spec, ...)``; None when its layout cannot be pinned down."""
-        dtype = _FLOAT.get(spec.type)
-        if dtype is None:
-            return None
-        return cls.locate(lambda x, t: adapters.to_msg(spec, x, t), adapters.message_class(spec), dtype,
-                          spec.view.size, stamped=spec.type in _STAMPED, what=f"view {spec.view.name!r}")
 
     @classmethod
     def for_action(cls) -> CdrTemplate | None:
@@ -322,7 +308,7 @@ class CdrTemplate:
             return None
 
     def encode(self, values: Any, stamp_ns: int) -> bytes:
-        """The serialised message for ``values`` (the template's one field; validated like ``adapters.to_msg``:
+        """The serialised message for ``values`` (the template's one field; validated like the message builder:
         float32) stamped ``stamp_ns``.
 
         Raises:

@@ -1,11 +1,11 @@
 """Fast path for messages that arrive as raw CDR bytes (``create_subscription(..., raw=True)``).
 
 The belief node receives five small view messages per tick, and every sensor node the simulator's full
-observation. Deserialising each into a Python message and reading it with :func:`f2c_ros.wire.adapters.from_msg`
+observation. Deserialising each into a Python message and reading it with its codec's ``from_msg``
 costs 11-17 us per message here warm (JointState with five names: 17 us) and several times that right after
 the process slept; most of it builds Python objects (names, header, arrays) that are thrown away. A
 :class:`RawViewDecoder` instead reads the stamp and the values straight from the bytes, in 2-3 us, for
-messages laid out exactly like the ones :func:`~f2c_ros.wire.adapters.to_msg` builds for that sensor (same frame
+messages laid out exactly like the ones the view's codec builds for that sensor (same frame
 id, names, array lengths, LaserScan geometry, MultiArray layout), or like
 :func:`~f2c_ros.wire.adapters.observation_to_msg` (:meth:`RawViewDecoder.for_observation`) or
 :func:`~f2c_ros.wire.adapters.belief_to_msg` (:meth:`RawViewDecoder.for_belief`: the policy node's read of the
@@ -13,9 +13,9 @@ belief's mean and variance): every byte except the stamp, the patched fields and
 at (alignment padding and trailing bytes, which rclpy leaves uninitialised, so they differ from one process
 to the next: :mod:`f2c_ros.wire.cdr_padding`) must equal a template serialised from the spec. Anything else
 (other names or their order, another frame id, extra fields, truncated or garbage bytes) makes
-:meth:`RawViewDecoder.decode` return ``None`` and the caller takes the slow path (deserialise +
-``from_msg``), so results and rejection reasons are always those of ``from_msg``; values go through the
-same finite/length check.
+:meth:`RawViewDecoder.decode` return ``None`` and the caller takes the slow path (deserialise + ``from_msg``;
+:meth:`f2c_ros.wire.codec.ViewCodec.decode` does both), so results and rejection reasons are always those of
+``from_msg``; values go through the same finite/length check.
 
 The layout is the one :class:`f2c_ros.wire.cdr_template.CdrTemplate` (what the sensors publish with) locates and
 checks, not hand-written CDR offsets: the stamp and value positions come from there.
@@ -24,16 +24,13 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_padding import ignored_bytes
 from f2c_ros.wire.cdr_template import CdrTemplate
-
-if TYPE_CHECKING:
-    from f2c_ros.scenario import SensorSpec
 
 __all__ = ["RawViewDecoder", "SizedDecoder"]
 
@@ -43,8 +40,9 @@ _STAMP = struct.Struct("<iI")      # builtin_interfaces/Time: int32 sec, uint32 
 class RawViewDecoder:
     """Reads ``(values float32 [size], stamp_ns | None)`` from the CDR bytes of one sensor's messages.
 
-    Build it with :meth:`for_spec` (``None`` when the sensor's type has no fast path: images). Then
-    :meth:`decode` returns exactly what ``from_msg(spec, deserialize_message(data, cls))`` returns for
+    Build it with :meth:`from_template` (a view's: :attr:`f2c_ros.wire.codec.ViewCodec.decoder`, ``None`` when the
+    sensor's type has no fast path: images), :meth:`for_observation` or :meth:`for_belief`. Then
+    :meth:`decode` returns exactly what ``from_msg(deserialize_message(data, cls))`` returns for
     canonical messages, ``None`` for any other message, and raises the same :class:`AdapterError` for
     NaN/Inf values.
     """
@@ -61,12 +59,6 @@ class RawViewDecoder:
         self._stamp_offset = stamp_offset
         self._runs = [(int(o), int(c), np.dtype(d)) for o, c, d in runs]
         self._out = np.dtype(out_dtype)
-
-    @classmethod
-    def for_spec(cls, spec: SensorSpec) -> RawViewDecoder | None:
-        """The decoder of ``adapters.to_msg(spec, ...)`` messages; ``None`` for types without a fast path (images)
-        or layouts :class:`~f2c_ros.wire.cdr_template.CdrTemplate` cannot pin down."""
-        return cls.from_template(CdrTemplate.for_spec(spec))
 
     @classmethod
     def for_observation(cls, size: int) -> RawViewDecoder | None:

@@ -1,0 +1,214 @@
+"""One codec per view message type: everything the service knows about a type a view travels in.
+
+A :class:`ViewCodec` subclass (one module per type under :mod:`f2c_ros.wire.codecs`) owns, for its message type:
+
+* the spec check (:meth:`ViewCodec.check_spec`: the field, the names) and the default field
+  (:meth:`ViewCodec.default_field`), used by :mod:`f2c_ros.scenario` through :func:`f2c_ros.wire.codecs.check_spec`;
+* message <-> values (:meth:`ViewCodec.to_msg`, :meth:`ViewCodec.from_msg`): float32 ``[size]`` for vectors, uint8
+  ``[C, H, W]`` for images, and the stamp (``None`` for a headerless type);
+* the wire: :meth:`ViewCodec.encode` (values + stamp -> what ``Publisher.publish`` takes: the canonical CDR bytes
+  patched into a :class:`~f2c_ros.wire.cdr_template.CdrTemplate` when the type's layout can be pinned down, else
+  the message object) and :meth:`ViewCodec.decode` (raw CDR bytes or a message object -> values + stamp: a
+  :class:`~f2c_ros.wire.raw_views.RawViewDecoder` reads canonical messages straight from the bytes, any other is
+  deserialised and read by :meth:`ViewCodec.from_msg`). The fallbacks are counted (:attr:`ViewCodec.slow_encodes`,
+  :attr:`ViewCodec.slow_decodes`), so callers never branch on fast or slow; rejections are counted by reason
+  (:attr:`ViewCodec.rejected`).
+
+A subclass sets :attr:`ViewCodec.type` (which registers it, :meth:`ViewCodec.__init_subclass__`),
+:attr:`ViewCodec.stamped`, :attr:`ViewCodec.wire_dtype` (the CDR dtype of the values in the message: the template
+fast path; ``None``: none) and, for images, :attr:`ViewCodec.view_kind`, and implements :meth:`check_field`,
+:meth:`to_msg` and :meth:`from_msg`. :func:`f2c_ros.wire.codecs.codec_for` gives the codec of a sensor spec.
+"""
+from __future__ import annotations
+
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from f2c_ros.wire.adapters import check_type
+from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.message_types import AdapterError
+from f2c_ros.wire.raw_views import RawViewDecoder
+from f2c_ros.wire.ros_env import get_message_class
+
+if TYPE_CHECKING:
+    from f2c_ros.scenario import SensorSpec
+
+__all__ = ["REGISTRY", "ViewCodec", "check_data_field"]
+
+_NS = 1_000_000_000
+_MAX_STAMP_NS = (1 << 31) * _NS
+"""Stamps a ``builtin_interfaces/Time`` holds for sim time: [0, 2**31 s)."""
+_RAW = (bytes, bytearray, memoryview)
+
+REGISTRY: dict[str, type[ViewCodec]] = {}
+"""Message type -> its codec class; filled by the subclasses as they are defined (the modules of
+:mod:`f2c_ros.wire.codecs`, all imported by that package)."""
+
+
+class ViewCodec:
+    """The codec of one sensor's view messages (``spec.type``), built by
+    :func:`f2c_ros.wire.codecs.codec_for`.
+
+    Args:
+        spec: The sensor spec (checked by the scenario loader: :meth:`check_spec`).
+        fast: Use the fast paths (template encoding, raw decoding); False: always build / deserialise messages.
+
+    The fast paths are built on first use (:attr:`template`, :attr:`decoder`; :attr:`encodes_raw` and
+    :attr:`decodes_raw` build them): a node asks at start-up, so no message pays for it.
+    """
+
+    type: ClassVar[str] = ""
+    """The message type, ``pkg/msg/Name``."""
+    stamped: ClassVar[bool] = True
+    """Whether the message has a header (a stamp); a headerless type's values decode with stamp ``None``."""
+    wire_dtype: ClassVar[str | None] = None
+    """The values' CDR dtype in the message (``<f4``, ``<f8``): they are patched into a template; ``None``: no
+    template (the message is built for every encode)."""
+    view_kind: ClassVar[str] = "vector"
+    """``vector`` (any non-image view) or ``image``: the views the type can carry."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.type:
+            if cls.type in REGISTRY:
+                raise TypeError(f"{cls.__name__}: {cls.type} already has the codec {REGISTRY[cls.type].__name__}")
+            REGISTRY[cls.type] = cls
+
+    def __init__(self, spec: SensorSpec, *, fast: bool = True) -> None:
+        self.spec = spec
+        self.view = spec.view
+        self.names = tuple(spec.names)
+        self.field = spec.field or self.default_field(spec.view)
+        self.what = f"view {spec.view.name!r}"
+        self.fast = bool(fast)
+        self.slow_encodes = 0
+        """Encodes that built a message (no template: an image, ``fast`` off, a layout not pinned down)."""
+        self.slow_decodes = 0
+        """Raw messages that missed the fast path (deserialised and read by :meth:`from_msg`)."""
+        self.rejected: dict[str, int] = {}
+        """Encodes and decodes refused, by :class:`AdapterError` reason."""
+
+    # ------------------------------------------------------------------ the type (class level)
+    @classmethod
+    def default_field(cls, view: Any) -> str:
+        """The field used when a sensor entry gives none."""
+        return ""
+
+    @classmethod
+    def check_spec(cls, spec: Any) -> None:
+        """Raise :class:`AdapterError` (``wrong_type``) when ``spec`` cannot travel in this type: a view kind the
+        type cannot carry, a field it has not, names of the wrong length."""
+        view = spec.view
+        if (cls.view_kind == "image") != (view.kind == "image"):
+            raise AdapterError("wrong_type", f"sensor {view.name!r}: {cls.type} cannot carry a {view.kind} view")
+        cls.check_field(spec, spec.field or cls.default_field(view), f"sensor {view.name!r}")
+
+    @classmethod
+    def check_field(cls, spec: Any, field: str, what: str) -> None:
+        """The type's own checks of ``field`` (and the names) for ``spec``; ``what`` starts the message."""
+
+    @property
+    def message_class(self) -> type:
+        """The Python message class of the type."""
+        return get_message_class(self.type)
+
+    # ------------------------------------------------------------------ message <-> values
+    def to_msg(self, values: Any, stamp_ns: int) -> Any:
+        """The view message holding ``values``, stamped ``stamp_ns`` where the type has a header (header
+        ``frame_id`` = the view name).
+
+        Raises:
+            AdapterError: wrong length or size, NaN/Inf values.
+        """
+        raise NotImplementedError
+
+    def from_msg(self, msg: Any) -> tuple[Any, int | None]:
+        """``(values, stamp_ns)`` of a view message (``stamp_ns`` None for a headerless type).
+
+        Raises:
+            AdapterError: wrong type, length, names, label, encoding or size, or NaN/Inf values.
+        """
+        raise NotImplementedError
+
+    def _check_type(self, msg: Any) -> None:
+        check_type(msg, self.type, self.what)
+
+    # ------------------------------------------------------------------ the wire
+    @cached_property
+    def template(self) -> CdrTemplate | None:
+        """The template :meth:`encode` patches (``None``: messages are built)."""
+        if not self.fast or self.wire_dtype is None:
+            return None
+        return CdrTemplate.locate(self.to_msg, self.message_class, self.wire_dtype, self.view.size,
+                                  stamped=self.stamped, what=self.what)
+
+    @cached_property
+    def decoder(self) -> RawViewDecoder | None:
+        """The raw decoder :meth:`decode` tries first (``None``: raw messages are deserialised)."""
+        return RawViewDecoder.from_template(self.template)
+
+    @property
+    def encodes_raw(self) -> bool:
+        """Whether :meth:`encode` returns CDR bytes (else message objects)."""
+        return self.template is not None
+
+    @property
+    def decodes_raw(self) -> bool:
+        """Whether :meth:`decode` reads canonical raw messages without deserialising them: subscribe raw then."""
+        return self.decoder is not None
+
+    def encode(self, values: Any, stamp_ns: int) -> Any:
+        """What to publish for ``values`` stamped ``stamp_ns``: the canonical CDR bytes of :meth:`to_msg`'s message
+        (patched into :attr:`template`), or that message (counted in :attr:`slow_encodes`).
+
+        Raises:
+            AdapterError: as :meth:`to_msg`; ``bad_stamp`` for a stamp outside [0, 2**31 s).
+        """
+        try:
+            if not 0 <= stamp_ns < _MAX_STAMP_NS:
+                raise AdapterError("bad_stamp", f"{self.what}: stamp {stamp_ns} ns is outside [0, 2**31 s)")
+            tpl = self.template
+            if tpl is not None:
+                return tpl.encode(values, stamp_ns)
+            self.slow_encodes += 1
+            return self.to_msg(values, stamp_ns)
+        except AdapterError as err:
+            self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1
+            raise
+
+    def decode(self, data: Any) -> tuple[Any, int | None, bool]:
+        """``(values, stamp_ns, checked)`` of a received message, raw CDR bytes or a message object. ``checked``:
+        the raw decoder read it (a canonical message: float32 values of the view's size, all finite); otherwise it
+        was deserialised (counted in :attr:`slow_decodes`) and read by :meth:`from_msg`.
+
+        Raises:
+            AdapterError: as :meth:`from_msg` (``non_finite`` from the fast path too).
+            Exception: bytes rclpy cannot deserialise.
+        """
+        try:
+            if type(data) is bytes or isinstance(data, _RAW):
+                dec = self.decoder
+                if dec is not None:
+                    fast = dec.decode(data)
+                    if fast is not None:
+                        return fast[0], fast[1], True
+                from rclpy.serialization import deserialize_message
+
+                self.slow_decodes += 1
+                data = deserialize_message(data, self.message_class)
+            values, stamp = self.from_msg(data)
+            return values, stamp, False
+        except AdapterError as err:
+            self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1
+            raise
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.what}, {self.type} {self.field!r})"
+
+
+def check_data_field(spec: Any, field: str, what: str) -> None:
+    """The spec check of the types whose field is ``data`` (names, when given, one per value)."""
+    if field != "data":
+        raise AdapterError("wrong_type", f"{what}: {spec.type.rsplit('/', 1)[-1]} field must be 'data', got {field!r}")
+    if spec.names and len(spec.names) != spec.view.size:
+        raise AdapterError("wrong_type", f"{what}: {len(spec.names)} names for {spec.view.size} values")
