@@ -9,8 +9,6 @@ Used by the bag, template and graph tests. No ROS graph is needed for anything h
 """
 from __future__ import annotations
 
-import array
-import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +22,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_padding import layout
+
+from .msg_tree import msg_tree
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 """The stock ROS 2 Jazzy types (no f2c_msgs)."""
@@ -43,31 +43,6 @@ def typestore_with(*msgtypes: str) -> Any:
 F2C_TYPES = (adapters.BELIEF, adapters.EPISODE_EVENT, adapters.VIEW_STATE)
 TS_F2C = typestore_with(*F2C_TYPES)
 """Stock types + f2c_msgs: for checking bytes outside a bag."""
-
-
-def msg_tree(obj: Any) -> Any:
-    """A message as nested plain Python (dicts of fields, lists of numbers), whoever decoded it: rclpy,
-    rosbags or mcap_ros2. Two decodings of the same bytes give equal trees."""
-    if obj is None or isinstance(obj, (bool, int, float, str)):
-        return obj
-    if isinstance(obj, (np.generic,)):
-        return obj.item()
-    if isinstance(obj, (bytes, bytearray, memoryview)):
-        return list(bytes(obj))
-    if isinstance(obj, (np.ndarray, array.array)):
-        return np.asarray(obj).tolist()
-    if isinstance(obj, (list, tuple)):
-        return [msg_tree(x) for x in obj]
-    if hasattr(type(obj), "get_fields_and_field_types"):          # rclpy (an octet field is bytes of 1)
-        types = obj.get_fields_and_field_types()
-        return {n: (getattr(obj, n)[0] if t == "octet" else msg_tree(getattr(obj, n))) for n, t in types.items()}
-    if dataclasses.is_dataclass(obj):                                # rosbags (constants are fields too)
-        names = [f.name for f in dataclasses.fields(obj) if not f.name.startswith("_") and not f.name.isupper()]
-    else:                                                            # mcap_ros2 (dynamic classes with slots)
-        names = [s for s in getattr(type(obj), "__slots__", ()) if not s.startswith("_") and not s.isupper()]
-        if not names:
-            names = [k for k in vars(obj) if not k.startswith("_") and not k.isupper()]
-    return {n: msg_tree(getattr(obj, n)) for n in names}
 
 
 @dataclass
@@ -165,7 +140,7 @@ def assert_messages_canonical(messages: Iterable[BagMessage], zero_padding: bool
 
 
 _WITHOUT_PROJECT = r'''
-import array, dataclasses, json, sys
+import json, sys
 sys.modules["f2c_msgs"] = None            # the project's interface package: not importable in this process
 sys.modules["f2c_ros"] = None
 import numpy as np
@@ -177,25 +152,8 @@ from rosbags.typesys import Stores, get_typestore
 assert not [t for t in get_typestore(Stores.ROS2_JAZZY).fielddefs if t.startswith("f2c_msgs/")]
 
 
-def tree(obj):
-    if obj is None or isinstance(obj, (bool, int, float, str)):
-        return obj
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, (bytes, bytearray, memoryview)):
-        return list(bytes(obj))
-    if isinstance(obj, (np.ndarray, array.array)):
-        return np.asarray(obj).tolist()
-    if isinstance(obj, (list, tuple)):
-        return [tree(x) for x in obj]
-    if dataclasses.is_dataclass(obj):
-        names = [f.name for f in dataclasses.fields(obj) if not f.name.startswith("_") and not f.name.isupper()]
-    else:
-        names = [s for s in getattr(type(obj), "__slots__", ()) if not s.startswith("_") and not s.isupper()]
-        if not names:
-            names = [k for k in vars(obj) if not k.startswith("_") and not k.isupper()]
-    return {n: tree(getattr(obj, n)) for n in names}
-
+sys.path.insert(0, sys.argv[2])              # tests/: msg_tree imports nothing of the project
+from msg_tree import msg_tree as tree
 
 bag = sys.argv[1]
 out = {"rosbags": {}, "mcap": {}, "types": {}, "schemas": {}}
@@ -227,7 +185,8 @@ def read_bag_without_project(bag: Path) -> dict[str, Any]:
 
     env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "PYTHONPATH", "CMAKE_PREFIX_PATH")}
     with tempfile.TemporaryDirectory() as cwd:       # not the checkout: its f2c_msgs/ folder is not on the path
-        r = subprocess.run([sys.executable, "-c", _WITHOUT_PROJECT, str(Path(bag).resolve())], cwd=cwd, env=env,
+        r = subprocess.run([sys.executable, "-c", _WITHOUT_PROJECT, str(Path(bag).resolve()),
+                            str(Path(__file__).resolve().parent)], cwd=cwd, env=env,
                            capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout)

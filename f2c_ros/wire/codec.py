@@ -212,3 +212,16 @@ def check_data_field(spec: Any, field: str, what: str) -> None:
         raise AdapterError("wrong_type", f"{what}: {spec.type.rsplit('/', 1)[-1]} field must be 'data', got {field!r}")
     if spec.names and len(spec.names) != spec.view.size:
         raise AdapterError("wrong_type", f"{what}: {len(spec.names)} names for {spec.view.size} values")
+
+
+class DataFieldCodec(ViewCodec):
+    """Base of the view types whose one field is ``data`` (Float32MultiArray, f2c_msgs/ViewState): the default
+    field and its check (:func:`check_data_field`). Not registered itself (no :attr:`ViewCodec.type`)."""
+
+    @classmethod
+    def default_field(cls, view: Any) -> str:
+        return "data"
+
+    @classmethod
+    def check_field(cls, spec: Any, field: str, what: str) -> None:
+        check_data_field(spec, field, what)

@@ -7,24 +7,16 @@ from typing import Any
 import numpy as np
 
 from f2c_ros.wire.adapters import check_vector, f32_array
-from f2c_ros.wire.codec import ViewCodec, check_data_field
+from f2c_ros.wire.codec import DataFieldCodec
 from f2c_ros.wire.message_types import FLOAT32_MULTI_ARRAY, AdapterError
 
 __all__ = ["Float32MultiArrayCodec"]
 
 
-class Float32MultiArrayCodec(ViewCodec):
+class Float32MultiArrayCodec(DataFieldCodec):
     type = FLOAT32_MULTI_ARRAY
     stamped = False
     wire_dtype = "<f4"
-
-    @classmethod
-    def default_field(cls, view: Any) -> str:
-        return "data"
-
-    @classmethod
-    def check_field(cls, spec: Any, field: str, what: str) -> None:
-        check_data_field(spec, field, what)
 
     def to_msg(self, values: Any, stamp_ns: int) -> Any:
         from std_msgs.msg import MultiArrayDimension, MultiArrayLayout

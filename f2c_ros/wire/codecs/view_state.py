@@ -8,23 +8,15 @@ from typing import Any
 import numpy as np
 
 from f2c_ros.wire.adapters import check_vector, f32_array, header, ordered, stamp_to_ns
-from f2c_ros.wire.codec import ViewCodec, check_data_field
+from f2c_ros.wire.codec import DataFieldCodec
 from f2c_ros.wire.message_types import VIEW_STATE, AdapterError
 
 __all__ = ["ViewStateCodec"]
 
 
-class ViewStateCodec(ViewCodec):
+class ViewStateCodec(DataFieldCodec):
     type = VIEW_STATE
     wire_dtype = "<f4"
-
-    @classmethod
-    def default_field(cls, view: Any) -> str:
-        return "data"
-
-    @classmethod
-    def check_field(cls, spec: Any, field: str, what: str) -> None:
-        check_data_field(spec, field, what)
 
     def to_msg(self, values: Any, stamp_ns: int) -> Any:
         x = check_vector(values, self.view.size, self.what)
