@@ -166,6 +166,8 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
         raise ValueError(f"{unit}: the shipped policy acts on the F2C latent; this unit's method is "
                          f"{meta.get('method')!r}")
     representation = Path(resolve_in_run(meta["representation"], unit.parent.parent))
+    final = unit / "final.json"
+    trained = int(json.loads(final.read_text())["timesteps"]) if final.exists() else int(ckpt.steps)
     previous = models / "bipedal_latent_ppo.json"
     init = meta.get("init_from")
     init_info = None
@@ -191,7 +193,8 @@ def export(unit: Path, episodes: int, baseline: Path | None = None, models: Path
         "train_missing_views": meta.get("pattern"), "warm_start": init_info,
         "commands": [
             f"python -m experiments.bipedal.policy --run-dir {run_dir} --method f2c --k '{meta.get('k')}' --seed "
-            f"{meta.get('seed')} --timesteps {ckpt.steps}" + (f" --set init_from={init}" if init else ""),
+            f"{meta.get('seed')} --timesteps {trained}" + (f" --set init_from={init}" if init else "")
+            + (f"  (the shipped checkpoint: {ckpt.steps} steps)" if trained != ckpt.steps else ""),
             f"python -m experiments.bipedal.shipped export --unit {unit}"
             + (f" --checkpoint {steps}" if steps is not None else "")
             + (f" --baseline {baseline}" if baseline else "")
