@@ -222,6 +222,15 @@ class Unit:
     observation statistics a NEW unit starts from (timesteps counted from 0); ignored when resuming."""
 
 
+def _load_policy(PPO: Any, zip_path: Path, stats: Path, venv: Any, unit: Unit, tb: str) -> tuple[Any, Any]:
+    """A saved policy and its VecNormalize statistics on ``venv``, ready to train on (statistics updating)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = VecNormalize.load(str(stats), venv)
+    venv.training, venv.norm_reward = True, unit.normalize_reward
+    return venv, PPO.load(str(zip_path), env=venv, device="cpu", tensorboard_log=tb)
+
+
 def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequence[Any] = (),
                before_learn: Callable[[Any, Any], None] | None = None,
                after_learn: Callable[[Any], None] | None = None) -> dict[str, Any]:
@@ -261,9 +270,7 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
         last = ckpts[-1]
         log(f"{unit.log_prefix} resuming from {last.zip_path.name} ({start} timesteps) for "
             f"{unit.timesteps - start} more")
-        venv = VecNormalize.load(str(last.vecnormalize_path), venv)
-        venv.training, venv.norm_reward = True, unit.normalize_reward
-        model = PPO.load(str(last.zip_path), env=venv, device="cpu", tensorboard_log=tb)
+        venv, model = _load_policy(PPO, last.zip_path, last.vecnormalize_path, venv, unit, tb)
         model.set_random_seed(unit.seed + start)
     elif unit.init_from is not None:
         init = Path(unit.init_from)
@@ -272,10 +279,8 @@ def train_unit(unit: Unit, log: Callable[[str], None] = print, callbacks: Sequen
             raise FileNotFoundError(f"warm start: need {init} and {stats}")
         log(f"{unit.log_prefix} PPO warm-started from {init} for {unit.timesteps} timesteps ({unit.algo} PPO, "
             f"{venv.num_envs} envs)")
-        venv = VecNormalize.load(str(stats), venv)
-        venv.training, venv.norm_reward = True, unit.normalize_reward
         try:
-            model = PPO.load(str(init), env=venv, device="cpu", tensorboard_log=tb)
+            venv, model = _load_policy(PPO, init, stats, venv, unit, tb)
         except ValueError as e:                    # SB3: observation/action spaces differ
             raise UserError(f"warm start from {init}: {e}") from None
         model.num_timesteps = 0

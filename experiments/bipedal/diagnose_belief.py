@@ -40,8 +40,8 @@ def diagnose(checkpoint: str | Path, data: str | Path, episodes: int = 20, max_s
     torch.set_num_threads(1)
     traj = Trajectories.load(data)
     model, ckpt = load_model(checkpoint, traj.views)
-    eps = traj.episodes()[-episodes:]
-    traj = traj.select_episodes(list(range(len(traj.episodes()) - len(eps), len(traj.episodes()))))
+    n_eps = len(traj.episodes())
+    traj = traj.select_episodes(list(range(max(0, n_eps - episodes), n_eps)))
     V = model.n_views
     ks = list(range(V + 1))
     beliefs = episode_beliefs(model, traj, ks, seed=seed, max_steps_per_episode=max_steps)
@@ -54,34 +54,26 @@ def diagnose(checkpoint: str | Path, data: str | Path, episodes: int = 20, max_s
                    "median_abs_mean": float(np.median(np.concatenate([np.abs(m).max(-1) for m in means]))),
                    "clamped_steps": float(np.mean(np.concatenate(hit))),
                    "clamped_episodes": float(np.mean([h.any() for h in hit]))}
-    # transition Jacobian at complete-view belief states
+    # the complete-view belief states (and their data rows) where the transition and the encoders are looked at
     ds = SequenceDataset(traj, 1)
     states = np.concatenate([m[:, 0] for m, _ in beliefs])
-    rows = []
-    for a, b in traj.episodes():
-        rows.extend(range(a, min(b, a + max_steps)))
-    rng = np.random.default_rng(seed)
-    pick = rng.choice(len(states), size=min(jacobian_states, len(states)), replace=False)
-    radii = []
+    rows = np.concatenate([np.arange(a, min(b, a + max_steps)) for a, b in traj.episodes()])
+    pick = np.random.default_rng(seed).choice(len(states), size=min(jacobian_states, len(states)), replace=False)
+    s_pick = torch.from_numpy(states[pick]).float()
+    a_pick = torch.from_numpy(ds.prev_action[rows[pick]]).float()
+    radii, prior_std = [], None
     if getattr(model.cfg, "transition", "none") != "none":
-        acts = ds.prev_action[np.asarray(rows)[pick]]
-        for s, a in zip(states[pick], acts, strict=True):
-            s_t = torch.tensor(s, dtype=torch.float32)
-            a_t = torch.tensor(a, dtype=torch.float32)
+        for s_t, a_t in zip(s_pick, a_pick, strict=True):
             jac = torch.autograd.functional.jacobian(lambda x, a_t=a_t: model.transition(x[None], a_t[None])[0][0], s_t)
             radii.append(float(np.abs(np.linalg.eigvals(jac.numpy())).max()))
-    # encoder and prior stds on the same steps
     with torch.no_grad():
-        vec = torch.from_numpy(ds.vec[np.asarray(rows)[pick]])
-        _, lv_v = model.encode_views(vec, [torch.from_numpy(im[np.asarray(rows)[pick]]) for im in ds.images])
+        _, lv_v = model.encode_views(torch.from_numpy(ds.vec[rows[pick]]),
+                                     [torch.from_numpy(im[rows[pick]]) for im in ds.images])
         enc_std = model._to_spec_order((0.5 * lv_v).exp().mean(dim=(1, 2))).numpy()   # [V] spec order
-        prior_std = None
         if radii:
-            _, plv, _ = model.transition(torch.from_numpy(states[pick]).float(),
-                                         torch.from_numpy(ds.prev_action[np.asarray(rows)[pick]]).float())
-            prior_std = float((0.5 * plv).exp().mean())
+            prior_std = float((0.5 * model.transition(s_pick, a_pick)[1]).exp().mean())
     enc = {v.name: float(enc_std[i]) for i, v in enumerate(traj.views)}
-    return {"checkpoint": str(checkpoint), "method": ckpt.get("method"), "episodes": len(eps),
+    return {"checkpoint": str(checkpoint), "method": ckpt.get("method"), "episodes": len(traj.episodes()),
             "max_steps": max_steps, "by_k": by_k,
             "jacobian_spectral_radius": {"median": float(np.median(radii)) if radii else None,
                                          "p90": float(np.percentile(radii, 90)) if radii else None,
