@@ -48,7 +48,10 @@ def _graph(context):
         actions.append(sensors[v])
     sim = Node(package=PKG, executable="f2c-sim", name="f2c_sim", output="screen",
                parameters=[{**common, "mode": LaunchConfiguration("mode").perform(context),
-                            "episodes": int(LaunchConfiguration("episodes").perform(context))}])
+                            "episodes": int(LaunchConfiguration("episodes").perform(context)),
+                            # tick 0 waits for the sensors and the belief node (and the recorder when recording)
+                            "min_subscribers": len(views) + int(bool(record)),
+                            "min_clock_subscribers": 1 + int(bool(record))}])
     actions.append(sim)
     actions.append(RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[Shutdown()])))
     drop = LaunchConfiguration("drop").perform(context)

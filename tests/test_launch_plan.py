@@ -74,10 +74,13 @@ def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
 
 def test_the_simulator_waits_for_every_sensor_and_the_recorder(tmp_path):
     """Tick 0 waits until the observation topic has one subscriber per launched sensor, plus the recorder when
-    recording (it subscribes to every topic): else the graph can start before the last sensor is up."""
+    recording (it subscribes to every topic): else the graph can start before the last sensor is up; and until
+    /clock and the episode topic have the belief node (+ the recorder): else the belief node can miss tick 0
+    and the episode's START (it did once in CI: 70 of 71 ticks, no reset, the return off by 0.03)."""
     for record, views, want in ((None, None, 5), (tmp_path / "bag", None, 6), (tmp_path / "bag", ["lidar"], 2)):
         plan = LaunchPlan.from_scenario(DEFAULT_SCENARIO, record=record)
         if views is not None:
             plan.views = views
         sim = next(p for p in plan.processes() if p.name == "sim").argv
         assert f"min_subscribers:={want}" in sim, sim
+        assert f"min_clock_subscribers:={2 if record else 1}" in sim, sim   # the belief node (+ the recorder)

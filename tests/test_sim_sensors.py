@@ -372,7 +372,8 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
         assert wait_until(lambda: all(s.get_publisher_count() >= 1 for s in col.subscriptions[:2]), 30), \
             "sensor publishers never appeared"
         sim = start_node("sim_bridges.bipedal.node", "--ros-args", "-p", "episodes:=1", "-p", f"seed:={seed}",
-                         "-p", f"max_episode_steps:={T}", "-p", "min_subscribers:=3", "-p", "action_timeout_s:=2.0",
+                         "-p", f"max_episode_steps:={T}", "-p", "min_subscribers:=3", "-p", "min_clock_subscribers:=0",
+                         "-p", "action_timeout_s:=2.0",
                          "-p", "start_delay_s:=0.5")
         procs.append(sim)
         sim.wait(timeout=60)

@@ -121,7 +121,10 @@ class LaunchPlan:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
         sim = py + ["sim_bridges.bipedal.node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
         # tick 0 waits for every launched sensor on the observation topic; the recorder subscribes to it too
-        sim += ["-p", f"min_subscribers:={len(self.views) + (1 if self.record is not None else 0)}"]
+        rec = 1 if self.record is not None else 0
+        sim += ["-p", f"min_subscribers:={len(self.views) + rec}"]
+        # and for the belief node (+ recorder) on /clock and the episode topic: else it can miss tick 0 and START
+        sim += ["-p", f"min_clock_subscribers:={1 + rec}"]
         if self.mode:
             sim += ["-p", f"mode:={self.mode}"]
         if self.seed is not None:

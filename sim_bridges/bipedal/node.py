@@ -24,8 +24,11 @@ the tick it answers) and applies it to the next step. Modes:
 
 Episode k is reset with ``seed + k`` and truncated at ``max_episode_steps``; after ``episodes`` episodes
 (0 = until stopped) the node prints the returns and exits. Before tick 0 it waits (at most
-``start_wait_s``) until the observation topic has ``min_subscribers`` subscriptions and, in lockstep,
-the action topic a publisher, then ``start_delay_s`` more, so that the sensors and the policy see tick 0.
+``start_wait_s``) until the observation topic has ``min_subscribers`` subscriptions, ``/clock`` and the
+episode topic ``min_clock_subscribers`` (the belief node, the recorder) and, in lockstep, the action topic
+a publisher, then ``start_delay_s`` more, so that the sensors, the belief node and the policy see tick 0
+(a belief node that misses tick 0 misses the episode's START and the first tick: its beliefs, the policy's
+actions and the return then differ from the in-process evaluation).
 
 Structure: :class:`BipedalSim` (the simulator, no ROS) and :class:`SimDriver` (when to step, which action,
 timeouts; no ROS) hold the logic; :class:`BipedalSimNode` is the thin rclpy node. No executor timers: the
@@ -296,6 +299,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("max_episode_steps", s.max_episode_steps, "truncate an episode after this many steps"),
         ("min_subscribers", len(scen.sensors), "before tick 0, wait until the observation topic has this many "
                                                "subscriptions (the sensors)"),
+        ("min_clock_subscribers", 1, "before tick 0, wait until /clock and the episode topic have this many "
+                                     "subscriptions (the belief node; the recorder when recording)"),
         ("start_wait_s", 30.0, "longest wall wait for the graph before tick 0 (then start anyway, with a warning)"),
         ("start_delay_s", 0.5, "extra wall seconds once the graph is ready (discovery settles both ways)"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
@@ -363,28 +368,32 @@ class BipedalSimNode(Node):
     def wait_for_graph(self, executor: Any, stop: StopFlag) -> None:
         """Wait (spinning) until subscribers/publishers are there, at most ``start_wait_s``."""
         need_subs = int(self.params["min_subscribers"])
+        need_clock = int(self.params["min_clock_subscribers"])
         need_action = self.driver.mode == "lockstep"
         deadline = time.monotonic() + float(self.params["start_wait_s"])
         next_log = time.monotonic() + 5.0
 
+        def counts() -> str:
+            return (f"{self.pubs['observation'].get_subscription_count()}/{need_subs} observation subscribers, "
+                    f"{self.pubs['clock'].get_subscription_count()}/{need_clock} /clock and "
+                    f"{self.pubs['episode'].get_subscription_count()}/{need_clock} episode subscribers"
+                    + (f", {self.action_sub.get_publisher_count()}/1 action publishers" if need_action else ""))
+
         def ready() -> bool:
             return (self.pubs["observation"].get_subscription_count() >= need_subs
+                    and self.pubs["clock"].get_subscription_count() >= need_clock
+                    and self.pubs["episode"].get_subscription_count() >= need_clock
                     and (not need_action or self.action_sub.get_publisher_count() >= 1))
 
         while not stop and not ready():
             now = time.monotonic()
             if now >= deadline:
                 self.get_logger().warning(
-                    f"starting without a complete graph after {self.params['start_wait_s']} s: "
-                    f"{self.pubs['observation'].get_subscription_count()} of {need_subs} observation subscribers, "
-                    f"{self.action_sub.get_publisher_count()} action publishers")
+                    f"starting without a complete graph after {self.params['start_wait_s']} s: {counts()}")
                 return
             if now >= next_log:
                 next_log = now + 5.0
-                self.get_logger().info(
-                    f"waiting for the graph: {self.pubs['observation'].get_subscription_count()}/{need_subs} "
-                    f"observation subscribers" + (f", {self.action_sub.get_publisher_count()}/1 action publishers"
-                                                  if need_action else ""))
+                self.get_logger().info(f"waiting for the graph: {counts()}")
             executor.spin_once(timeout_sec=0.05)
         end = time.monotonic() + float(self.params["start_delay_s"])
         while not stop and time.monotonic() < end:
