@@ -111,11 +111,20 @@ class ViewsFile:
     env_id: str
     """``env``: the simulator id (e.g. ``BipedalWalker-v3``)."""
     action_dim: int
-    """``action_dim``: size of the action vector."""
+    """``action_dim``: size of the action as the model sees a_{t-1} (a multi-discrete action's one-hots)."""
     max_episode_steps: int | None
     """``max_episode_steps``: the step limit (None: the simulator's own)."""
     views: list[ViewSpec]
     """``views``: the view specs, in the model's order."""
+    action_nvec: tuple[int, ...] | None = None
+    """``action_nvec``: categories per component of a multi-discrete action (None: continuous,
+    ``action_dim`` floats); ``action_dim`` must then be their sum (:mod:`f2c_core.actions`)."""
+
+    def action_encoding(self) -> Any:
+        """The :class:`f2c_core.actions.ActionEncoding` of this scenario's action."""
+        from .actions import ActionEncoding
+
+        return ActionEncoding(nvec=self.action_nvec) if self.action_nvec else ActionEncoding(self.action_dim)
 
 
 def load_views_file(path: str | Path) -> ViewsFile:
@@ -129,8 +138,14 @@ def load_views_file(path: str | Path) -> ViewsFile:
         raise ViewSpecError(f"{path}: expected a mapping with `env`, `action_dim` and `views` (or a list of views)")
     try:
         steps = doc.get("max_episode_steps")
-        return ViewsFile(env_id=str(doc.get("env", "BipedalWalker-v3")), action_dim=int(doc.get("action_dim", 4)),
-                         max_episode_steps=int(steps) if steps else None, views=parse_views(doc["views"]))
+        nvec = doc.get("action_nvec")
+        nvec = tuple(int(n) for n in nvec) if nvec else None
+        action_dim = int(doc.get("action_dim", sum(nvec) if nvec else 4))
+        if nvec and action_dim != sum(nvec):
+            raise ValueError(f"action_dim {action_dim} must be the one-hot size sum(action_nvec) = {sum(nvec)}")
+        return ViewsFile(env_id=str(doc.get("env", "BipedalWalker-v3")), action_dim=action_dim,
+                         max_episode_steps=int(steps) if steps else None, views=parse_views(doc["views"]),
+                         action_nvec=nvec)
     except (TypeError, ValueError) as e:
         raise ViewSpecError(f"{path}: {e}") from None
 

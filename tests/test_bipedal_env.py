@@ -159,7 +159,7 @@ def test_sb3_multi_input_policy_accepts_views():
 
 
 def test_check_env_plain_stack():
-    env = MultiViewObservation(gym.make("BipedalWalker-v3"))
+    env = MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO)
     _check(env)
     _check(MeanImputationFlatten(MissingViews(env, "random_k:1", seed=0)))
 
@@ -209,8 +209,8 @@ def test_masks_reproducible_with_seed():
     np.testing.assert_array_equal(a[:n], b[:n])        # reset(seed=...) decides the masks
     assert not np.array_equal(a[:n], c[:n])
     # constructor seed alone (unseeded resets): same seed -> same masks, episode after episode
-    e1 = MissingViews(MultiViewObservation(gym.make("BipedalWalker-v3")), "random_k:2", seed=5)
-    e2 = MissingViews(MultiViewObservation(gym.make("BipedalWalker-v3")), "random_k:2", seed=5)
+    e1 = MissingViews(MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO), "random_k:2", seed=5)
+    e2 = MissingViews(MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO), "random_k:2", seed=5)
     for _ in range(2):
         e1.reset()
         e2.reset()
@@ -247,8 +247,8 @@ def test_mean_imputation_flatten():
 
 def test_mean_imputation_source_order_is_raw_observation():
     raw = gym.make("BipedalWalker-v3")
-    env = MeanImputationFlatten(MissingViews(MultiViewObservation(gym.make("BipedalWalker-v3")), "none"),
-                                source_order=True)
+    views = MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO)
+    env = MeanImputationFlatten(MissingViews(views, "none"), source_order=True)
     np.testing.assert_array_equal(env.observation_space.low, raw.observation_space.low[:8].tolist()
                                   + [0.0] + raw.observation_space.low[9:13].tolist() + [0.0]
                                   + raw.observation_space.low[14:].tolist())
@@ -328,9 +328,9 @@ def test_belief_observation_equals_mvssm_step(tmp_path, transition, pattern):
 
 
 def test_belief_without_missing_views_wrapper_uses_all_views(f2c_ckpt):
-    env = BeliefObservation(MultiViewObservation(gym.make("BipedalWalker-v3")), f2c_ckpt)
+    env = BeliefObservation(MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO), f2c_ckpt)
     model = env.model
-    o_env = MultiViewObservation(gym.make("BipedalWalker-v3"))
+    o_env = MultiViewObservation(gym.make("BipedalWalker-v3"), DEFAULT_SCENARIO)
     z, _ = env.reset(seed=1)
     o, _ = o_env.reset(seed=1)
     with torch.no_grad():
