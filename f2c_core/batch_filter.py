@@ -40,25 +40,29 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
 class BatchBeliefFilter:
     """N-stream belief filter running :meth:`MVSSM.step`'s math (Eq. 11) in numpy float32.
 
-    State per stream: the belief mean and log-variance over s_{t-1} ([N, D] each), the GRU hidden state
-    (transition='gru') and whether the stream's episode has started. Weights are a snapshot taken by
-    :meth:`from_model`.
+    State per stream: the belief mean and log-variance over s_{t-1} ([N, D] each), the recurrent state of the
+    prior ([N, H]: the GRU's h for transition='gru'; [N, 2H]: the LSTM's [h | c] for transition='lstm', the
+    paper's SUMO transition, appendix D: 1 LSTM layer & 1 fully connected layer) and whether the stream's episode
+    has started. Weights are a snapshot taken by :meth:`from_model`.
     """
 
     def __init__(self, n_streams: int, *, view_names: list[str], view_sizes: list[int], latent_dim: int,
                  action_dim: int, transition: str, obs_mean: np.ndarray, obs_std: np.ndarray,
                  encoder: list[tuple[np.ndarray, np.ndarray]],
                  prior: list[tuple[np.ndarray, np.ndarray]] | None = None,
-                 gru: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None):
+                 gru: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 lstm: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None):
         """Build from the arrays of :func:`f2c_core.fast_step.model_arrays` (normally via :meth:`from_model`)."""
-        if transition not in ("mlp", "gru", "none"):
-            raise ValueError(f"transition must be 'mlp', 'gru' or 'none', got {transition!r}")
+        if transition not in ("mlp", "gru", "lstm", "none"):
+            raise ValueError(f"transition must be 'mlp', 'gru', 'lstm' or 'none', got {transition!r}")
         if n_streams < 1:
             raise ValueError(f"n_streams must be >= 1, got {n_streams}")
         if transition != "none" and not prior:
             raise ValueError(f"transition={transition!r} needs the prior MLP layers")
         if transition == "gru" and gru is None:
             raise ValueError("transition='gru' needs the GRU cell weights")
+        if transition == "lstm" and lstm is None:
+            raise ValueError("transition='lstm' needs the LSTM cell weights")
         V, D = len(view_names), int(latent_dim)
         self.n_streams, self.n_views, self.latent_dim, self.action_dim = int(n_streams), V, D, int(action_dim)
         self.view_names, self.view_sizes = list(view_names), [int(s) for s in view_sizes]
@@ -68,8 +72,13 @@ class BatchBeliefFilter:
         self._obs_std = np.asarray(obs_std, _F32).reshape(1, V, self.d_max)
         self._encoder = [(np.asarray(w, _F32), np.asarray(b, _F32).reshape(V, 1, -1)) for w, b in encoder]
         self._prior = [(np.asarray(w, _F32), np.asarray(b, _F32)) for w, b in (prior or [])]
-        self._gru = None if gru is None else tuple(np.asarray(a, _F32) for a in gru)
-        H = 0 if self._gru is None else self._gru[1].shape[1]
+        self._gru = None if gru is None or transition != "gru" else tuple(np.asarray(a, _F32) for a in gru)
+        self._lstm = None if lstm is None or transition != "lstm" else tuple(np.asarray(a, _F32) for a in lstm)
+        H = 0
+        if self._gru is not None:
+            H = self._gru[1].shape[1]
+        elif self._lstm is not None:
+            H = 2 * self._lstm[1].shape[1]                               # [h | c]
         self._mean = np.zeros((n_streams, D), _F32)
         self._logvar = np.zeros((n_streams, D), _F32)
         self._hidden = np.zeros((n_streams, H), _F32)
@@ -131,6 +140,8 @@ class BatchBeliefFilter:
             x = np.concatenate([self._mean[idx[s]], np.asarray(prev_action, _F32).reshape(n, -1)[s]], 1)
             if self._gru is not None:
                 x = self._gru_cell(x, idx[s])
+            elif self._lstm is not None:
+                x = self._lstm_cell(x, idx[s])
             for i, (w, b) in enumerate(self._prior):
                 x = x @ w + b
                 if i < len(self._prior) - 1:
@@ -158,4 +169,19 @@ class BatchBeliefFilter:
         c = np.tanh(gi[:, 2 * H:] + r * gh[:, 2 * H:])
         h = (c + z * (h - c)).astype(_F32)
         self._hidden[rows] = h
+        return h
+
+    def _lstm_cell(self, x: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(h, c) <- LSTMCell([s_{t-1}, a_{t-1}], (h, c)) for ``rows`` (PyTorch gate order i, f, g, o); returns the
+        new h (the input of the FC head)."""
+        w_ih, w_hh, b_ih, b_hh = self._lstm
+        H = w_hh.shape[1]
+        state = self._hidden[rows]
+        h, c = state[:, :H], state[:, H:]
+        gates = x @ w_ih.T + b_ih + (h @ w_hh.T + b_hh)
+        i, f = _sigmoid(gates[:, :H]), _sigmoid(gates[:, H:2 * H])
+        g, o = np.tanh(gates[:, 2 * H:3 * H]), _sigmoid(gates[:, 3 * H:])
+        c = (f * c + i * g).astype(_F32)
+        h = (o * np.tanh(c)).astype(_F32)
+        self._hidden[rows, :H], self._hidden[rows, H:] = h, c
         return h

@@ -24,7 +24,11 @@ atol 1e-5 over episodes. The rewrites used, all exact in real arithmetic, are:
   (precisions and precision-weighted means) are ONE ``mask @ [prec * mu | prec]`` product;
 * the GRU prior (``torch.nn.GRUCell``, gate order r, z, n) computes all gate pre-activations in one
   matmul over ``[s_{t-1}, a_{t-1}, h, 1]``; the sigmoid is ``0.5 + 0.5 tanh(x / 2)`` with the 1/2 folded
-  into the r, z weights (exact: a power of two), so no overflow warning can arise.
+  into the r, z weights (exact: a power of two), so no overflow warning can arise;
+* the LSTM prior (``torch.nn.LSTMCell``, gate order i, f, g, o; the paper's SUMO transition, appendix D: 1 LSTM
+  layer & 1 fully connected layer) likewise computes its gate pre-activations in one matmul over
+  ``[s_{t-1}, a_{t-1}, h, 1]``, with the columns reordered to [i, f, o | g] and the 1/2 folded into i, f, o, so
+  ONE in-place tanh over all 4H gates gives the tanh gate and (after x 0.5 + 0.5) the three sigmoid gates.
 
 Image views are not supported here (the torch path handles them).
 
@@ -99,27 +103,32 @@ def model_arrays(model: MVSSM) -> dict[str, Any]:
         raise ValueError("the model has no vector views")
     enc = model.view_encoder
     cfg = model.cfg
-    prior = gru = None
-    if cfg.transition in ("mlp", "gru"):
+    prior = gru = lstm = None
+    if cfg.transition in ("mlp", "gru", "lstm"):
         prior = _linear_layers(model.transition_prior, "transition_prior")
-    if cfg.transition == "gru":
+    if cfg.transition in ("gru", "lstm"):
         cell = model.transition_rnn
-        H = cell.hidden_size
-        b_ih = _np(cell.bias_ih) if cell.bias_ih is not None else np.zeros(3 * H, _F32)
-        b_hh = _np(cell.bias_hh) if cell.bias_hh is not None else np.zeros(3 * H, _F32)
-        gru = (_np(cell.weight_ih), _np(cell.weight_hh), b_ih, b_hh)
+        G = cell.weight_ih.shape[0]                    # 3H (GRU) or 4H (LSTM) gate rows
+        b_ih = _np(cell.bias_ih) if cell.bias_ih is not None else np.zeros(G, _F32)
+        b_hh = _np(cell.bias_hh) if cell.bias_hh is not None else np.zeros(G, _F32)
+        weights = (_np(cell.weight_ih), _np(cell.weight_hh), b_ih, b_hh)
+        if cfg.transition == "gru":
+            gru = weights
+        else:
+            lstm = weights
     return dict(view_names=[v.name for v in model.vector_views], view_sizes=list(model.vec_sizes),
                 latent_dim=cfg.latent_dim, action_dim=model.action_dim, transition=cfg.transition,
                 obs_mean=_np(model.obs_mean), obs_std=_np(model.obs_std),
-                encoder=[(_np(w), _np(b)) for w, b in zip(enc.weights, enc.biases)], prior=prior, gru=gru)
+                encoder=[(_np(w), _np(b)) for w, b in zip(enc.weights, enc.biases)], prior=prior, gru=gru,
+                lstm=lstm)
 
 
 class NumpyBeliefFilter:
     """One-stream (batch 1) belief filter running :meth:`MVSSM.step`'s math (Eq. 11) in numpy float32.
 
-    State: the belief mean [D] and log-variance [D] over s_{t-1}, the GRU hidden state (transition='gru')
-    and whether the episode has started (the first step after :meth:`reset` uses the N(0, I) prior, as
-    ``MVSSM.step(belief=None, ...)``).
+    State: the belief mean [D] and log-variance [D] over s_{t-1}, the recurrent state of the prior (the GRU's h
+    for transition='gru', the LSTM's h and c for transition='lstm') and whether the episode has started (the first
+    step after :meth:`reset` uses the N(0, I) prior, as ``MVSSM.step(belief=None, ...)``).
 
     The weights are a snapshot taken by :meth:`from_model`; build a new filter after the model changes.
     Not thread-safe: one instance per stream.
@@ -129,15 +138,17 @@ class NumpyBeliefFilter:
                  transition: str, obs_mean: np.ndarray, obs_std: np.ndarray,
                  encoder: list[tuple[np.ndarray, np.ndarray]],
                  prior: list[tuple[np.ndarray, np.ndarray]] | None = None,
-                 gru: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None):
+                 gru: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 lstm: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None):
         """Build from plain arrays; normally called by :meth:`from_model`.
 
         encoder: per layer (W [V, in, out], b [V, 1, out]) as in ``ViewMLP``; prior: per layer (W [in, out],
-        b [out]) of the prior MLP (transition 'mlp' or the head after the GRU); gru: (weight_ih [3H, D+A],
-        weight_hh [3H, H], bias_ih [3H], bias_hh [3H]) as in ``torch.nn.GRUCell``.
+        b [out]) of the prior MLP (transition 'mlp' or the head after the GRU / LSTM); gru: (weight_ih [3H, D+A],
+        weight_hh [3H, H], bias_ih [3H], bias_hh [3H]) as in ``torch.nn.GRUCell``; lstm: (weight_ih [4H, D+A],
+        weight_hh [4H, H], bias_ih [4H], bias_hh [4H]) as in ``torch.nn.LSTMCell``.
         """
-        if transition not in ("mlp", "gru", "none"):
-            raise ValueError(f"transition must be 'mlp', 'gru' or 'none', got {transition!r}")
+        if transition not in ("mlp", "gru", "lstm", "none"):
+            raise ValueError(f"transition must be 'mlp', 'gru', 'lstm' or 'none', got {transition!r}")
         V = len(view_names)
         D, A = int(latent_dim), int(action_dim)
         d_max = max(view_sizes)
@@ -186,7 +197,10 @@ class NumpyBeliefFilter:
         self._gru_w: np.ndarray | None = None
         self._gru_g: np.ndarray | None = None
         self._gru_tmp: np.ndarray | None = None
+        self._lstm_w: np.ndarray | None = None
         self._h: np.ndarray | None = None
+        self._c: np.ndarray | None = None               # the LSTM cell state (transition='lstm')
+        self._cell: Any = None                          # the recurrent cell's in-place update (GRU or LSTM)
         self._action: np.ndarray | None = None
         if transition == "none":
             self._mean_buf = np.zeros(D, _F32)
@@ -198,7 +212,7 @@ class NumpyBeliefFilter:
                 head_in = np.ones(D + A + 1, _F32)
                 self._mean_buf = head_in[:D]
                 self._action = head_in[D:D + A]
-            else:
+            elif transition == "gru":
                 if gru is None:
                     raise ValueError("transition='gru' needs the GRU cell weights")
                 w_ih, w_hh, b_ih, b_hh = (np.asarray(a, _F32) for a in gru)
@@ -225,6 +239,38 @@ class NumpyBeliefFilter:
                 self._action = u[D:n_in]
                 self._h = u[n_in:n_in + H]
                 head_in = u[n_in:]                      # [h, 1]
+                self._cell = self._gru_cell
+            else:
+                if lstm is None:
+                    raise ValueError("transition='lstm' needs the LSTM cell weights")
+                w_ih, w_hh, b_ih, b_hh = (np.asarray(a, _F32) for a in lstm)
+                H = w_hh.shape[1]
+                if w_ih.shape != (4 * H, D + A) or w_hh.shape != (4 * H, H):
+                    raise ValueError(f"LSTM weights {w_ih.shape}, {w_hh.shape} do not fit D+A={D + A}, H={H}")
+                n_in = D + A
+                # torch's gate rows i, f, g, o -> columns [i, f, o | g]; the sigmoid gates' columns halved
+                # (sigmoid(x) = 0.5 + 0.5 tanh(x / 2)). u = [s_{t-1}, a_{t-1}, h, 1]; g = u @ M
+                perm = np.concatenate([np.arange(0, 2 * H), np.arange(3 * H, 4 * H), np.arange(2 * H, 3 * H)])
+                scale = np.ones(4 * H, _F32)
+                scale[:3 * H] = 0.5
+                M = np.empty((n_in + H + 1, 4 * H), _F32)
+                M[:n_in] = w_ih[perm].T * scale
+                M[n_in:n_in + H] = w_hh[perm].T * scale
+                M[-1] = (b_ih + b_hh)[perm] * scale
+                u = np.ones(n_in + H + 1, _F32)
+                u[n_in:n_in + H] = 0.0
+                self._lstm_w = M
+                self._lstm_u = u
+                self._lstm_g = np.zeros(4 * H, _F32)
+                self._lstm_tmp = np.zeros(H, _F32)
+                g = self._lstm_g
+                self._lstm_views = (g[:3 * H], g[:H], g[H:2 * H], g[2 * H:3 * H], g[3 * H:])
+                self._c = np.zeros(H, _F32)
+                self._mean_buf = u[:D]
+                self._action = u[D:n_in]
+                self._h = u[n_in:n_in + H]
+                head_in = u[n_in:]                      # [h, 1]
+                self._cell = self._lstm_cell
             n_pr = len(prior)
             for i, (w, b) in enumerate(prior):
                 wa = _augment(np.asarray(w, _F32), np.asarray(b, _F32))
@@ -306,6 +352,8 @@ class NumpyBeliefFilter:
         self._logvar_buf[:] = 0.0
         if self._h is not None:
             self._h[:] = 0.0
+        if self._c is not None:
+            self._c[:] = 0.0
 
     @property
     def started(self) -> bool:
@@ -324,7 +372,10 @@ class NumpyBeliefFilter:
 
     @property
     def hidden(self) -> np.ndarray | None:
-        """The GRU hidden state [H] (a copy) for transition='gru', else None."""
+        """The recurrent state of the prior (a copy), laid out as ``MVSSM``'s ``Belief.hidden``: the GRU's h [H]
+        for transition='gru', the LSTM's [h | c] [2H] for transition='lstm'; else None."""
+        if self._c is not None:
+            return np.concatenate([self._h, self._c])
         return None if self._h is None else self._h.copy()
 
     # ------------------------------------------------------------------ inputs
@@ -393,8 +444,8 @@ class NumpyBeliefFilter:
         self._prior_ready = False
         if self._started and self._prior_prog:
             self._action[:] = prev_action
-            if self._gru_w is not None:
-                self._gru_cell()
+            if self._cell is not None:
+                self._cell()
             dot, relu, zero = np.dot, np.maximum, self._zero
             for x, w, out, act in self._prior_prog:
                 dot(x, w, out)
@@ -445,8 +496,8 @@ class NumpyBeliefFilter:
     def prepare_prior(self, prev_action: np.ndarray) -> None:
         """Compute the NEXT step's prior r^0(. | s_{t-1}, a_{t-1}) now, from the current belief and
         ``prev_action`` (a node calls this once the action answering the last tick is known). Only for the MLP
-        prior after a step: the GRU prior advances its hidden state, so it runs in the step itself."""
-        if self._gru_w is not None or not self._prior_prog or not self._started:
+        prior after a step: the GRU and LSTM priors advance their recurrent state, so they run in the step itself."""
+        if self._cell is not None or not self._prior_prog or not self._started:
             return
         self._run_prior(prev_action)
         self._transform(self.n_views)
@@ -481,3 +532,19 @@ class NumpyBeliefFilter:
         np.subtract(h, g_hn, out=tmp)                      # h' = (1 - z) n + z h = n + z (h - n)
         np.multiply(tmp, z, out=tmp)
         np.add(tmp, g_hn, out=h)
+
+    def _lstm_cell(self) -> None:
+        """(h, c) <- LSTMCell([s_{t-1}, a_{t-1}], (h, c)) in place (PyTorch gate order i, f, g, o, held here as
+        [i, f, o | g])."""
+        g_sig, i, f, o, g_g = self._lstm_views
+        g = self._lstm_g
+        np.dot(self._lstm_u, self._lstm_w, g)              # [(i, f, o pre-activations) / 2 | g pre-activation]
+        np.tanh(g, out=g)                                  # g = tanh(.); sigmoid(x) = 0.5 + 0.5 tanh(x / 2)
+        np.multiply(g_sig, self._half, out=g_sig)
+        np.add(g_sig, self._half, out=g_sig)
+        c, tmp = self._c, self._lstm_tmp
+        np.multiply(i, g_g, out=tmp)                       # c' = f c + i g
+        np.multiply(c, f, out=c)
+        np.add(c, tmp, out=c)
+        np.tanh(c, out=tmp)                                # h' = o tanh(c')
+        np.multiply(o, tmp, out=self._h)

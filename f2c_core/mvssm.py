@@ -71,12 +71,16 @@ class ModelConfig:
     decoder_layers: int = 2
     """Hidden layers of each per-view decoder q^v."""
     transition: str = "mlp"
-    """Prior r^0: 'mlp' (3 FC layers), 'gru' (GRU cell then FC, the paper's recurrent SUMO variant) or
-    'none' (N(0, I) at every step: MVTCAE, no transition)."""
+    """Prior r^0: 'mlp' (3 FC layers), 'gru' (GRU cell then FC), 'lstm' (1 LSTM layer & 1 fully connected layer,
+    the paper's transition dynamics model for SUMO, appendix D) or 'none' (N(0, I) at every step: MVTCAE, no
+    transition)."""
     transition_layers: int = 2
     """Hidden layers of the MLP prior (2 hidden + output = the paper's 3 FC layers)."""
     gru_dim: int = 64
     """Hidden size of the GRU prior (transition='gru')."""
+    lstm_dim: int = 64
+    """Hidden size of the LSTM prior (transition='lstm'); its recurrent state (h, c) is carried as [h | c], 2 x
+    lstm_dim wide."""
     critic_dim: int = 64
     """Embedding size of f and h in the InfoNCE critic g = f^T h (Eq. 9)."""
     decoder_std: float = 1.0
@@ -113,7 +117,8 @@ def pack_views(views: Sequence[ViewSpec], d_max: int, obs: Mapping[str, Any], ba
 
 @dataclass
 class Belief:
-    """The belief over s_t for a batch: N(mean, exp(logvar)), plus the GRU state for transition='gru'."""
+    """The belief over s_t for a batch: N(mean, exp(logvar)), plus the recurrent state of the prior: the GRU state
+    h [B, gru_dim] for transition='gru', the LSTM state [h | c] [B, 2 lstm_dim] for transition='lstm'."""
 
     mean: Tensor
     logvar: Tensor
@@ -177,8 +182,12 @@ class MVSSM(nn.Module):
         elif cfg.transition == "gru":
             self.transition_rnn = nn.GRUCell(D + A, cfg.gru_dim)
             self.transition_prior = mlp([cfg.gru_dim, h, 2 * D])
+        elif cfg.transition == "lstm":
+            # paper appendix D (SUMO): "1 LSTM layer & 1 fully connected layer"
+            self.transition_rnn = nn.LSTMCell(D + A, cfg.lstm_dim)
+            self.transition_prior = mlp([cfg.lstm_dim, 2 * D])
         elif cfg.transition != "none":
-            raise ValueError(f"transition must be 'mlp', 'gru' or 'none', got {cfg.transition!r}")
+            raise ValueError(f"transition must be 'mlp', 'gru', 'lstm' or 'none', got {cfg.transition!r}")
         self.critic_f = mlp([D + A, h, cfg.critic_dim])
         self.critic_h = mlp([D, h, cfg.critic_dim])
         self.compute_dtype: torch.dtype | None = None
@@ -250,13 +259,23 @@ class MVSSM(nn.Module):
     # ------------------------------------------------------------------ r^0
     def transition(self, s_prev: Tensor, a_prev: Tensor, hidden: Tensor | None = None
                    ) -> tuple[Tensor, Tensor, Tensor | None]:
-        """Transition prior r^0(s_t | s_{t-1}, a_{t-1}) -> (mu_0, logvar_0, new GRU state)."""
+        """Transition prior r^0(s_t | s_{t-1}, a_{t-1}) -> (mu_0, logvar_0, new recurrent state).
+
+        hidden: the recurrent state after the previous step (None: zeros), h for transition='gru', [h | c] for
+        'lstm'; returned advanced by one step (None for 'mlp')."""
         x = torch.cat([s_prev, a_prev], -1)
-        if self.cfg.transition == "gru":
+        kind = self.cfg.transition
+        if kind == "gru":
             if hidden is None:
                 hidden = x.new_zeros(*x.shape[:-1], self.cfg.gru_dim)
             hidden = self.transition_rnn(x, hidden)
             x = hidden
+        elif kind == "lstm":
+            H = self.cfg.lstm_dim
+            if hidden is None:
+                hidden = x.new_zeros(*x.shape[:-1], 2 * H)
+            x, c = self.transition_rnn(x, (hidden[..., :H], hidden[..., H:]))
+            hidden = torch.cat([x, c], -1)
         mu, logvar = self.transition_prior(x).split(self.cfg.latent_dim, dim=-1)
         return mu, clamp_logvar(logvar), hidden
 

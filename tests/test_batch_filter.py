@@ -16,7 +16,7 @@ STEPS = 40
 
 
 @pytest.mark.parametrize("views", ["bipedal", "single", "fifty"])
-@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm", "none"])
 def test_streams_match_one_stream_filters(views: str, transition: str) -> None:
     """Streams that start episodes at different steps, step subsets of rows (the vectorised env's auto-reset)
     and see all-missing steps give, stream by stream, what a one-stream filter gives."""

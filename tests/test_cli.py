@@ -22,15 +22,19 @@ def data(tmp_path_factory):
     return d
 
 
-@pytest.mark.parametrize("preset", ["f2c", "slac", "slac_dropout", "mvtcae", "cmc", "gru"])
+@pytest.mark.parametrize("preset", ["f2c", "slac", "slac_dropout", "mvtcae", "cmc", "gru", "lstm"])
 def test_train_every_method(data, tmp_path, preset):
     out = tmp_path / preset
-    rc = main(["train", "--data", str(data / "train.npz"), "--out", str(out), "--preset", preset,
+    # no lstm preset in config/train.yaml: the LSTM prior (paper appendix D, SUMO) is chosen with --set
+    chosen = ["--preset", "f2c", "--set", "model.transition=lstm"] if preset == "lstm" else ["--preset", preset]
+    rc = main(["train", "--data", str(data / "train.npz"), "--out", str(out), *chosen,
                "--preset", "smoke", "--no-progress", "--set", "model.hidden_dim=16"])
     assert rc == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["config"]["method"] == ("slac" if preset == "slac_dropout" else
-                                     {"gru": "f2c"}.get(preset, preset))
+                                     {"gru": "f2c", "lstm": "f2c"}.get(preset, preset))
+    if preset in ("gru", "lstm"):
+        assert m["config"]["model"]["transition"] == preset
     assert (out / "best.pt").exists()
 
 

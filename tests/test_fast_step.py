@@ -73,7 +73,7 @@ def _episode(model: MVSSM, seed: int) -> tuple[torch.Tensor, torch.Tensor, torch
 
 
 @pytest.mark.parametrize("views", list(VIEW_SETS), ids=list(VIEW_SETS))
-@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm", "none"])
 def test_matches_torch_step(views: str, transition: str) -> None:
     model = _model(VIEW_SETS[views], transition, seed=zlib.crc32(f"{views}/{transition}".encode()) % 1000)
     filt = NumpyBeliefFilter.from_model(model)
@@ -92,8 +92,10 @@ def test_matches_torch_step(views: str, transition: str) -> None:
             np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=0, atol=ATOL,
                                        err_msg=f"logvar, t={t}")
             np.testing.assert_array_equal(filt.mean, mean)
-            if transition == "gru" and belief.hidden is not None:
+            if transition in ("gru", "lstm") and belief.hidden is not None:   # GRU h, LSTM [h | c]
                 np.testing.assert_allclose(filt.hidden, belief.hidden[0].numpy(), rtol=0, atol=ATOL)
+            elif transition in ("gru", "lstm"):                            # the N(0, I) step ran no cell
+                np.testing.assert_array_equal(filt.hidden, 0.0)
 
 
 def test_all_missing_first_step_is_prior() -> None:
@@ -106,8 +108,9 @@ def test_all_missing_first_step_is_prior() -> None:
     np.testing.assert_allclose(logvar, 0.0, atol=ATOL)
 
 
-def test_mask_none_means_all_present_and_outputs_are_read_only_views() -> None:
-    model = _model(VIEW_SETS["bipedal"], "gru", seed=2)
+@pytest.mark.parametrize("transition", ["gru", "lstm"])
+def test_mask_none_means_all_present_and_outputs_are_read_only_views(transition: str) -> None:
+    model = _model(VIEW_SETS["bipedal"], transition, seed=2)
     a, b = NumpyBeliefFilter.from_model(model), NumpyBeliefFilter.from_model(model)
     vec, actions, _ = _episode(model, seed=5)
     for t in range(3):
@@ -161,12 +164,12 @@ def test_image_views_not_supported() -> None:
         NumpyBeliefFilter.from_model(model)
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm"])
 def test_non_default_depths(transition: str) -> None:
     """One encoder hidden layer, one prior hidden layer, other widths: the layer programs follow the model."""
     torch.manual_seed(11)
     cfg = ModelConfig(latent_dim=6, hidden_dim=16, encoder_layers=1, transition=transition, transition_layers=1,
-                      gru_dim=8)
+                      gru_dim=8, lstm_dim=5)
     model = MVSSM(VIEW_SETS["bipedal"], ACTION_DIM, cfg).eval()
     filt = NumpyBeliefFilter.from_model(model)
     vec, actions, masks = _episode(model, seed=9)
@@ -177,6 +180,53 @@ def test_non_default_depths(transition: str) -> None:
             belief = model.step(belief, actions[t], vec[t], mask=masks[t])
             np.testing.assert_allclose(mean, belief.mean[0].numpy(), rtol=0, atol=ATOL)
             np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=0, atol=ATOL)
+
+
+def test_lstm_cell_matches_torch_over_a_long_episode_with_a_growing_cell_state() -> None:
+    """The LSTM prior (paper appendix D, SUMO: 1 LSTM layer & 1 fully connected layer) with its input and forget
+    gates saturated open and its tanh gate saturated at +-1: the cell state c grows by ~1 per tick, far beyond the
+    tanh range of h, over 200 ticks with every view missing from step 1 (the prior alone); numpy still follows
+    torch's LSTMCell (state [h | c] included), with no overflow warning from the saturated sigmoids."""
+    model = _model(VIEW_SETS["bipedal"], "lstm", seed=21)
+    H = model.cfg.lstm_dim
+    with torch.no_grad():
+        b_ih = model.transition_rnn.bias_ih
+        b_ih[:2 * H].fill_(100.0)                                        # i, f ~ 1
+        b_ih[2 * H:3 * H] = 40.0 * torch.randn(H).sign()                 # g ~ +-1
+        b_ih[3 * H:] -= 100.0 * (torch.arange(H) % 2)                    # o ~ 0 for every other unit
+    filt = NumpyBeliefFilter.from_model(model)
+    vec, actions, _ = _episode(model, seed=8)
+    none = torch.zeros(1, len(model.views))
+    belief: Belief | None = None
+    c_max = 0.0
+    with torch.inference_mode(), np.errstate(over="raise", invalid="raise"):
+        for t in range(200):
+            mean, logvar = filt.step(actions[t % STEPS, 0].numpy(), vec[t % STEPS, 0].numpy(),
+                                     none[0].numpy() + (t == 0))
+            belief = model.step(belief, actions[t % STEPS], vec[t % STEPS], mask=none if t else None)
+            np.testing.assert_allclose(mean, belief.mean[0].numpy(), rtol=1e-5, atol=ATOL, err_msg=f"t={t}")
+            np.testing.assert_allclose(logvar, belief.logvar[0].numpy(), rtol=1e-5, atol=ATOL)
+            if belief.hidden is not None:
+                ref = belief.hidden[0].numpy()
+                np.testing.assert_allclose(filt.hidden, ref, rtol=1e-5, atol=ATOL)
+                c_max = max(c_max, float(np.abs(ref[H:]).max()))
+    assert c_max > 100.0                                               # c really left the tanh range
+
+
+def test_recurrent_weights_are_required_and_checked() -> None:
+    from f2c_core.batch_filter import BatchBeliefFilter
+    from f2c_core.fast_step import model_arrays
+
+    arrays = model_arrays(_model(VIEW_SETS["single"], "lstm", seed=3))
+    assert arrays["gru"] is None and [a.shape[0] for a in arrays["lstm"]] == [4 * 64] * 4
+    with pytest.raises(ValueError, match="LSTM cell weights"):
+        NumpyBeliefFilter(**{**arrays, "lstm": None})
+    with pytest.raises(ValueError, match="LSTM cell weights"):
+        BatchBeliefFilter(2, **{**arrays, "lstm": None})
+    with pytest.raises(ValueError, match="LSTM weights"):
+        NumpyBeliefFilter(**{**arrays, "lstm": tuple(a[:-4] for a in arrays["lstm"])})
+    with pytest.raises(ValueError, match="'lstm'"):
+        NumpyBeliefFilter(**{**arrays, "transition": "rnn"})
 
 
 def test_an_expansive_transition_saturates_instead_of_overflowing() -> None:
@@ -202,7 +252,7 @@ def test_an_expansive_transition_saturates_instead_of_overflowing() -> None:
 
 
 @pytest.mark.parametrize("views", ["bipedal", "fifty"])
-@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm", "none"])
 def test_encode_view_then_step_encoded_equals_step(views: str, transition: str) -> None:
     """The tick spread over message arrivals (encode_view per view, prepare_prior once the action is known,
     step_encoded at the tick) gives exactly what one step gives: views arriving in a shuffled order, some

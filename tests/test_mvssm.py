@@ -5,6 +5,7 @@ import torch
 
 from f2c_core.dataset import SequenceDataset, Trajectories
 from f2c_core.errors import ConfigError
+from f2c_core.gaussian import clamp_logvar
 from f2c_core.mvssm import MVSSM, ModelConfig
 from f2c_core.objectives import Coefficients, MVSSMObjective
 from f2c_core.train import compile_loss, load_config, train
@@ -89,7 +90,7 @@ def test_same_seed_same_losses(bipedal_views):
     assert _train_losses(bipedal_views, 3) != _train_losses(bipedal_views, 4)
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm"])
 def test_gradients_reach_every_module(bipedal_views, transition):
     views = bipedal_views + [ViewSpec("cam", "image", shape=(3, 16, 16))]
     torch.manual_seed(0)
@@ -127,7 +128,7 @@ def test_any_number_of_views_of_different_sizes(V):
     assert b.mean.shape == (5, 4) and torch.isfinite(b.logvar).all()
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm", "none"])
 def test_step_by_step_equals_unrolled_filter(bipedal_views, transition):
     """The tick used at acting time and the training filter are the same computation."""
     views = [bipedal_views[3], bipedal_views[0], ViewSpec("cam", "image", shape=(1, 8, 8)), bipedal_views[4]]
@@ -145,6 +146,71 @@ def test_step_by_step_equals_unrolled_filter(bipedal_views, transition):
             torch.testing.assert_close(belief.logvar, out.post_logvar[t])
 
 
+def test_lstm_prior_is_one_lstm_layer_and_one_fc_layer_carrying_h_and_c(bipedal_views):
+    """transition='lstm' (paper appendix D, SUMO: 1 LSTM layer & 1 fully connected layer): an nn.LSTMCell over
+    [s_{t-1}, a_{t-1}], then one Linear to (mu_0, logvar_0); the recurrent state is carried as [h | c]."""
+    torch.manual_seed(0)
+    model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16, transition="lstm", lstm_dim=7))
+    assert isinstance(model.transition_rnn, torch.nn.LSTMCell) and model.transition_rnn.hidden_size == 7
+    assert [type(m) for m in model.transition_prior] == [torch.nn.Linear]
+    assert model.transition_prior[0].in_features == 7 and model.transition_prior[0].out_features == 12
+    g = torch.Generator().manual_seed(1)
+    s, a = torch.randn(3, 6, generator=g), torch.randn(3, 4, generator=g)
+    with torch.no_grad():
+        mu, lv, state = model.transition(s, a)                 # None: zero (h, c)
+        assert state.shape == (3, 14)
+        h, c = model.transition_rnn(torch.cat([s, a], -1))
+        torch.testing.assert_close(state, torch.cat([h, c], -1))
+        ref_mu, ref_lv = model.transition_prior(h).split(6, -1)
+        torch.testing.assert_close(mu, ref_mu)
+        torch.testing.assert_close(lv, clamp_logvar(ref_lv))
+        mu2, _, state2 = model.transition(mu, a, state)       # the state is carried, c included
+        h2, c2 = model.transition_rnn(torch.cat([mu, a], -1), (h, c))
+        torch.testing.assert_close(state2, torch.cat([h2, c2], -1))
+        torch.testing.assert_close(mu2, model.transition_prior(h2)[:, :6])
+        b = model.step(None, a, torch.randn(3, 5, 10, generator=g))
+        assert b.hidden is None                                # the N(0, I) first step runs no cell
+        b = model.step(b, a, torch.randn(3, 5, 10, generator=g))
+        assert b.hidden.shape == (3, 14)
+
+
+@pytest.mark.parametrize("transition", ["gru", "lstm"])
+def test_recurrent_prior_checkpoint_round_trip(tmp_path, bipedal_views, transition):
+    """save_checkpoint / load_model keep the recurrent prior: same config, weights and beliefs (torch and the numpy
+    filter of the loaded model) over a sequence with missing views; a GRU checkpoint written before lstm_dim existed
+    (no such key) still loads."""
+    from f2c_core.checkpoint import load_model, save_checkpoint
+    from f2c_core.fast_step import NumpyBeliefFilter
+
+    torch.manual_seed(0)
+    model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16, transition=transition, gru_dim=9,
+                                                lstm_dim=7)).eval()
+    model.set_normalization(torch.rand(5, 10) - 0.5, torch.rand(5, 10) + 0.5)
+    save_checkpoint(tmp_path / "m.pt", model, "f2c", {})
+    loaded, ckpt = load_model(tmp_path / "m.pt", bipedal_views)
+    assert loaded.cfg == model.cfg and ckpt["model_config"]["transition"] == transition
+    assert type(loaded.transition_rnn) is type(model.transition_rnn)
+    sd = model.state_dict()
+    assert sd.keys() == loaded.state_dict().keys() and all(torch.equal(sd[k], loaded.state_dict()[k]) for k in sd)
+    batch = random_batch(model, H=8, B=2, p_missing=0.5)
+    filt = NumpyBeliefFilter.from_model(loaded)
+    with torch.no_grad():
+        a = model.filter(batch["vec"], [], batch["prev_action"], batch["mask"], sample=False)
+        b = loaded.filter(batch["vec"], [], batch["prev_action"], batch["mask"], sample=False)
+        torch.testing.assert_close(a.post_mu, b.post_mu, rtol=0, atol=0)
+        for t in range(8):
+            mean, _ = filt.step(batch["prev_action"][t, 0].numpy(), batch["vec"][t, 0].numpy(),
+                                batch["mask"][t, 0].numpy())
+            np.testing.assert_allclose(mean, a.post_mu[t, 0].numpy(), rtol=0, atol=1e-5)
+    if transition == "gru":                               # as written before transition='lstm' existed
+        raw = torch.load(tmp_path / "m.pt", weights_only=True)
+        del raw["model_config"]["lstm_dim"]
+        torch.save(raw, tmp_path / "old.pt")
+        old, _ = load_model(tmp_path / "old.pt")
+        assert old.cfg.lstm_dim == ModelConfig().lstm_dim and old.cfg.gru_dim == 9
+        assert all(torch.equal(sd[k], old.state_dict()[k]) for k in sd)
+
+
 def test_all_views_missing_gives_the_prior_prediction(bipedal_views):
     torch.manual_seed(0)
     model = MVSSM(bipedal_views, 4, ModelConfig(latent_dim=6, hidden_dim=16))
@@ -157,11 +223,13 @@ def test_all_views_missing_gives_the_prior_prediction(bipedal_views):
     torch.testing.assert_close(b1.logvar, lv0, atol=1e-4, rtol=1e-4)
 
 
-def test_tiny_training_run_lowers_validation_loss(tmp_path):
+@pytest.mark.parametrize("transition", ["mlp", "lstm"])
+def test_tiny_training_run_lowers_validation_loss(tmp_path, transition):
     from f2c_core.synthetic import make_synthetic
 
     traj = make_synthetic(30, (40, 60), seed=0)
-    cfg = load_config(presets=["f2c"], overrides=["epochs=6", "batch_size=64", "eval_every=10", "lr=2e-3"])
+    cfg = load_config(presets=["f2c"], overrides=["epochs=6", "batch_size=64", "eval_every=10", "lr=2e-3",
+                                                    f"model.transition={transition}"])
     res = train(cfg, traj, tmp_path, progress=False, tensorboard=True)
     vals = [v["loss"] for v in res["history"]["val"]]
     assert res["best_val_loss"] < vals[0] - 0.5, vals

@@ -33,10 +33,11 @@ def ckpts(tmp_path_factory) -> dict[str, str]:
     d = tmp_path_factory.mktemp("ckpts")
     save_checkpoint(d / "mlp.pt", _random_mvssm("mlp", 1), "f2c", {})
     save_checkpoint(d / "gru.pt", _random_mvssm("gru", 2), "f2c", {})
+    save_checkpoint(d / "lstm.pt", _random_mvssm("lstm", 4), "f2c", {})
     torch.manual_seed(3)
     save_checkpoint(d / "cmc.pt", CMC(_views(), 4, ModelConfig(latent_dim=6, hidden_dim=16)), "cmc", {})
-    return {"vanilla": "vanilla", "mlp": str(d / "mlp.pt"), "gru": str(d / "gru.pt"), "cmc": str(d / "cmc.pt"),
-            "shipped": str(SHIPPED)}
+    return {"vanilla": "vanilla", "mlp": str(d / "mlp.pt"), "gru": str(d / "gru.pt"), "lstm": str(d / "lstm.pt"),
+            "cmc": str(d / "cmc.pt"), "shipped": str(SHIPPED)}
 
 
 def _rollout(venv, steps: int, seed: int) -> dict[str, list]:
@@ -61,7 +62,7 @@ def _rollout(venv, steps: int, seed: int) -> dict[str, list]:
 
 
 @pytest.mark.parametrize("pattern", ["random_k:2", "fixed:lidar"])
-@pytest.mark.parametrize("rep", ["vanilla", "mlp", "gru", "cmc", "shipped"])
+@pytest.mark.parametrize("rep", ["vanilla", "mlp", "gru", "lstm", "cmc", "shipped"])
 def test_same_rollout_as_dummy_vec_env(ckpts, rep: str, pattern: str) -> None:
     if rep == "shipped" and not SHIPPED.exists():
         pytest.skip("no shipped model")
