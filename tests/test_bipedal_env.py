@@ -66,7 +66,8 @@ def _check(env: gym.Env) -> None:
 
 def _random_mvssm(transition: str = "mlp", seed: int = 0) -> MVSSM:
     torch.manual_seed(seed)
-    model = MVSSM(_views(), 4, ModelConfig(latent_dim=6, hidden_dim=16, transition=transition, gru_dim=12))
+    model = MVSSM(_views(), 4, ModelConfig(latent_dim=6, hidden_dim=16, transition=transition, gru_dim=12,
+                                          lstm_dim=12))
     # non-trivial standardisation so that normalisation is exercised
     g = torch.Generator().manual_seed(seed + 1)
     mean = torch.randn(model.obs_mean.shape, generator=g) * 0.3
@@ -286,7 +287,8 @@ def test_view_means_and_load_fill(tmp_path):
 
 # ---------------------------------------------------------------------------------------------- belief
 @pytest.mark.parametrize("transition, pattern", [("mlp", "random_k:2"), ("mlp", "fixed:lidar"),
-                                                  ("gru", "random_k:3"), ("none", "random_k:1")])
+                                                  ("gru", "random_k:3"), ("lstm", "random_k:3"),
+                                                  ("none", "random_k:1")])
 def test_belief_observation_equals_mvssm_step(tmp_path, transition, pattern):
     model = _random_mvssm(transition, seed=3)
     path = tmp_path / "m.pt"
