@@ -34,6 +34,26 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
 VIEWS = ROOT / "config" / "bipedal.yaml"
 EVAL_SEED = 424242
+
+
+def float_platform() -> str:
+    """What decides this machine's float32 rounding in the evaluation: the CPU vendor and the widest SIMD level
+    numpy and torch dispatch to (e.g. ``AMD AVX2``). BipedalWalker episodes are chaotic: a last-bit difference in
+    the belief's matmuls can turn a walk into a fall, so recorded returns are reproducible per platform only."""
+    import torch
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+
+    vendor = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("vendor_id"):
+                    vendor = {"AuthenticAMD": "AMD", "GenuineIntel": "Intel"}.get(line.split(":")[1].strip(), "other")
+                    break
+    except OSError:
+        pass
+    simd = "AVX512" if features.get("AVX512F") else "AVX2" if features.get("AVX2") else "SSE"
+    return f"{vendor} {simd} (torch {torch.backends.cpu.get_cpu_capability()})"
 SELECT_SEED = 515151
 """Base seed of the checkpoint-selection episodes (:func:`select_checkpoint`): disjoint from EVAL_SEED's."""
 CONDITIONS: dict[str, str] = {"all views": "none", "lidar missing": "fixed:lidar",
@@ -233,6 +253,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     v.add_argument("--episodes", type=int, help="default: as recorded")
     v.add_argument("--write", action="store_true",
                    help="write this evaluation into models/bipedal_latent_ppo.json (the demo's conditions)")
+    v.add_argument("--write-platform", action="store_true",
+                   help="record this evaluation as THIS float platform's (float_platform()) in the JSON's "
+                        "evaluation_platforms, which tests/test_shipped_models.py reproduces on that platform")
     args = p.parse_args(argv)
     if args.cmd == "select":
         try:
@@ -260,6 +283,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         info["commands"] = [*info.get("commands", []), f"python -m experiments.bipedal.shipped evaluate --episodes {n} "
                             "--write"]
         (MODELS / "bipedal_latent_ppo.json").write_text(json.dumps(info, indent=1) + "\n")
+    if args.write_platform:
+        plat = float_platform()
+        info.setdefault("evaluation_platforms", {})[plat] = {
+            "seed": EVAL_SEED, "episodes": n, "deterministic": True, "by_condition": ev, "goals": GOALS,
+            "seconds": round(time.perf_counter() - t0, 1), "date": time.strftime("%Y-%m-%d"),
+            "command": f"python -m experiments.bipedal.shipped evaluate --episodes {n} --write-platform"}
+        (MODELS / "bipedal_latent_ppo.json").write_text(json.dumps(info, indent=1) + "\n")
+        print(f"recorded as the evaluation of {plat}")
     for name, r in ev.items():
         rec = recorded.get("by_condition", {}).get(name, {}).get("mean")
         print(f"{name}: mean return {r['mean']:.1f} +- {r['std']:.1f} (recorded {rec}, goal {GOALS[name]:.0f})")
