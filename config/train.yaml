@@ -35,10 +35,17 @@ defaults:
 f2c: {method: f2c}
 slac: {method: slac}
 slac_dropout: {method: slac, view_dropout: 0.4}
+slac_dropout_02: {method: slac, view_dropout: 0.2}   # E.1.4 searches the drop rate over 0.2, 0.4, 0.6
+slac_dropout_06: {method: slac, view_dropout: 0.6}
 mvtcae: {method: mvtcae, model: {transition: none}}
 cmc: {method: cmc}
 cmc_dropout: {method: cmc, view_dropout: 0.4}
 gru: {model: {transition: gru}}
+lstm: {model: {transition: lstm}}
+# SUMO (paper D.2, Table 2): latent 84 (= the 4 x 21 stacked views), 2 hidden layers of 100 units, H = 10, the
+# transition prior 1 LSTM layer + 1 FC layer (experiments/bipedal/pretrain.py applies the method's preset after
+# it, so mvtcae keeps transition none)
+sumo: {seq_len: 10, model: {latent_dim: 84, hidden_dim: 100, critic_dim: 100, gru_dim: 100, transition: lstm}}
 fast: {precision: auto, compile: true}   # long pretraining runs on this machine
 
 # tiny budgets for tests and smoke runs

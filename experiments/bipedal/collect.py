@@ -52,6 +52,7 @@ from experiments.rl_training import (
     train_unit,
     write_json,
 )
+from f2c_core.actions import ActionEncoding
 from f2c_core.dataset import Trajectories
 from f2c_core.errors import run_command
 from sim_bridges.bipedal.env import DEFAULT_SCENARIO, BipedalScenario, load_scenario, split_views
@@ -88,6 +89,9 @@ class CollectConfig:
     n_envs: int = 4
     """Parallel envs in one DummyVecEnv (on the 2-core development machine 4 envs in a DummyVecEnv ran
     about 1,900 env steps/s of PPO; SubprocVecEnv was slower)."""
+    vec_env: str = "dummy"
+    """dummy = SB3 DummyVecEnv (the envs in this process); subproc = SubprocVecEnv (one process per env: needed
+    for SUMO with more than one env, libsumo runs one simulation per process)."""
     seed: int = 0
     """Seeds PPO, the training envs and the recording episodes."""
     checkpoint_every: int = 100_000
@@ -128,13 +132,23 @@ class CollectConfig:
 
 
 # ---------------------------------------------------------------------------------------------- training
-def make_train_env(env_id: str, n_envs: int, seed: int, max_episode_steps: int | None) -> Any:
-    """DummyVecEnv of ``n_envs`` Monitor-wrapped copies of the plain (full-state) env."""
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv
+VEC_ENVS = ("dummy", "subproc")
 
-    env_kwargs = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else None
-    return make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=env_kwargs)
+
+def make_train_env(env_id: str, n_envs: int, seed: int, max_episode_steps: int | None, vec_env: str = "dummy"
+                   ) -> Any:
+    """``n_envs`` Monitor-wrapped copies of the plain (full-state) env in a DummyVecEnv or a SubprocVecEnv."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
+    env_kwargs: dict[str, Any] = {"render_mode": None}     # no rendering in training (SB3 would ask for rgb_array)
+    if max_episode_steps:
+        env_kwargs["max_episode_steps"] = int(max_episode_steps)
+    cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv
+    kw = {"vec_env_kwargs": {"start_method": "forkserver"}} if cls is SubprocVecEnv else {}
+    return make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs, **kw)
 
 
 def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str], None] = print) -> dict[str, Any]:
@@ -144,6 +158,8 @@ def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str],
     run_meta = {"env": scen.env_id, "n_envs": cfg.n_envs, "seed": cfg.seed, "max_episode_steps": cfg.max_episode_steps,
                 "ppo": hp, "vecnormalize": {"norm_obs": True, "norm_reward": True, "gamma": hp["gamma"]},
                 "policy": "MlpPolicy", "hyperparameter_source": ZOO_SOURCE}
+    if cfg.vec_env != "dummy":
+        run_meta["vec_env"] = cfg.vec_env
     ckpts = list_checkpoints(ppo_dir)
     start = ckpts[-1].steps if ckpts else 0
     callbacks = []
@@ -154,7 +170,8 @@ def train_expert(cfg: CollectConfig, scen: BipedalScenario, log: Callable[[str],
             log(f"[train] training log: removed {len(removed)} part(s) written after {start} timesteps")
         callbacks.append(training_logger(log_dir, scen.views, cfg.log_chunk_steps))
     unit = Unit(unit_dir=ppo_dir, meta=run_meta, timesteps=cfg.timesteps, seed=cfg.seed, ppo=hp, algo=cfg.algo,
-                make_venv=lambda s: make_train_env(scen.env_id, cfg.n_envs, cfg.seed + s, cfg.max_episode_steps),
+                make_venv=lambda s: make_train_env(scen.env_id, cfg.n_envs, cfg.seed + s, cfg.max_episode_steps,
+                                                   cfg.vec_env),
                 checkpoint_every=cfg.checkpoint_every, tb_dir=cfg.run_dir / "tb", progress=cfg.progress,
                 name="PPO", log_prefix="[train]", meta_unchecked=("hyperparameter_source",))
     res = train_unit(unit, log=log, callbacks=callbacks)
@@ -239,14 +256,18 @@ def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, se
                       max_episode_steps: int | None = None, deterministic: bool = False, noise: float = 0.0
                       ) -> tuple[Trajectories, list[float], list[int]]:
     """Run ``episodes`` complete-view episodes of one checkpoint -> (Trajectories, returns, lengths); ``noise``:
-    std of Gaussian noise added to each action before clipping (seeded per checkpoint)."""
+    std of Gaussian noise added to each action before clipping (seeded per checkpoint; continuous actions only).
+    The actions are stored as the model sees a_{t-1} (:class:`f2c_core.actions.ActionEncoding`: clipped floats,
+    or the one-hots of a multi-discrete action)."""
     import gymnasium as gym
 
     model, vn = load_policy(ckpt.zip_path, ckpt.vecnormalize_path, scen.env_id)
     model.set_random_seed(episode_seed(seed, ckpt.steps, 0, stream=1))
     kwargs = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}
     env = gym.make(scen.env_id, **kwargs)
-    low, high = env.action_space.low, env.action_space.high
+    enc = ActionEncoding.from_space(env.action_space)
+    if noise > 0 and enc.discrete:
+        raise ValueError(f"record_noise needs a continuous action; {scen.env_id} has {env.action_space}")
     noise_rng = np.random.default_rng(episode_seed(seed, ckpt.steps, 0, stream=2))
     obs_l: list[np.ndarray] = []
     act_l: list[np.ndarray] = []
@@ -261,12 +282,13 @@ def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, se
         while not done:
             norm = np.asarray(vn.normalize_obs(obs[None].astype(np.float64)), dtype=np.float32)
             action, _ = model.predict(norm, deterministic=deterministic)
-            action = np.asarray(action, np.float32)[0]
+            action = np.asarray(action)[0]
             if noise > 0:
                 action = action + noise * noise_rng.standard_normal(action.shape).astype(np.float32)
-            action = np.clip(action, low, high)
+            if not enc.discrete:
+                action = enc.encode(action)      # clipped as the simulator applies it
             obs_l.append(np.asarray(obs, np.float32))
-            act_l.append(action)
+            act_l.append(enc.encode(action))
             start_l.append(n == 0)
             obs, reward, terminated, truncated, _ = env.step(action)
             done = bool(terminated or truncated)
@@ -278,9 +300,9 @@ def record_checkpoint(ckpt: Checkpoint, scen: BipedalScenario, episodes: int, se
         lengths.append(n)
     env.close()
     vn.venv.close()
-    flat = np.stack(obs_l) if obs_l else np.zeros((0, 24), np.float32)
+    flat = np.stack(obs_l) if obs_l else np.zeros((0, *env.observation_space.shape), np.float32)
     traj = Trajectories(list(scen.views), split_views(flat, scen.views),
-                        np.stack(act_l).astype(np.float32) if act_l else np.zeros((0, scen.action_dim), np.float32),
+                        np.stack(act_l).astype(np.float32) if act_l else np.zeros((0, enc.dim), np.float32),
                         np.asarray(rew_l, np.float32), np.asarray(start_l, bool), np.asarray(done_l, bool))
     return traj, returns, lengths
 
@@ -384,7 +406,13 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--run-dir", type=Path, required=True, help="run directory (created)")
     p.add_argument("--timesteps", type=int, default=3_000_000, help="total PPO timesteps; more on a rerun continues")
-    p.add_argument("--n-envs", type=int, default=4, help="envs in the DummyVecEnv")
+    p.add_argument("--n-envs", type=int, default=4, help="envs in the vectorised env")
+    p.add_argument("--vec-env", choices=VEC_ENVS, default="dummy",
+                   help="dummy: envs in this process; subproc: one process per env (SUMO with --n-envs > 1: "
+                        "libsumo runs one simulation per process)")
+    p.add_argument("--algo", choices=("numpy", "sb3"), default="numpy",
+                   help="PPO code: numpy = f2c_core.numpy_ppo.NumpyPPO (Box actions, ~7x cheaper updates), sb3 = "
+                        "stable_baselines3.PPO (any action space, e.g. SUMO's MultiDiscrete phases)")
     p.add_argument("--seed", type=int, default=0, help="seed of PPO, training envs and recorded episodes")
     p.add_argument("--checkpoint-every", type=int, default=100_000,
                    help="checkpoint after the first PPO update past every multiple of this many timesteps")
@@ -422,6 +450,7 @@ def config_from_args(args: argparse.Namespace) -> CollectConfig:
     if args.record_noise < 0:
         raise SystemExit(f"error: --record-noise must be >= 0, got {args.record_noise}")
     return CollectConfig(run_dir=args.run_dir, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                         vec_env=args.vec_env, algo=args.algo,
                          checkpoint_every=args.checkpoint_every, record_checkpoints=args.record_checkpoints,
                          episodes_per_checkpoint=args.episodes_per_checkpoint, max_episode_steps=args.max_episode_steps,
                          deterministic=args.deterministic, record_noise=args.record_noise,

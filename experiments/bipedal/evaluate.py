@@ -54,7 +54,7 @@ DISPLAY = {"f2c": "F2C", "slac": "SLAC", "slac_dropout": "SLAC+Dropout", "mvtcae
            "cmc_dropout": "CMC+Dropout", "vanilla": "Vanilla-RL"}
 """Method names as the paper writes them."""
 METHOD_ORDER = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout", "vanilla")
-RECON_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae")
+RECON_METHODS = ("f2c", "slac", "slac_dropout", "slac_dropout_02", "slac_dropout_06", "mvtcae")
 """MV-SSMs (they have decoders); CMC has none."""
 REPR_METHODS = RECON_METHODS + ("cmc", "cmc_dropout")
 """Methods the representation-quality measures apply to (CMC: the probe only)."""
@@ -360,7 +360,15 @@ def plot_returns(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> N
     plt.close(fig)
 
 
-def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_dir: Path) -> dict[str, Path]:
+def scenario_title(views: str | Path) -> str:
+    """The simulator's name for table titles: the views YAML's gymnasium id without its module prefix."""
+    from sim_bridges.multiview import load_scenario
+
+    return load_scenario(views).env_id.rsplit(":", 1)[-1]
+
+
+def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_dir: Path,
+                  title: str = "BipedalWalker-v3") -> dict[str, Path]:
     """returns.{json,csv,md,png} under ``out_dir``."""
     rows = aggregate_returns(results, ks)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -377,7 +385,7 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
             w.writerow([r["method"], r["train_k"], r["eval_k"], f"{r['mean_return']:.4f}", f"{r['std_return']:.4f}",
                         r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"]),
                         "" if cf is None else f"{cf:.4f}"])
-    md = ("# BipedalWalker-v3: episode return under missing views (paper 5.1, Fig. 3)\n\n"
+    md = (f"# {title}: episode return under missing views (paper 5.1 Fig. 3, 5.2 Fig. 5)\n\n"
           "Mean ± std over policy seeds of each policy's mean return over its evaluation episodes; column k = "
           "k views dropped uniformly at random at every step.\n\n" + returns_markdown(rows, ks) + "\n")
     if diffs:
@@ -390,7 +398,7 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
                "±1e3 clamp of the fusion (f2c_core/gaussian.py MEAN_LIMIT) at least once; the clamp keeps the numbers "
                "finite, this table says how often it had to.\n\n" + clamp + "\n")
     files["returns_md"].write_text(md)
-    plot_returns(rows, files["returns_png"], "BipedalWalker-v3 under missing views")
+    plot_returns(rows, files["returns_png"], f"{title} under missing views")
     return files
 
 
@@ -496,7 +504,8 @@ def reconstruction_unit(run_dir: Path, method: str, seed: int, cfg: EvalConfig, 
     return cache
 
 
-def write_reconstruction(results: Sequence[Mapping[str, Any]], n_views: int, out_dir: Path, source: str
+def write_reconstruction(results: Sequence[Mapping[str, Any]], n_views: int, out_dir: Path, source: str,
+                         title: str = "BipedalWalker-v3"
                          ) -> dict[str, Path]:
     """reconstruction.{json,csv,md,png}: per method, mean ± std over seeds of the per-subset-size errors."""
     from f2c_core.evaluate import plot_errors
@@ -530,9 +539,9 @@ def write_reconstruction(results: Sequence[Mapping[str, Any]], n_views: int, out
         lines.append(f"| {r['name']} | {len(r['seeds'])} | "
                      + " | ".join(_fmt(r[f"{k}_mean"], r[f"{k}_std"], 3) for k in keys) + " |")
     files["reconstruction_md"].write_text(
-        "# BipedalWalker-v3: reconstruction error of views missing for whole episodes (Table 3 style, E.2.3)\n\n"
+        f"# {title}: reconstruction error of views missing for whole episodes (Table 3 style, E.2.3)\n\n"
         f"Data: {source}. Every non-empty proper subset of the views is missing over whole episodes; the error of "
-        "decoding the missing views from the belief (MSE in standardised units; Brier score for contacts) is "
+        "decoding the missing views from the belief (MSE in standardised units; Brier score for binary views) is "
         "averaged over subsets of equal size; mean ± std over pretraining seeds. Lower is better.\n\n"
         + "\n".join(lines) + "\n")
     plot_errors({r["name"]: {k: r[("avg" if k == 0 else f"k{k}") + "_mean"] for k in cols} for r in rows},
@@ -639,7 +648,8 @@ def plot_representation(rows: Sequence[Mapping[str, Any]], ks: Sequence[int], pa
     plt.close(fig)
 
 
-def write_representation(results: Sequence[Mapping[str, Any]], out_dir: Path, source: str, threshold: float
+def write_representation(results: Sequence[Mapping[str, Any]], out_dir: Path, source: str, threshold: float,
+                         title: str = "BipedalWalker-v3"
                          ) -> dict[str, Path]:
     """representation.{json,md,png}: per method and seed, and mean ± std over seeds per method."""
     rows = representation_rows(results)
@@ -671,7 +681,7 @@ def write_representation(results: Sequence[Mapping[str, Any]], out_dir: Path, so
             recon.append(f"| {s['name']} | {len(s['seeds'])} | " + " | ".join(ms(s[f"recon_k{k}"]) for k in ks if k)
                          + " |")
     files["representation_md"].write_text(
-        "# BipedalWalker-v3: quality of the pretrained beliefs, without RL\n\n"
+        f"# {title}: quality of the pretrained beliefs, without RL\n\n"
         f"Data: {source}. **Active dims**: latent dimensions whose belief mean (all views present) varies over "
         f"the steps by more than {threshold:g} posterior standard deviations (std over steps of the mean / sqrt of "
         "the mean posterior variance; CMC has no variance). **R²**: a linear probe (ridge regression) from the "
@@ -682,7 +692,7 @@ def write_representation(results: Sequence[Mapping[str, Any]], out_dir: Path, so
         "## Per method, mean ± std over pretraining seeds\n\n" + "\n".join(per_method) + "\n\n"
         "## Per method and seed\n\n" + "\n".join(per_unit) + "\n\n"
         "## Reconstruction error of the missing views, k dropped at random every step (MV-SSMs)\n\n"
-        "MSE in standardised units (Brier score for contacts) of decoding the missing views from the belief; "
+        "MSE in standardised units (Brier score for binary views) of decoding the missing views from the belief; "
         "mean ± std over seeds. Lower is better.\n\n" + "\n".join(recon) + "\n")
     plot_representation(rows, ks, files["representation_png"], threshold)
     return files
@@ -700,6 +710,7 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
     run_dir = Path(run_dir)
     out_dir = run_dir / "results"
     files: dict[str, Path] = {}
+    title = scenario_title(cfg.views)
     if returns:
         if units is None:
             units = discover_units(run_dir)
@@ -714,7 +725,7 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
         for u in tqdm(units, desc="evaluate policies", unit="policy", disable=not cfg.progress or len(units) < 2,
                       file=sys.stderr):
             results.append(evaluate_unit(run_dir, u, cfg, log))
-        files.update(write_returns(results, cfg.ks, out_dir))
+        files.update(write_returns(results, cfg.ks, out_dir, title))
     held_out: Path | None = None
     if (reconstruction and cfg.recon_methods) or (representation and cfg.repr_methods):
         if cfg.recon_data == "held_out":
@@ -739,14 +750,14 @@ def run_evaluation(run_dir: str | Path, cfg: EvalConfig, units: Sequence[str] | 
                  for method in cfg.recon_methods for seed in pretrained_seeds(method)]
         if recon:
             n_views = len(load_scenario(cfg.views).views)
-            files.update(write_reconstruction(recon, n_views, out_dir, source))
+            files.update(write_reconstruction(recon, n_views, out_dir, source, title))
         else:
             log("[evaluate] no finished MV-SSM pretraining unit: no reconstruction table")
     if representation and cfg.repr_methods:
         quality = [representation_unit(run_dir, method, seed, cfg, held_out, log)
                    for method in cfg.repr_methods for seed in pretrained_seeds(method)]
         if quality:
-            files.update(write_representation(quality, out_dir, source, cfg.repr_active_threshold))
+            files.update(write_representation(quality, out_dir, source, cfg.repr_active_threshold, title))
         else:
             log("[evaluate] no finished pretraining unit: no representation table")
     for key, path in files.items():

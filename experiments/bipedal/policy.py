@@ -40,6 +40,7 @@ import json
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -51,7 +52,8 @@ from experiments.rl_training import Checkpoint, Unit, list_checkpoints, read_jso
 from f2c_core.errors import UserError, one_line
 from f2c_core.missing import MissingPattern, RandomK, RandomKPerStep, parse_pattern
 
-REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
+REPRESENTATION_METHODS = ("f2c", "slac", "slac_dropout", "slac_dropout_02", "slac_dropout_06", "mvtcae", "cmc",
+                          "cmc_dropout")
 """Methods whose policy observes a pretrained representation (RUN/pretrain/<method>_s<seed>/best.pt)."""
 METHODS = (*REPRESENTATION_METHODS, "vanilla")
 """Every method stage 3 trains a policy for (vanilla = Vanilla-RL, mean imputation, paper D.1)."""
@@ -119,7 +121,9 @@ class PolicyConfig:
     """Simulator copies stepped in one process (one rollout = n_envs * ppo.n_steps samples)."""
     vec_env: str = "batched"
     """``batched``: sim_bridges.bipedal.vec_env.MultiViewVecEnv (views, masks and the representation computed
-    once for all envs); ``dummy``: SB3 DummyVecEnv over per-env wrapper stacks. Same observations either way."""
+    once for all envs; Box actions); ``dummy``: SB3 DummyVecEnv over per-env wrapper stacks; ``subproc``: SB3
+    SubprocVecEnv over the same stacks, one process per env (SUMO: libsumo runs one simulation per process).
+    Same observations either way."""
     fused_adam: bool = True
     """torch's fused Adam kernel for the PPO optimiser (the same update, about half the optimiser time; sb3 only)."""
     algo: str = "numpy"
@@ -217,19 +221,25 @@ def make_policy_env(views: str, pattern: MissingPattern, seed: int, representati
 
 def make_policy_vec_env(cfg: PolicyConfig, pattern: MissingPattern, seeds: Sequence[int], representation: str,
                         fill: Mapping[str, np.ndarray]) -> Any:
-    """The training VecEnv, one env per mask seed: ``cfg.vec_env`` = ``batched`` (MultiViewVecEnv) or ``dummy``
-    (DummyVecEnv over :func:`make_policy_env` stacks); both give the same observations (tests/test_vec_env.py)."""
+    """The training VecEnv, one env per mask seed: ``cfg.vec_env`` = ``batched`` (MultiViewVecEnv), ``dummy``
+    (DummyVecEnv over :func:`make_policy_env` stacks) or ``subproc`` (SubprocVecEnv over them); all give the same
+    observations (tests/test_vec_env.py)."""
     if cfg.vec_env == "batched":
         from sim_bridges.bipedal.vec_env import make_multiview_vec_env
 
         return make_multiview_vec_env(cfg.views, pattern, seeds, representation, fill, use_variance=cfg.use_variance,
                                       max_episode_steps=cfg.max_episode_steps)
+    makers = [partial(make_policy_env, cfg.views, pattern, s, representation, fill, cfg.use_variance,
+                      cfg.max_episode_steps) for s in seeds]
     if cfg.vec_env == "dummy":
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        return DummyVecEnv([lambda s=s: make_policy_env(cfg.views, pattern, s, representation, fill, cfg.use_variance,
-                                                        cfg.max_episode_steps) for s in seeds])
-    raise ValueError(f"vec_env must be 'batched' or 'dummy', got {cfg.vec_env!r}")
+        return DummyVecEnv(makers)
+    if cfg.vec_env == "subproc":
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        return SubprocVecEnv(makers, start_method="forkserver")
+    raise ValueError(f"vec_env must be 'batched', 'dummy' or 'subproc', got {cfg.vec_env!r}")
 
 
 def env_seed(seed: int, steps: int) -> int:

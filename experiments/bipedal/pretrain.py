@@ -4,7 +4,7 @@ complete-view trajectories of stage 1, for several seeds.
     python -m experiments.bipedal.pretrain --run-dir runs/bipedal --methods f2c slac slac_dropout mvtcae cmc \\
         --seeds 0 1 2 3 4 --workers 2
 
-One unit = (method, seed), trained by :func:`f2c_core.train.train` with the presets ``[<method>, *--preset]`` of
+One unit = (method, seed), trained by :func:`f2c_core.train.train` with the presets ``[*--preset, <method>]`` of
 ``config/train.yaml`` (f2c: Eq. 10; slac: Eq. 7; slac_dropout / cmc_dropout: view dropout 0.4, E.1.4; mvtcae:
 Eq. 3, no transition; cmc: pairwise contrastive) and ``seed=<seed>``, into ``RUN/pretrain/<method>_s<seed>/``:
 ``best.pt`` (lowest validation loss: the checkpoint stages 3 and 4 use, as the paper saves "the weights of the
@@ -29,8 +29,9 @@ from typing import Any
 from experiments.bipedal.parallel import run_units
 from f2c_core.train import DEFAULT_CONFIG, load_config
 
-METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc", "cmc_dropout")
-"""Pretraining methods = presets of config/train.yaml (paper 5.1 baselines and the E.1.4 dropout variants)."""
+METHODS = ("f2c", "slac", "slac_dropout", "slac_dropout_02", "slac_dropout_06", "mvtcae", "cmc", "cmc_dropout")
+"""Pretraining methods = presets of config/train.yaml (paper 5.1 baselines and the E.1.4 dropout variants:
+slac_dropout = drop rate 0.4, slac_dropout_02 / _06 = 0.2 / 0.6, the rates E.1.4 searches)."""
 DEFAULT_METHODS = ("f2c", "slac", "slac_dropout", "mvtcae", "cmc")
 
 IGNORED_CONFIG_KEYS = ("threads",)
@@ -44,10 +45,12 @@ def unit_name(method: str, seed: int) -> str:
 
 def unit_config(method: str, seed: int, presets: Sequence[str] = (), overrides: Sequence[str] = (),
                 threads: int = 1, config: str | Path = DEFAULT_CONFIG) -> dict[str, Any]:
-    """The TrainConfig (as a dict) of one unit: presets ``[method, *presets]``, then ``overrides``, seed, threads."""
+    """The TrainConfig (as a dict) of one unit: presets ``[*presets, method]`` (the method's preset last, so what
+    defines the method wins over a scenario preset: mvtcae keeps no transition under ``sumo``'s LSTM prior), then
+    ``overrides``, seed, threads."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
-    cfg = load_config(config, [method, *presets], [*overrides, f"seed={seed}", f"threads={threads}"])
+    cfg = load_config(config, [*presets, method], [*overrides, f"seed={seed}", f"threads={threads}"])
     return cfg.to_dict()
 
 

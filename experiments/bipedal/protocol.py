@@ -47,6 +47,9 @@ def collect_argv(run_dir: Path, cfg: Mapping[str, Any], views: str, progress: bo
             "--episodes-per-checkpoint", str(c.get("episodes_per_checkpoint", 10)), "--views", views]
     if c.get("max_episode_steps"):
         argv += ["--max-episode-steps", str(c["max_episode_steps"])]
+    for key in ("vec_env", "algo", "log_chunk_steps"):
+        if c.get(key):
+            argv += [f"--{key.replace('_', '-')}", str(c[key])]
     if c.get("record_noise"):
         argv += ["--record-noise", str(c["record_noise"])]
     if not c.get("log_training", True):

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from f2c_core.actions import ActionEncoding
 from f2c_core.dataset import Trajectories
 from f2c_core.views import ViewSpec
 from sim_bridges.bipedal.env import split_views
@@ -85,11 +86,11 @@ def training_logger(log_dir: str | Path, views: Sequence[ViewSpec], chunk_steps:
             self.n_envs = self.training_env.num_envs if envs is None else min(int(envs), self.training_env.num_envs)
             self.open = [[] for _ in range(self.n_envs)]
             self.prev_obs = np.array(vn.get_original_obs()[: self.n_envs], np.float32)   # the reset observations
-            space = self.training_env.action_space
-            self.low, self.high = space.low, space.high
+            # a_{t-1} as the model sees it: clipped floats, or one-hots of a multi-discrete action
+            self.encoding = ActionEncoding.from_space(self.training_env.action_space)
 
         def _on_step(self) -> bool:
-            act = np.clip(np.asarray(self.locals["actions"], np.float32), self.low, self.high)
+            act = self.encoding.encode_batch(np.asarray(self.locals["actions"]).reshape(self.training_env.num_envs, -1))
             rew = self.vn.get_original_reward()
             dones = self.locals["dones"]
             for i in range(self.n_envs):

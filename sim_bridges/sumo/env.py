@@ -118,7 +118,11 @@ class SumoGridEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, num_seconds: int = 3600, delta_time: int = 5, yellow_time: int = 2, min_green: int = 5,
-                 max_green: int = 50, net_file: str | Path | None = None, route_file: str | Path | None = None):
+                 max_green: int = 50, net_file: str | Path | None = None, route_file: str | Path | None = None,
+                 render_mode: str | None = None):
+        if render_mode is not None:
+            raise ValueError(f"SumoGridEnv does not render (render_mode {render_mode!r}); use sumo-gui on the net")
+        self.render_mode = None
         net, routes = net_files()
         self._kw = dict(net_file=str(net_file or net), route_file=str(route_file or routes),
                         num_seconds=int(num_seconds), delta_time=int(delta_time), yellow_time=int(yellow_time),

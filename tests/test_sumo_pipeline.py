@@ -1,0 +1,83 @@
+"""Smoke run of the SUMO protocol (paper 5.2, D.2, Table 3): every stage (collect, pretrain, policy, evaluate) through
+`python -m experiments.bipedal.protocol --config config/sumo_protocol.yaml --protocol smoke` at tiny budgets, then
+the same command again, which must skip every finished unit. Checks what SUMO brings: 4 junction views of 21
+numbers, one-hot multi-discrete actions in the data, the LSTM prior of the `sumo` preset (none for MVTCAE), the
+policies' MultiDiscrete actions, and the Table 3 columns (1, 2 and 3 junctions missing)."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from f2c_core.dataset import Trajectories
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+
+
+def protocol(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", "experiments.bipedal.protocol", "--config",
+                           "config/sumo_protocol.yaml", "--protocol", "smoke", "--run-dir", str(run_dir),
+                           "--no-progress", *extra], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sumo_protocol")
+    protocol(d)
+    return d
+
+
+def test_collected_data_has_the_junction_views_and_one_hot_actions(run_dir):
+    traj = Trajectories.load(run_dir / "data" / "trajectories.npz")
+    assert [v.name for v in traj.views] == ["junction_1", "junction_2", "junction_5", "junction_6"]
+    assert all(traj.obs[v.name].shape[1:] == (21,) for v in traj.views)
+    for v in traj.views:   # phase one-hot, duration, densities in [0, 1]
+        x = traj.obs[v.name]
+        assert ((x >= 0) & (x <= 1)).all() and (x[:, :4].sum(1) == 1).all()
+    a = traj.actions
+    assert a.shape[1] == 16 and set(np.unique(a)) <= {0.0, 1.0}
+    assert (a.reshape(-1, 4, 4).sum(2) == 1).all()             # one phase per junction
+    assert traj.masks.all() and len(traj) > 0
+
+
+def test_pretrained_models_use_the_sumo_preset(run_dir):
+    from f2c_core.checkpoint import load_model
+
+    f2c, _ = load_model(run_dir / "pretrain" / "f2c_s0" / "best.pt")
+    assert (f2c.cfg.latent_dim, f2c.cfg.transition, f2c.action_dim) == (84, "lstm", 16)
+    mvtcae, _ = load_model(run_dir / "pretrain" / "mvtcae_s0" / "best.pt")
+    assert mvtcae.cfg.transition == "none"                      # the method's preset wins over `sumo`
+    cfg = json.loads((run_dir / "pretrain" / "slac_dropout_s0" / "metrics.json").read_text())["config"]
+    assert cfg["view_dropout"] == 0.4 and cfg["seq_len"] == 10
+
+
+def test_policies_act_on_the_phases(run_dir):
+    from stable_baselines3 import PPO
+
+    for unit in ("f2c_k1_s0", "vanilla_k1_s0"):
+        final = json.loads((run_dir / "policy" / unit / "final.json").read_text())
+        assert final["timesteps"] >= 128 and final["pattern"] == "random_k:1"
+        model = PPO.load(final["checkpoint"], device="cpu")
+        assert model.action_space.nvec.tolist() == [4, 4, 4, 4]
+        assert model.observation_space.shape == (84,)
+
+
+def test_results_tables_and_rerun_skips(run_dir):
+    res = run_dir / "results"
+    returns = (res / "returns.md").read_text()
+    assert "SumoGrid2x2-v0" in returns and "| F2C | 1 |" in returns and "| Vanilla-RL | 1 |" in returns
+    recon = (res / "reconstruction.md").read_text()
+    assert "1 missing view" in recon and "3 missing views" in recon and "4 missing" not in recon
+    rows = json.loads((res / "reconstruction.json").read_text())
+    assert {r["method"] for r in rows["rows"]} >= {"f2c", "slac_dropout", "mvtcae"}
+    assert (res / "returns.png").stat().st_size > 0 and (res / "reconstruction.png").stat().st_size > 0
+    again = protocol(run_dir, "--stages", "collect,pretrain,policy")
+    assert "already complete" in again.stdout and "skipping" in again.stdout and "PPO from scratch" not in again.stdout
