@@ -7,7 +7,13 @@ model: ../models/bipedal_f2c.pt      # MV-SSM checkpoint for the belief node
 policy: ../models/bipedal_latent_ppo.zip  # latent policy for the policy node
 tick_hz: 50.0                        # simulator steps per second of SIM time (BipedalWalker: 50 FPS)
 
+action:                              # the action message on topics.action (sensor_msgs/JointState, stamped with the
+                                     # tick it answers): name = these joints, effort = the motor commands in [-1, 1]
+  names: [hip1, knee1, hip2, knee2]  # (the default when there is no action block)
+
 sim:                                 # sim_bridges: runs BipedalWalker-v3 and is the clock
+  module: sim_bridges.bipedal.node   # the simulator node f2c launch starts (python -m MODULE; f2c-sim). Default:
+                                     # sim_bridges.sim_node, which runs any views YAML's gymnasium env
   mode: lockstep                     # lockstep: step t+1 only once the action for tick t arrived (or timeout)
                                      # free: step at tick_hz * real_time_factor in wall time, latest action
   real_time_factor: 1.0              # free mode only

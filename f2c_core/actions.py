@@ -5,6 +5,11 @@ to the action box). A multi-discrete action (the SUMO grid: the next green phase
 each) enters as the concatenated one-hots of its components, ``sum(nvec)`` floats (16 in SUMO): the phase index
 itself is a category, not a magnitude. Datasets (:class:`f2c_core.dataset.Trajectories`) store actions encoded,
 so pretraining, the gym wrappers and the belief node all feed the model the same vector.
+
+An action received from outside (the ROS simulator node, the belief node) is checked with
+:meth:`ActionEncoding.check` first, the one rule both apply: the right number of finite values and, for a
+multi-discrete action, integers in ``[0, nvec)``; a violation raises :class:`InvalidAction` with a ``reason``
+the nodes count by.
 """
 from __future__ import annotations
 
@@ -13,7 +18,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ActionEncoding"]
+__all__ = ["ACTION_REASONS", "ActionEncoding", "InvalidAction"]
+
+ACTION_REASONS = ("malformed", "wrong_length", "non_finite", "not_integer", "out_of_range")
+"""Why :meth:`ActionEncoding.check` refuses an action, in the order the checks run."""
+
+
+class InvalidAction(ValueError):
+    """An action :meth:`ActionEncoding.check` refuses; ``reason`` is one of :data:`ACTION_REASONS`."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
 
 
 class ActionEncoding:
@@ -65,6 +81,36 @@ class ActionEncoding:
     def zeros(self) -> np.ndarray:
         """a_{-1}: no action before the first step (all zeros, also for one-hots: no category)."""
         return np.zeros(self.dim, np.float32)
+
+    def check(self, action: Any) -> np.ndarray:
+        """A received action as the simulator applies it, or :class:`InvalidAction`.
+
+        Continuous: ``raw_shape[0]`` finite floats -> float32 (not clipped: :meth:`encode` and the simulator
+        clip). Multi-discrete: ``len(nvec)`` values that are integers (checked at the precision given: pass the
+        float64 of the wire, not a float32 cast) in ``[0, nvec)`` -> int64.
+        """
+        a = np.asarray(action)
+        if a.dtype.kind not in "biuf":
+            raise InvalidAction("malformed", f"an action must be numbers, got {a.dtype}")
+        n = self.raw_shape[0]
+        if a.size != n:
+            raise InvalidAction("wrong_length", f"{a.size} action values, expected {n}")
+        a = a.reshape(n)
+        if a.dtype.kind == "f" and not np.isfinite(a).all():
+            raise InvalidAction("non_finite", f"NaN/Inf at action index {np.flatnonzero(~np.isfinite(a)).tolist()}")
+        if self.nvec is None:
+            with np.errstate(over="ignore"):
+                out = a.astype(np.float32)
+            if not np.isfinite(out).all():
+                raise InvalidAction("non_finite", "action values out of the float32 range")
+            return out
+        idx = np.rint(a).astype(np.int64) if a.dtype.kind == "f" else a.astype(np.int64)
+        if (idx != a).any():
+            raise InvalidAction("not_integer", f"multi-discrete action {a.tolist()}: the values must be integers")
+        if (idx < 0).any() or (idx >= np.asarray(self.nvec)).any():
+            raise InvalidAction("out_of_range", f"multi-discrete action {idx.tolist()}: component i must lie in "
+                                                f"[0, nvec[i]), nvec = {list(self.nvec)}")
+        return idx
 
     def encode(self, action: Any) -> np.ndarray:
         """One action -> float32 [dim]."""

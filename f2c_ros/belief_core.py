@@ -6,9 +6,11 @@ integer nanoseconds) a view is PRESENT iff its buffered stamp lies in ``(t - win
 :class:`f2c_ros.presence.Presence`, which :mod:`f2c_ros.bags.bag_dataset` applies to bags too. The present views
 and the transition prior are fused by Eq. 11 (:class:`f2c_core.fast_step.NumpyBeliefFilter`, or
 :meth:`f2c_core.mvssm.MVSSM.step` through :class:`TorchBeliefFilter` when the model has image views), with the
-previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.bipedal.env.BeliefObservation` feeds it:
-zeros after :meth:`BeliefCore.reset`, then the last action received. A tick with no view present is a pure
-prediction of the prior.
+previous action ``a_{t-1}`` as the gym wrapper :class:`sim_bridges.multiview.BeliefObservation` feeds it:
+zeros after :meth:`BeliefCore.reset`, then the last action received, encoded by the scenario's
+:class:`f2c_core.actions.ActionEncoding` (a continuous action clipped to the simulator's box, a multi-discrete
+action as the concatenated one-hots of its components). A tick with no view present is a pure prediction of
+the prior.
 
 Validation (:meth:`BeliefCore.on_view`): a message is REJECTED, counted per view and reason, and the
 reason returned (never raised) when
@@ -57,6 +59,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from f2c_core.actions import ActionEncoding, InvalidAction
 from f2c_core.views import ViewSpec
 
 from .presence import Presence
@@ -270,9 +273,14 @@ class BeliefCore:
         filter: A ``NumpyBeliefFilter``, an ``MVSSM`` or any :class:`BeliefFilter` over the same views.
         window_s: A view is present at tick t iff its buffered stamp is in (t - window_s, t] (sim seconds).
         max_future_s: Stamps more than this ahead of the sim clock are rejected as ``future``.
-        action_dim: Size of the action (default: the filter's).
-        action_clip: Clip received actions to [-action_clip, action_clip] as the simulator applies them
-            (BipedalWalker and the gym wrapper clip to [-1, 1]); None = no clipping.
+        action_dim: Size of the model's a_{t-1} (default: the filter's).
+        action_clip: Without ``action_encoding``: received actions are ``action_dim`` floats, clipped to
+            [-action_clip, action_clip] as the simulator applies them (BipedalWalker and the gym wrapper clip to
+            [-1, 1]); None = no clipping.
+        action_encoding: How a received action becomes a_{t-1} (:class:`f2c_core.actions.ActionEncoding`; the
+            scenario's :meth:`f2c_ros.scenario.ActionSpec.encoding`): a multi-discrete action (integers in
+            ``[0, nvec)``, else rejected ``not_integer`` / ``out_of_range``) as one-hots. Its ``dim`` must be the
+            filter's ``action_dim``; ``action_clip`` is then not used.
         waited_views: Views :meth:`ready` may wait for (default all; leave out sensors slower than the tick rate).
         rate_window_s: Sliding window (wall seconds) of the per-view message rate.
         stale_after_s: A view with no accepted message for this long (wall seconds) reports ``STALE``.
@@ -282,8 +290,8 @@ class BeliefCore:
 
     def __init__(self, views: Sequence[ViewSpec], filter: Any, window_s: float, max_future_s: float, *,
                  action_dim: int | None = None, action_clip: float | None = 1.0,
-                 waited_views: Sequence[str] | None = None, rate_window_s: float = 2.0,
-                 stale_after_s: float = 1.0, latency_window: int = 1000,
+                 action_encoding: ActionEncoding | None = None, waited_views: Sequence[str] | None = None,
+                 rate_window_s: float = 2.0, stale_after_s: float = 1.0, latency_window: int = 1000,
                  clock_ns: Callable[[], int] = time.perf_counter_ns) -> None:
         self.views = list(views)
         self.filter = as_belief_filter(filter)
@@ -299,7 +307,18 @@ class BeliefCore:
         self.window_ns = self.presence.window_ns
         self.max_future_ns = self.presence.max_future_ns
         self.action_dim = int(action_dim if action_dim is not None else self.filter.action_dim)
-        self.action_clip = None if action_clip is None or action_clip <= 0 else float(action_clip)
+        if action_encoding is None:
+            self.action_clip = None if action_clip is None or action_clip <= 0 else float(action_clip)
+            clip = self.action_clip
+            action_encoding = (ActionEncoding(self.action_dim) if clip is None
+                               else ActionEncoding(self.action_dim, -clip, clip))
+        else:
+            self.action_clip = None
+            if action_encoding.dim != self.action_dim:
+                raise ValueError(f"the action encoding gives {action_encoding.dim} floats, the model's a_{{t-1}} has "
+                                 f"{self.action_dim}")
+        self.action_encoding = action_encoding
+        """Received action (as on the wire) -> a_{t-1} (what the filter is fed)."""
         waited = names if waited_views is None else list(waited_views)
         unknown = set(waited) - set(names)
         if unknown:
@@ -460,10 +479,14 @@ class BeliefCore:
     def on_action(self, action: Any, stamp_ns: int | None) -> str | None:
         """Keep ``action`` (the policy's answer to tick ``stamp_ns``) as a_{t-1} of the next tick.
 
-        Returns None when kept, else a reason: ``malformed``, ``wrong_length``, ``non_finite``,
-        ``previous_episode`` (stamped before the current episode started: the answer to the last tick
-        of the previous episode, whose a_{t-1} is zeros in gym), ``out_of_order`` (older than the kept
-        one). A missing stamp counts as the last tick. Never raises.
+        ``action`` is the action as the policy sent it (the scenario's action message values: floats, or a
+        multi-discrete action's indices); it is kept encoded (:attr:`action_encoding`).
+
+        Returns None when kept, else a reason: ``malformed``, ``wrong_length``, ``non_finite``, ``not_integer`` or
+        ``out_of_range`` (a multi-discrete action whose values are not category indices), ``previous_episode``
+        (stamped before the current episode started: the answer to the last tick of the previous episode, whose
+        a_{t-1} is zeros in gym), ``out_of_order`` (older than the kept one). A missing stamp counts as the last
+        tick. Never raises.
         """
         self.action_received += 1
         try:
@@ -479,26 +502,21 @@ class BeliefCore:
     def _take_action(self, action: Any, stamp_ns: int | None) -> str | None:
         if action is None or isinstance(action, str):
             return action or "malformed"
-        a = np.asarray(action)
-        if a.dtype.kind not in "biuf":
-            return "malformed"
-        if a.size != self.action_dim:
-            return "wrong_length"
-        a = a.reshape(-1).astype(_F32)
-        if not np.isfinite(a).all():
-            return "non_finite"
+        try:
+            raw = self.action_encoding.check(action)
+        except InvalidAction as err:
+            return err.reason
         stamp = stamp_ns if stamp_ns is not None else (self.last_tick_ns or 0)
         if self.episode_start_ns is not None and stamp < self.episode_start_ns:
             return "previous_episode"
         last = self._early_actions[-1][0] if self._early_actions else self._action_stamp
         if last is not None and stamp < last:
             return "out_of_order"
-        if self.action_clip is not None:
-            np.clip(a, -self.action_clip, self.action_clip, out=a)
+        a = self.action_encoding.encode(raw)     # clipped floats, or one-hots
         if self.last_tick_ns is not None and stamp > self.last_tick_ns:
             # the answer to a tick not fused yet (a bag replayed without waiting for the belief): it becomes
             # a_{t-1} once its tick is fused, not before (it must not stand in for the answer to the tick before)
-            self._early_actions.append((int(stamp), a.copy()))
+            self._early_actions.append((int(stamp), a))
             return None
         self._keep_action(a, int(stamp))
         return None
@@ -609,7 +627,8 @@ class BeliefCore:
     def tick(self, t_ns: int, prev_action: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fuse tick ``t_ns`` (sim ns) -> (mean [D] float32, variance [D] float64, mask [V] bool), all copies.
 
-        prev_action: a_{t-1}; None = the last action given to :meth:`on_action` (zeros after :meth:`reset`).
+        prev_action: a_{t-1} as the model takes it (encoded: ``action_encoding.dim`` floats); None = the last
+        action given to :meth:`on_action`, encoded (zeros after :meth:`reset`).
         A tick before the last one is a :meth:`time_jump`. Equals :meth:`fuse_tick` then :meth:`settle`.
         """
         mean, var, mask = self.fuse_tick(t_ns, prev_action)
@@ -679,7 +698,7 @@ class BeliefCore:
     # ------------------------------------------------------------------ diagnostics
     @property
     def prev_action(self) -> np.ndarray:
-        """The a_{t-1} the next tick will use (a copy)."""
+        """The a_{t-1} the next tick will use, encoded (a copy)."""
         return self._action.copy()
 
     def latency_us(self) -> tuple[float | None, float | None]:

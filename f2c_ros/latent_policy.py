@@ -2,6 +2,11 @@
 the policy node (``f2c_ros.nodes.policy_node``) and a belief node hosting its policy
 (``f2c_ros.nodes.belief_node``) share.
 Testable without a graph; imports neither node.
+
+Action spaces: a ``Box`` policy (Bipedal) acts with float32 commands clipped to its box; a ``MultiDiscrete``
+policy (SUMO: one green phase per junction) with int64 category indices, the mode of each component's
+categorical (``predict``, SB3's own arithmetic, so that a graph run acts as the in-process evaluation does, ties
+and all). :meth:`LatentPolicy.check_action` checks the policy against the scenario's action.
 """
 from __future__ import annotations
 
@@ -49,7 +54,13 @@ class LatentPolicy:
         self.use_variance = use_variance
         self.deterministic = bool(deterministic)
         act = model.action_space
+        kind = type(act).__name__
+        if kind not in ("Box", "MultiDiscrete"):
+            raise PolicyError("wrong_policy", f"the policy's action space {act} is neither a Box nor a MultiDiscrete")
         self.action_dim = int(np.prod(act.shape))
+        """Number of action values (a MultiDiscrete policy's components)."""
+        self.nvec = tuple(int(n) for n in np.asarray(act.nvec).reshape(-1)) if kind == "MultiDiscrete" else None
+        """Categories per component of a MultiDiscrete policy (None: a Box policy)."""
         self._low = np.asarray(getattr(act, "low", -np.inf), np.float32)
         self._high = np.asarray(getattr(act, "high", np.inf), np.float32)
 
@@ -75,6 +86,17 @@ class LatentPolicy:
         if str(vecnormalize_path).lower() != "none":
             vn = load_vecnormalize(vecnormalize_path, model)
         return cls(model, vn, use_variance, deterministic)
+
+    def check_action(self, names: Any, nvec: Any = None, what: str = "the policy") -> None:
+        """Raise :class:`PolicyError` (``wrong_policy``) unless this policy's actions are the scenario's: one value
+        per action name (``names``), multi-discrete with these ``nvec`` (None: a Box action)."""
+        names = list(names)
+        want_nvec = None if nvec is None else tuple(int(n) for n in nvec)
+        space = self.model.action_space
+        if self.nvec != want_nvec or self.action_dim != len(names):
+            want = f"MultiDiscrete({list(want_nvec)})" if want_nvec else f"Box of {len(names)} values"
+            raise PolicyError("wrong_policy", f"{what} acts in {space}, the scenario's action is {want} "
+                                              f"(names {' '.join(names)})")
 
     def resolve_variance(self, latent_dim: int) -> bool:
         """Whether to feed the log-variance, for a belief of size ``latent_dim`` (checks the policy's input)."""
@@ -147,7 +169,8 @@ class LatentPolicy:
         return self._fast
 
     def act(self, mean: Any, variance: Any = None) -> np.ndarray:
-        """The action (float32 [A], clipped to the action space) for one belief."""
+        """The action for one belief: float32 [A] clipped to a Box action space, or int64 [A] category indices
+        of a MultiDiscrete one (deterministic: the most likely category of each component)."""
         lean = self._lean_act(np.shape(mean)[-1] if np.ndim(mean) else 0)
         if lean is not None:
             action = lean(mean, variance)
@@ -161,6 +184,8 @@ class LatentPolicy:
             a = np.asarray(fast(obs), dtype=np.float32).reshape(self.action_dim)
             return np.clip(a, self._low, self._high)
         action, _ = self.model.predict(obs, deterministic=self.deterministic)
+        if self.nvec is not None:
+            return np.asarray(action, dtype=np.int64).reshape(self.action_dim)
         a = np.asarray(action, dtype=np.float32).reshape(self.action_dim)
         return np.clip(a, self._low, self._high)
 

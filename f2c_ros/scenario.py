@@ -1,7 +1,9 @@
-"""The ROS scenario contract (``config/bipedal_ros.yaml``) as typed, validated dataclasses.
+"""The ROS scenario contract (``config/bipedal_ros.yaml``, ``config/sumo_ros.yaml``) as typed, validated dataclasses.
 
 :func:`load_scenario` reads the YAML once; every node takes its block (``sim``, ``belief``, one entry of
-``sensors``) and the shared ones (``views``, ``tick_hz``, ``topics``) from the returned :class:`Scenario`.
+``sensors``) and the shared ones (``views``, ``tick_hz``, ``action``, ``topics``) from the returned
+:class:`Scenario`. The action (:class:`ActionSpec`) joins the ``action:`` block (the joint names of the action
+message) with the views YAML's action (``action_dim``, ``action_nvec``: continuous or multi-discrete).
 Paths (``views``, ``model``, ``policy``) are resolved relative to the YAML file. Unknown fields, views
 without a sensor entry (or sensors without a view), unsupported message types and malformed values fail
 with a :class:`ScenarioError` that names the file and the field.
@@ -24,23 +26,29 @@ can be overridden with ``--ros-args -p name:=value``). Signal handling and the e
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
+import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from f2c_core.actions import ActionEncoding
 from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views_file
+from f2c_ros.wire.adapters import ACTION_NAMES  # the names when the scenario has no ``action:`` block
 from f2c_ros.wire.codecs import check_spec, default_field
 from f2c_ros.wire.message_types import AdapterError
 
 __all__ = [
+    "ACTION_NAMES",
     "DEFAULT_SCENARIO",
+    "DEFAULT_SIM_MODULE",
     "QOS_NAMES",
     "SCENARIO_DOC",
+    "ActionSpec",
     "BeliefSpec",
     "Scenario",
     "ScenarioError",
@@ -61,6 +69,9 @@ DEFAULT_SCENARIO = config_path("bipedal_ros.yaml")
 
 QOS_NAMES = ("sensor_data", "reliable")
 SIM_MODES = ("lockstep", "free")
+DEFAULT_SIM_MODULE = "sim_bridges.sim_node"
+"""The simulator node ``f2c launch`` starts when ``sim.module`` is not set: any gymnasium id of the views YAML."""
+_MODULE_NAME = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*\Z")
 
 
 class ScenarioError(UserError, ValueError):
@@ -78,6 +89,8 @@ class SimSpec:
     seed: int = 0
     episodes: int = 0
     max_episode_steps: int = 1600
+    module: str = DEFAULT_SIM_MODULE
+    """The simulator node's Python module (``python -m MODULE``), which ``f2c launch`` starts."""
     env_id: str = "BipedalWalker-v3"  # from the views YAML's ``env`` (not a field of the ``sim:`` block)
     action_dim: int = 4  # from the views YAML's ``action_dim``
 
@@ -91,6 +104,57 @@ class SimSpec:
             raise ScenarioError(f"{where}: sim.episodes must be >= 0 (0 = forever), got {self.episodes}")
         if self.max_episode_steps <= 0:
             raise ScenarioError(f"{where}: sim.max_episode_steps must be > 0, got {self.max_episode_steps}")
+        if not _MODULE_NAME.match(self.module):
+            raise ScenarioError(f"{where}: sim.module must be a Python module name (e.g. {DEFAULT_SIM_MODULE}), "
+                                f"got {self.module!r}")
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    """The action on the wire (``sensor_msgs/JointState`` on the action topic, stamped with the tick it answers):
+    ``name`` = :attr:`names`, ``effort`` = one float per name. A continuous action's floats are the commands; a
+    multi-discrete action's are the category indices (0, 1, ... as floats: exact), which the simulator and the
+    belief node check (:meth:`f2c_core.actions.ActionEncoding.check`: integers in ``[0, nvec)``) and the belief
+    node feeds the model as one-hots.
+
+    Attributes:
+        names: The ``action.names`` of the scenario YAML (default :data:`ACTION_NAMES`).
+        nvec: Categories per component (the views YAML's ``action_nvec``); None = a continuous action.
+        dim: The model's a_{t-1} size (the views YAML's ``action_dim``: ``sum(nvec)`` one-hots, or the floats).
+    """
+
+    names: tuple[str, ...] = ACTION_NAMES
+    nvec: tuple[int, ...] | None = None
+    dim: int = len(ACTION_NAMES)
+
+    @property
+    def size(self) -> int:
+        """Number of values of the action message."""
+        return len(self.names)
+
+    @property
+    def discrete(self) -> bool:
+        """A multi-discrete action."""
+        return self.nvec is not None
+
+    def encoding(self, clip: float | None = None) -> ActionEncoding:
+        """The :class:`~f2c_core.actions.ActionEncoding` of a_{t-1}: one-hots of a multi-discrete action, or the
+        floats of a continuous one, clipped to ``[-clip, clip]`` when ``clip`` is given (the simulator's box)."""
+        if self.nvec is not None:
+            return ActionEncoding(nvec=self.nvec)
+        if clip is None:
+            return ActionEncoding(self.dim)
+        return ActionEncoding(self.dim, -float(clip), float(clip))
+
+    def check(self, where: str) -> None:
+        """Raise :class:`ScenarioError` unless there is one distinct, non-empty name per action component."""
+        n = len(self.nvec) if self.nvec is not None else self.dim
+        if len(self.names) != n:
+            what = f"action_nvec {list(self.nvec)}" if self.nvec is not None else f"action_dim {self.dim}"
+            raise ScenarioError(f"{where}: action.names has {len(self.names)} names {list(self.names)}, but the "
+                                f"views YAML's {what} needs {n}")
+        if not all(self.names) or len(set(self.names)) != len(self.names):
+            raise ScenarioError(f"{where}: action.names must be distinct non-empty strings, got {list(self.names)}")
 
 
 @dataclass(frozen=True)
@@ -173,7 +237,7 @@ class SensorSpec:
 
 
 _SENSOR_FIELDS = ("topic", "type", "field", "names", "rate_hz", "noise_std", "dropout", "latency_s", "qos")
-_TOP_FIELDS = ("scenario", "views", "model", "policy", "tick_hz", "sim", "belief", "topics", "sensors")
+_TOP_FIELDS = ("scenario", "views", "model", "policy", "tick_hz", "action", "sim", "belief", "topics", "sensors")
 
 
 @dataclass(frozen=True)
@@ -190,6 +254,7 @@ class Scenario:
         tick_hz: Simulator steps per second of sim time.
         sim, belief, topics: The blocks of the same names.
         sensors: View name -> :class:`SensorSpec`, in view order.
+        action: The action message and the model's encoding of it (:class:`ActionSpec`).
     """
 
     name: str
@@ -203,6 +268,7 @@ class Scenario:
     belief: BeliefSpec
     topics: Topics
     sensors: dict[str, SensorSpec] = field(default_factory=dict)
+    action: ActionSpec = field(default_factory=ActionSpec)
 
     @property
     def view_names(self) -> list[str]:
@@ -315,6 +381,22 @@ def _sensor(name: str, raw: Any, view: ViewSpec, tick_hz: float, where: str) -> 
     return spec
 
 
+def _action(doc: Mapping[str, Any], nvec: tuple[int, ...] | None, dim: int, where: str) -> ActionSpec:
+    """The ``action:`` block (``names``) joined with the views YAML's action."""
+    raw = doc.get("action") or {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{where}: `action` must be a mapping (names: [...]), got {type(raw).__name__}")
+    unknown = set(raw) - {"names"}
+    if unknown:
+        raise ScenarioError(f"{where}: unknown field(s) in `action`: {sorted(unknown)}; known: ['names']")
+    names = raw.get("names", ACTION_NAMES)
+    if isinstance(names, str) or not isinstance(names, Sequence) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(f"{where}: action.names must be a list of strings (quote numbers: \"1\"), got {names!r}")
+    spec = ActionSpec(tuple(names), nvec, int(dim))
+    spec.check(where)
+    return spec
+
+
 def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     """Read and validate a ROS scenario YAML (see the module docstring).
 
@@ -348,6 +430,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     sim = _block(doc, "sim", SimSpec, where)
     sim = SimSpec(**{**sim.__dict__, "env_id": views_file.env_id, "action_dim": views_file.action_dim})
     sim.check(where)
+    action = _action(doc, views_file.action_nvec, views_file.action_dim, where)
     belief = _block(doc, "belief", BeliefSpec, where)
     _positive(where, "belief.window_s", belief.window_s)
     _positive(where, "belief.diagnostics_hz", belief.diagnostics_hz)
@@ -378,7 +461,7 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         name=str(doc.get("scenario", path.stem)), path=path, views_path=views_path, views=views,
         model=_resolve(base, doc.get("model"), where, "model"),
         policy=_resolve(base, doc.get("policy"), where, "policy"),
-        tick_hz=tick_hz, sim=sim, belief=belief, topics=topics, sensors=sensors,
+        tick_hz=tick_hz, sim=sim, belief=belief, topics=topics, sensors=sensors, action=action,
     )
 
 
@@ -405,7 +488,8 @@ def episode_qos() -> Any:
 
 
 # ---------------------------------------------------------------------------------------------- node helpers
-SCENARIO_DOC = "scenario YAML (config/bipedal_ros.yaml); the other parameters default to its values"
+SCENARIO_DOC = ("scenario YAML (config/bipedal_ros.yaml, config/sumo_ros.yaml); the other parameters default to its "
+                "values")
 """Description of every node's ``scenario`` parameter."""
 
 
@@ -443,11 +527,11 @@ def declare(node: Any, name: str, default: Any, description: str) -> Any:
 
 
 
-def declare_scenario_parameters(node: Any, parameter_table: Callable[[Scenario], list[tuple[str, Any, str]]]
-                                ) -> tuple[Scenario, dict[str, Any]]:
-    """Declare the ``scenario`` parameter, load that scenario, then declare every other parameter of
-    ``parameter_table(scenario)`` (defaults from the scenario); returns (scenario, {name: value})."""
-    scen = load_scenario(declare(node, "scenario", str(DEFAULT_SCENARIO), SCENARIO_DOC))
+def declare_scenario_parameters(node: Any, parameter_table: Callable[[Scenario], list[tuple[str, Any, str]]],
+                                default: str | Path = DEFAULT_SCENARIO) -> tuple[Scenario, dict[str, Any]]:
+    """Declare the ``scenario`` parameter (``default`` when not given), load that scenario, then declare every
+    other parameter of ``parameter_table(scenario)`` (defaults from the scenario); returns (scenario, {name: value})."""
+    scen = load_scenario(declare(node, "scenario", str(default), SCENARIO_DOC))
     return scen, {name: declare(node, name, default, doc) for name, default, doc in parameter_table(scen)
                   if name != "scenario"}
 

@@ -262,7 +262,7 @@ def test_all_missing_first_tick_is_the_standard_normal_prior(model):
     assert mean.dtype == np.float32 and var.dtype == np.float64
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm"])
 def test_all_missing_tick_is_the_prior_prediction(transition):
     model = _model(transition, seed=3)
     core = _core(model)
@@ -283,7 +283,7 @@ def test_all_missing_tick_is_the_prior_prediction(transition):
         np.testing.assert_array_equal(mean, r_mean)
         np.testing.assert_array_equal(var, np.exp(r_lv.astype(np.float64)))
         # the prior expert alone, computed by MVSSM.transition from the belief mean of the last fused tick (T0;
-        # the GRU state starts at zeros after the N(0, I) first step); fusing no view leaves it as it is (Eq. 11)
+        # the GRU / LSTM state starts at zeros after the N(0, I) first step); fusing no view leaves it as it is (Eq. 11)
         if k == 1:
             with torch.no_grad():
                 mu0, lv0, _ = model.transition(torch.as_tensor(prev_mean)[None], torch.as_tensor(a)[None], None)
@@ -296,7 +296,7 @@ def _reference_masks(sent_stamps: dict[str, int | None], t: int, w: int) -> dict
     return {n: s is not None and t - w < s <= t for n, s in sent_stamps.items()}
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru", "none"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm", "none"])
 @pytest.mark.parametrize("window_s", [0.01, 0.03, 0.05])
 @pytest.mark.parametrize("p_drop", [0.0, 0.3, 0.8])
 def test_episode_matches_the_filter_fed_by_hand(transition, window_s, p_drop):
@@ -339,7 +339,7 @@ def test_episode_matches_the_filter_fed_by_hand(transition, window_s, p_drop):
     assert total == T * len(NAMES)
 
 
-@pytest.mark.parametrize("transition", ["mlp", "gru"])
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm"])
 def test_explicit_prev_action_overrides_the_kept_one(transition):
     model = _model(transition, seed=2)
     core, ref = _core(model), NumpyBeliefFilter.from_model(model)
@@ -354,9 +354,11 @@ def test_explicit_prev_action_overrides_the_kept_one(transition):
     np.testing.assert_array_equal(mean, ref.step(a, *ref.pack(sent))[0])
 
 
-def test_torch_filter_matches_mvssm_step_with_an_image_view():
+@pytest.mark.parametrize("transition", ["mlp", "gru", "lstm"])
+def test_torch_filter_matches_mvssm_step_with_an_image_view(transition):
+    """TorchBeliefFilter carries the whole belief between ticks: the recurrent state of a GRU / LSTM prior too."""
     views = VIEWS[:2] + [ViewSpec("cam", "image", shape=(3, 16, 16))] + VIEWS[2:]
-    model = _model("mlp", seed=5, views=views, latent_dim=8, hidden_dim=16, image_channels=4)
+    model = _model(transition, seed=5, views=views, latent_dim=8, hidden_dim=16, image_channels=4)
     filt = make_belief_filter(model)
     assert isinstance(filt, TorchBeliefFilter)
     core = BeliefCore(views, filt, 0.01, FUTURE_S)      # window < one tick: a skipped view is masked

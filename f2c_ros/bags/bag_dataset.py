@@ -22,7 +22,10 @@ acting sees:
   ``/clock`` logged before them, as the belief node stamps them on receipt;
 * row t pairs o_t with a_t, the action stamped with tick t (the action that answered it), and r_t, the
   reward published at tick t+1; :class:`f2c_core.dataset.SequenceDataset` then feeds
-  prev_action[t] = a_{t-1} to the prior, as at acting time;
+  prev_action[t] = a_{t-1} to the prior, as at acting time; actions are read with the scenario's
+  ``action.names`` and stored as the model sees them (the scenario's :class:`f2c_core.actions.ActionEncoding`: a
+  continuous action's floats, a multi-discrete one's one-hots; a tick without a valid action gets zeros, counted
+  in ``stats`` as ``ticks_without_action`` / ``invalid_actions``);
 * messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
   are the ones the presence rule rejects (``stats``: ``<view>/<reason>``).
 
@@ -48,6 +51,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from rosbags.typesys import Stores, get_typestore
 
+from f2c_core.actions import InvalidAction
 from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
 from f2c_ros.presence import Presence
@@ -129,7 +133,7 @@ class TickTable:
     ticks: np.ndarray                       # [T] tick stamps (ns), sorted
     masks: np.ndarray                       # [T, V] view present at the tick (f2c_ros.presence)
     values: dict[str, np.ndarray]           # view -> [T, *shape] (zeros where masked)
-    actions: np.ndarray                     # [T, A] action stamped with the tick (zeros if none)
+    actions: np.ndarray                     # [T, A] action stamped with the tick, as on the wire (zeros if none)
     has_action: np.ndarray                  # [T]
     rewards: np.ndarray                     # [T] reward published at the tick (for the previous step)
     returns: np.ndarray                     # [T] episode return so far
@@ -163,16 +167,16 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
         reward_stamps.append(stamp := adapters.stamp_to_ns(m.header.stamp))
         rewards[stamp] = (float(m.vector.x), float(m.vector.y))
     actions: dict[int, np.ndarray] = {}
+    as_sent = np.float64 if sc.action.discrete else np.float32   # a multi-discrete action checked before any cast
     for _, raw, t in msgs[tp.action]:
-        a, stamp = adapters.action_from_msg(_deserialize(raw, t))
+        a, stamp = adapters.action_from_msg(_deserialize(raw, t), sc.action.names, as_sent)
         actions[stamp] = a
     events = [_episode(raw, t) for _, raw, t in msgs[tp.episode]]
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
     episodes = [(e.index, e.stamp_ns, ends.get(e.index)) for e in events if e.kind == "start"]
     ticks = np.asarray(sorted(rewards), np.int64)
     masks, values = _replay_presence(sc, msgs, order, ticks, reward_stamps, events, stats)
-    A = len(next(iter(actions.values()))) if actions else 4
-    acts = np.zeros((len(ticks), A), np.float32)
+    acts = np.zeros((len(ticks), sc.action.size), np.float32)
     has = np.zeros(len(ticks), bool)
     for i, t in enumerate(ticks):
         a = actions.get(int(t))
@@ -276,7 +280,14 @@ def trajectories_from_bag(bag: str | Path, scenario: str | Path | Scenario | Non
         raise BagDatasetError(f"{bag}: no complete episode (start and end events) in the bag")
     r = np.asarray(rows)
     stats["ticks_without_action"] += int((~tt.has_action[r]).sum())
-    return Trajectories(list(tt.scenario.views), {k: v[r] for k, v in tt.values.items()}, tt.actions[r],
+    enc = tt.scenario.action.encoding()
+    actions = np.zeros((len(r), enc.dim), np.float32)
+    for i in np.flatnonzero(tt.has_action[r]):
+        try:
+            actions[i] = enc.encode(enc.check(tt.actions[r[i]]))
+        except InvalidAction:
+            stats["invalid_actions"] += 1
+    return Trajectories(list(tt.scenario.views), {k: v[r] for k, v in tt.values.items()}, actions,
                         tt.rewards[r + 1].astype(np.float32), np.asarray(ep_starts), np.asarray(dones),
                         tt.masks[r])
 

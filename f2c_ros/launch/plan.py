@@ -1,9 +1,12 @@
 """``f2c launch``: start a scenario's ROS 2 graph as separate processes, supervise it, report live.
 
     f2c launch config/bipedal_ros.yaml --episodes 2 --drop lidar@20 --record bags/run1
+    f2c launch --scenario sumo --model M --policy P --drop junction_2@600    # config/sumo_ros.yaml
 
 Processes (one each): the simulator, one sensor per view, the belief node, the policy node and, with
-``--record``, the recorder (started first, so it discovers every topic). ``--drop VIEW@SECONDS`` stops
+``--record``, the recorder (started first, so it discovers every topic). The simulator is the scenario's
+``sim.module`` (``python -m MODULE``: ``sim_bridges.bipedal.node``, ``sim_bridges.sumo.node``; by default
+``sim_bridges.sim_node``, which runs the views YAML's gymnasium env). ``--drop VIEW@SECONDS`` stops
 that sensor process (SIGINT) when the simulator's clock reaches SECONDS of sim time, ``--restore
 VIEW@SECONDS`` starts it again (with --no-monitor: wall seconds after the simulator started).
 The launcher's own small rclpy node prints a status line every second
@@ -24,15 +27,17 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import yaml
 
-from f2c_core.config_files import config_path
+from f2c_core.config_files import config_path, config_search_path
 from f2c_core.errors import UserError, require_paths, run_command
 
 DEFAULT_SCENARIO = config_path("bipedal_ros.yaml")
+SCENARIO_SUFFIX = "_ros.yaml"
+"""``--scenario NAME`` is the config file ``NAME_ros.yaml``."""
 
 
 class LaunchError(UserError, ValueError):
@@ -85,9 +90,15 @@ class LaunchPlan:
     record: Path | None = None
     extra_sim: list[str] = field(default_factory=list)
     fused_policy: bool = False
+    sim_module: str = "sim_bridges.sim_node"
+    """The simulator node's module (the scenario's ``sim.module``)."""
+    monitor: bool = False
+    """The launcher's monitor node runs (:func:`run` sets it): it subscribes to /clock and the episode topic too."""
 
     @classmethod
     def from_scenario(cls, scenario: str | Path, **kw) -> LaunchPlan:
+        """The plan of a scenario file: its views (``sensors``) and its simulator (``sim.module``, validated by
+        :func:`f2c_ros.scenario.load_scenario`)."""
         path = Path(scenario).resolve()
         if not path.is_file():
             raise LaunchError(f"{scenario}: no such scenario file")
@@ -98,7 +109,10 @@ class LaunchPlan:
             raise LaunchError(f"{path}: not a YAML file ({type(e).__name__})") from e
         if not isinstance(doc, dict) or "sensors" not in doc:
             raise LaunchError(f"{path}: not a scenario file (no 'sensors' block)")
-        return cls(scenario=path, views=list(doc["sensors"]), **kw)
+        from f2c_ros.scenario import load_scenario
+
+        scen = load_scenario(path)
+        return cls(scenario=path, views=scen.view_names, sim_module=scen.sim.module, **kw)
 
     def processes(self) -> list[ProcessSpec]:
         py = [sys.executable, "-m"]
@@ -119,12 +133,13 @@ class LaunchPlan:
             procs.append(ProcessSpec("policy", policy))
         for v in self.views:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
-        sim = py + ["sim_bridges.bipedal.node", "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
+        sim = py + [self.sim_module, "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
         # tick 0 waits for every launched sensor on the observation topic; the recorder subscribes to it too
         rec = 1 if self.record is not None else 0
         sim += ["-p", f"min_subscribers:={len(self.views) + rec}"]
-        # and for the belief node (+ recorder) on /clock and the episode topic: else it can miss tick 0 and START
-        sim += ["-p", f"min_clock_subscribers:={1 + rec}"]
+        # and for the belief node (+ recorder, + the monitor) on /clock and the episode topic: else it can miss tick 0
+        # and START (without counting the monitor, a free-running simulator started before a slow belief node)
+        sim += ["-p", f"min_clock_subscribers:={1 + rec + int(self.monitor)}"]
         if self.mode:
             sim += ["-p", f"mode:={self.mode}"]
         if self.seed is not None:
@@ -199,6 +214,7 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
         max_seconds: float = 0.0, monitor: bool = True, plot: bool = True) -> int:
     """Start the graph, apply drops/restores, wait for the simulator to finish, stop everything."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    plan = replace(plan, monitor=monitor)
     sup = Supervisor(quiet=[s.name for s in plan.processes() if s.name.startswith("sensor:")])
     specs = {s.name: s for s in plan.processes()}
     mon = None
@@ -248,10 +264,28 @@ def run(plan: LaunchPlan, drops: Sequence[TimedView] = (), restores: Sequence[Ti
     return rc
 
 
+def scenario_file(path: str | None, name: str | None) -> Path:
+    """The scenario of ``f2c launch``: the path given, the named one (``--scenario NAME`` =
+    ``config/NAME_ros.yaml``) or :data:`DEFAULT_SCENARIO`."""
+    if path and name:
+        raise LaunchError(f"give a scenario file ({path}) or --scenario {name}, not both")
+    if not name:
+        return Path(path) if path else DEFAULT_SCENARIO
+    found = config_path(name + SCENARIO_SUFFIX)
+    if not found.is_file():
+        known = sorted({f.name.removesuffix(SCENARIO_SUFFIX) for d in config_search_path() if d.is_dir()
+                        for f in d.glob("*" + SCENARIO_SUFFIX)})
+        raise LaunchError(f"--scenario {name}: no {name}{SCENARIO_SUFFIX} among the configs; known: {known}")
+    return found
+
+
 def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = p or argparse.ArgumentParser(prog="f2c launch", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario YAML")
+    p.add_argument("scenario", nargs="?", help=f"scenario YAML (default: {DEFAULT_SCENARIO.name})")
+    p.add_argument("--scenario", dest="scenario_name", metavar="NAME",
+                   help=f"the repository's scenario NAME (config/NAME{SCENARIO_SUFFIX}: bipedal, sumo) instead of a "
+                        "path")
     p.add_argument("--episodes", type=int, default=1, help="episodes the simulator runs (0 = until Ctrl-C)")
     p.add_argument("--mode", choices=["lockstep", "free"], help="simulator mode (default: the scenario's)")
     p.add_argument("--seed", type=int, help="simulator seed (default: the scenario's)")
@@ -280,9 +314,9 @@ def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = No
         return run_command(parser, main, None, parser.parse_args(argv))
     require_paths("--model", [args.model])
     require_paths("--policy", [args.policy])
-    plan = LaunchPlan.from_scenario(args.scenario, episodes=args.episodes, mode=args.mode, seed=args.seed,
-                                    model=args.model, policy=args.policy, pattern=args.pattern,
-                                    record=Path(args.record) if args.record else None,
+    plan = LaunchPlan.from_scenario(scenario_file(args.scenario, args.scenario_name), episodes=args.episodes,
+                                    mode=args.mode, seed=args.seed, model=args.model, policy=args.policy,
+                                    pattern=args.pattern, record=Path(args.record) if args.record else None,
                                     extra_sim=[x for kv in args.sim_param for x in ("-p", kv)],
                                     fused_policy=args.fused_policy)
     if plan.record is not None and plan.record.exists():

@@ -28,7 +28,7 @@ def plot_run(bag: str | Path, scenario: str | Path | None = None, out: str | Pat
         if end is not None:
             i = np.searchsorted(tt.ticks, end)
             r = tt.returns[min(i, len(t) - 1)]
-            axes[0].annotate(f"ep {idx}: {r:.0f}", (end * 1e-9, r), fontsize=8, ha="right", va="bottom")
+            axes[0].annotate(f"ep {idx}: {r:.4g}", (end * 1e-9, r), fontsize=8, ha="right", va="bottom")
     axes[0].set_ylabel("episode return so far")
     names = [v.name for v in tt.scenario.views]
     if len(t):

@@ -4,9 +4,12 @@
 
 Per the scenario contract (``config/bipedal_ros.yaml``) it subscribes to every sensor topic (QoS: the
 sensor's ``qos``, ``sensor_data`` = best effort by default), ``/clock``, the episode topic
-(``f2c_msgs/EpisodeEvent``: a START resets the belief at its tick) and the action topic (a_{t-1} for the next
-tick; a node hosting the policy, ``-p policy:=``, publishes there instead and keeps its own actions without
-reading them back), and publishes
+(``f2c_msgs/EpisodeEvent``: a START resets the belief at its tick) and the action topic (sensor_msgs/JointState,
+``name`` = the scenario's ``action.names``, ``effort`` = the action: a_{t-1} for the next tick, fed to the model
+encoded by the scenario's :class:`f2c_core.actions.ActionEncoding`: a continuous action clipped to
+``[-action_clip, action_clip]``, a multi-discrete one (SUMO: the 4 junctions' phases) as its concatenated one-hots,
+after checking that its values are integer category indices; a node hosting the policy, ``-p policy:=``,
+publishes there instead and keeps its own actions without reading them back), and publishes
 
 * the belief (``f2c_msgs/Belief``: header.stamp = the tick, header.frame_id = the scenario name, ``tick`` = this
   node's tick counter (0, 1, ...), ``episode`` = the index of the episode the tick belongs to (of the latest
@@ -79,8 +82,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("tick_source", "clock", "clock: fuse at each new sim time on /clock (lockstep friendly); timer: fuse at "
                                  "tick_hz wall rate (free running)"),
         ("tick_hz", scen.tick_hz, "timer ticks per wall second (tick_source timer)"),
-        ("action_clip", 1.0, "clip received actions to [-action_clip, action_clip] as the simulator applies them "
-                             "(0 = no clipping)"),
+        ("action_clip", 1.0, "continuous actions: clip received actions to [-action_clip, action_clip] as the "
+                             "simulator applies them (0 = no clipping; a multi-discrete action is one-hot encoded)"),
         ("policy", "", "host this latent policy (SB3 zip) in-process: publish the action right after each belief, "
                        "one DDS hop less than a separate policy node ('' = no action from this node)"),
         ("warm_policy", True, "with a hosted policy: when a new /clock tick appears, run the policy once on the last "
@@ -125,8 +128,12 @@ class BeliefNode(Node):
         # sensors slower than the tick rate are used when inside the window but never waited for
         waited = [n for n, s in scen.sensors.items() if 1e9 / s.rate_hz <= tick_ns * 1.001]
         self.core = BeliefCore(scen.views, make_belief_filter(self.model), p["window_s"], p["max_future_s"],
-                               action_dim=self.model.action_dim, action_clip=p["action_clip"] or None,
+                               action_dim=self.model.action_dim,
+                               action_encoding=scen.action.encoding(p["action_clip"] or None),
                                waited_views=waited, stale_after_s=p["stale_after_s"])
+        self.action_names = scen.action.names
+        # a multi-discrete action is read as sent (float64): 1.0000001 is refused (not_integer), not rounded to 1
+        self._action_dtype = np.float64 if scen.action.discrete else np.float32
         D = self.model.cfg.latent_dim
         self.wait_s = float(p["wait_s"])
         self.limit = RateLimitedLog(p["log_every_s"])
@@ -161,6 +168,22 @@ class BeliefNode(Node):
         self._belief_cdr = CdrTemplate.for_belief(D, scen.view_names, scen.name)
         t = scen.topics
         reliable = qos_profile("reliable")
+        # everything slow (the hosted policy's load) and the publishers before any subscription: the simulator
+        # starts ticking once this node subscribes to /clock, and a node still loading would miss those ticks
+        self.policy = None
+        self._warm = None                       # (mean, var) the policy is warmed up on (parameter warm_policy)
+        self._warm_policy = bool(p["warm_policy"])
+        if p["policy"]:
+            from f2c_ros.latent_policy import LatentPolicy
+
+            self.policy = LatentPolicy.load(p["policy"])
+            self.policy.resolve_variance(D)
+            self.policy.check_action(scen.action.names, scen.action.nvec, p["policy"])
+            self.action_pub = self.create_publisher(JointState, t.action, reliable)
+            self._action_msg = adapters.ActionMessage(scen.action.names)
+            self._action_cdr = CdrTemplate.for_action(scen.action.names)
+            self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
+        self.belief_pub = self.create_publisher(adapters.get_message_class(adapters.BELIEF), t.belief, reliable)
         self.subs = []
         # one codec per view: raw CDR read straight from the bytes when its type has a fast path (its
         # slow_decodes count the raw messages that missed it), message objects otherwise
@@ -178,19 +201,6 @@ class BeliefNode(Node):
         if not p["policy"]:
             # a hosted policy's actions go to the core directly, never on a DDS round trip back to this node
             self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
-        self.belief_pub = self.create_publisher(adapters.get_message_class(adapters.BELIEF), t.belief, reliable)
-        self.policy = None
-        self._warm = None                       # (mean, var) the policy is warmed up on (parameter warm_policy)
-        self._warm_policy = bool(p["warm_policy"])
-        if p["policy"]:
-            from f2c_ros.latent_policy import LatentPolicy
-
-            self.policy = LatentPolicy.load(p["policy"])
-            self.policy.resolve_variance(D)
-            self.action_pub = self.create_publisher(JointState, t.action, reliable)
-            self._action_msg = adapters.ActionMessage()
-            self._action_cdr = CdrTemplate.for_action()
-            self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
         self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
         self.get_logger().info(
@@ -295,7 +305,7 @@ class BeliefNode(Node):
 
     def _on_action(self, msg: Any) -> None:
         try:
-            action, stamp = adapters.action_from_msg(msg)
+            action, stamp = adapters.action_from_msg(msg, self.action_names, self._action_dtype)
         except adapters.AdapterError as err:
             reason = self.core.on_action(err.reason, None)
             if (more := self.limit(("action", reason))) is not None:
@@ -327,7 +337,7 @@ class BeliefNode(Node):
             self.action_pub.publish(cdr.encode(action, t_ns) if cdr is not None
                                     else self._action_msg.fill(action, t_ns))
             self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
-            self.core.on_action(action, t_ns)    # a_t of the next tick (also prepares its prior)
+            self.core.on_action(action, t_ns)    # a_t of the next tick, encoded (also prepares its prior)
             if self._warm_policy:
                 self._warm = (mean, var)
         self.core.settle()

@@ -14,6 +14,7 @@ import argparse
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from types import TracebackType
 from typing import Any
 
@@ -125,15 +126,17 @@ def param_from_argv(ros_argv: Sequence[str], name: str) -> str | None:
     return None
 
 
-def scenario_from_argv(ros_argv: Sequence[str]) -> str:
-    return param_from_argv(ros_argv, "scenario") or str(DEFAULT_SCENARIO)
+def scenario_from_argv(ros_argv: Sequence[str], default: str | Path = DEFAULT_SCENARIO) -> str:
+    """The ``scenario`` parameter of a ``--ros-args`` list, else ``default``."""
+    return param_from_argv(ros_argv, "scenario") or str(default)
 
 
 def node_parser(prog: str, description: str, example: str,
                 parameter_table: Callable[[Any], Iterable[tuple[str, Any, str]]],
-                ros_argv: Sequence[str]) -> argparse.ArgumentParser:
-    """``--help``: the node's description and its ROS parameters with their defaults from the scenario."""
-    scen_path = scenario_from_argv(ros_argv)
+                ros_argv: Sequence[str], default_scenario: str | Path = DEFAULT_SCENARIO) -> argparse.ArgumentParser:
+    """``--help``: the node's description and its ROS parameters with their defaults from the scenario (the one
+    given with ``-p scenario:=``, else ``default_scenario``)."""
+    scen_path = scenario_from_argv(ros_argv, default_scenario)
     try:
         table = parameter_help(parameter_table(load_scenario(scen_path)))
     except (OSError, ScenarioError) as err:

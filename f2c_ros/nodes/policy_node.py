@@ -5,9 +5,11 @@
 Loads an SB3 PPO policy trained on the frozen MV-SSM belief (``experiments/bipedal/policy.py``; paper 5.1)
 with its VecNormalize statistics when there are any (``<zip stem>_vecnormalize.pkl`` beside the zip by
 default), subscribes to the belief (``f2c_msgs/Belief``: ``mean``, ``variance``; tick, episode, views and
-fused are not needed here) and publishes the action (``sensor_msgs/JointState``: names hip1 knee1 hip2 knee2,
-effort = the motor commands in [-1, 1], header.stamp = the belief's stamp, i.e. the tick it answers).
-Deterministic actions by default.
+fused are not needed here) and publishes the action (``sensor_msgs/JointState``: ``name`` = the scenario's
+``action.names``, ``effort`` = the action, header.stamp = the belief's stamp, i.e. the tick it answers): for a
+Box policy the commands (Bipedal: hip1 knee1 hip2 knee2 in [-1, 1]), for a MultiDiscrete policy each
+component's category index as a float (SUMO: junctions 1 2 5 6, the next green phase 0-3). The policy's action
+space must be the scenario's (checked at start). Deterministic actions by default.
 
 The policy input is EXACTLY what :class:`sim_bridges.bipedal.env.BeliefObservation` gives the policy in
 gym: the mean as float32 (as sent), or ``[mean, logvar]`` with ``use_variance`` (logvar = log(variance) in
@@ -98,18 +100,16 @@ class PolicyNode(Node):
         torch.set_num_threads(1)
         self.policy = LatentPolicy.load(p["policy"], p["vecnormalize"] or None,
                                         _parse_use_variance(p["use_variance"]), bool(p["deterministic"]))
-        if self.policy.action_dim != len(adapters.ACTION_NAMES):
-            raise ValueError(f"{p['policy']}: the policy has {self.policy.action_dim} actions, the contract "
-                             f"{len(adapters.ACTION_NAMES)} ({' '.join(adapters.ACTION_NAMES)})")
+        self.policy.check_action(scen.action.names, scen.action.nvec, p["policy"])
         self.limit = RateLimitedLog(p["log_every_s"])
         reliable = qos_profile("reliable")
         self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
-        self._action_msg = adapters.ActionMessage()
+        self._action_msg = adapters.ActionMessage(scen.action.names)
         self._raw = bool(p["raw_belief"])
         self._belief_cls = belief_cls
         # the fast decoder of the belief's layout (size, view names, frame id) learnt from the first belief
         self._belief_dec = SizedDecoder(RawViewDecoder.for_belief)
-        self._action_cdr = CdrTemplate.for_action() if self._raw else None
+        self._action_cdr = CdrTemplate.for_action(scen.action.names) if self._raw else None
         self.slow_reads = 0                       # raw belief messages that missed the fast path
         self.belief_sub = self.create_subscription(belief_cls, scen.topics.belief, self._on_belief, reliable,
                                                    raw=self._raw)

@@ -11,7 +11,10 @@ The contract's other topics have their own pairs:
 topic        type                                   content
 ===========  =====================================  ==========================================================
 observation  ``sensor_msgs/msg/JointState``         ``position`` = the full observation, no names
-action       ``sensor_msgs/msg/JointState``         ``effort``, names hip1 knee1 hip2 knee2
+action       ``sensor_msgs/msg/JointState``         ``name`` = the scenario's ``action.names`` (default hip1
+                                                    knee1 hip2 knee2), ``effort`` = one float per name: the
+                                                    commands, or a multi-discrete action's category indices
+                                                    as floats (SUMO: junction ids, phase 0-3)
 belief       ``f2c_msgs/msg/Belief``                stamp = the tick, frame_id = the scenario name, ``tick``,
                                                     ``episode``, ``mean`` (float32), ``variance`` (float64),
                                                     ``views`` and ``fused`` (which views were fused);
@@ -97,7 +100,8 @@ __all__ = [
 ]
 
 ACTION_NAMES = ("hip1", "knee1", "hip2", "knee2")
-"""Joint names of the action message (BipedalWalker's motor order)."""
+"""Joint names of the action message by default (BipedalWalker's motor order; a scenario names its own in
+``action.names``: :class:`f2c_ros.scenario.ActionSpec`)."""
 
 
 # ---------------------------------------------------------------------------------------------- time
@@ -187,13 +191,13 @@ def observation_from_msg(msg: Any, size: int | None = None) -> tuple[np.ndarray,
     return check_vector(x, len(x) if size is None else size, "observation"), stamp_to_ns(msg.header.stamp)
 
 
-def action_to_msg(action: Any, stamp_ns: int) -> Any:
-    """An action JointState: names hip1 knee1 hip2 knee2, ``effort`` = the motor commands, stamped with the
-    tick it answers."""
+def action_to_msg(action: Any, stamp_ns: int, names: Sequence[str] = ACTION_NAMES) -> Any:
+    """An action JointState: ``name`` = ``names`` (the scenario's ``action.names``), ``effort`` = the action's
+    values as float64 (a multi-discrete action's indices exactly), stamped with the tick it answers."""
     from sensor_msgs.msg import JointState
 
-    x = check_vector(action, len(ACTION_NAMES), "action")
-    return JointState(header=header(stamp_ns), name=list(ACTION_NAMES), effort=f64_array(x))
+    x = check_vector(action, len(names), "action")
+    return JointState(header=header(stamp_ns), name=list(names), effort=f64_array(x))
 
 
 class ActionMessage:
@@ -201,10 +205,11 @@ class ActionMessage:
     once, :meth:`fill` rewrites only the stamp and ``effort`` (1 us instead of 11 us here). Publish the
     returned message before the next :meth:`fill` (rclpy serialises it inside ``publish``)."""
 
-    def __init__(self) -> None:
+    def __init__(self, names: Sequence[str] = ACTION_NAMES) -> None:
         from sensor_msgs.msg import JointState
 
-        self.msg = JointState(name=list(ACTION_NAMES))
+        self.names = tuple(names)
+        self.msg = JointState(name=list(self.names))
 
     def fill(self, action: Any, stamp_ns: int | None = None, stamp: Any = None) -> Any:
         """The message carrying ``action`` (validated like :func:`action_to_msg`), stamped ``stamp_ns``
@@ -213,7 +218,7 @@ class ActionMessage:
         Raises:
             AdapterError: wrong length or NaN/Inf.
         """
-        x = check_vector(action, len(ACTION_NAMES), "action")
+        x = check_vector(action, len(self.names), "action")
         msg = self.msg
         if stamp is not None:
             msg.header.stamp = stamp
@@ -224,11 +229,13 @@ class ActionMessage:
         return msg
 
 
-def action_from_msg(msg: Any) -> tuple[np.ndarray, int]:
-    """``(action float32[4] in the order hip1 knee1 hip2 knee2, stamp_ns)`` (names, when sent, reorder)."""
+def action_from_msg(msg: Any, names: Sequence[str] = ACTION_NAMES, dtype: Any = np.float32) -> tuple[np.ndarray, int]:
+    """``(action in the order of names, stamp_ns)`` (the message's names, when sent, reorder). ``dtype``:
+    float32 (the default, what a continuous action is applied as) or float64 (the wire's values as sent: to
+    check that a multi-discrete action's values are integers before any cast)."""
     check_type(msg, JOINT_STATE, "action")
-    x = check_vector(np.asarray(msg.effort, dtype=np.float32), len(ACTION_NAMES), "action")
-    return ordered(x, msg.name, ACTION_NAMES, "action"), stamp_to_ns(msg.header.stamp)
+    x = check_vector(np.asarray(msg.effort, dtype=dtype), len(names), "action", dtype)
+    return ordered(x, msg.name, names, "action"), stamp_to_ns(msg.header.stamp)
 
 
 @dataclass(frozen=True, eq=False)

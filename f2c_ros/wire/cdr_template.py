@@ -205,10 +205,13 @@ class CdrTemplate:
         return out
 
     @classmethod
-    def for_action(cls) -> CdrTemplate | None:
-        """The template of :func:`f2c_ros.wire.adapters.action_to_msg` (JointState, ``effort`` float64)."""
-        return cls.locate(adapters.action_to_msg, adapters.get_message_class(adapters.JOINT_STATE), "<f8",
-                          len(adapters.ACTION_NAMES), stamped=True, what="action")
+    def for_action(cls, names: Sequence[str] = adapters.ACTION_NAMES) -> CdrTemplate | None:
+        """The template of :func:`f2c_ros.wire.adapters.action_to_msg` (JointState, ``effort`` float64) with the
+        joint names ``names`` (the scenario's ``action.names``)."""
+        names = tuple(str(n) for n in names)
+        return cls.locate(lambda values, t: adapters.action_to_msg(values, t, names),
+                          adapters.get_message_class(adapters.JOINT_STATE), "<f8", len(names), stamped=True,
+                          what="action")
 
     @classmethod
     def for_observation(cls, size: int) -> CdrTemplate | None:
