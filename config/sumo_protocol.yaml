@@ -73,17 +73,25 @@ defaults:
       held_out_seed: 1000
       max_steps_per_episode: 0
 
-# What this 2-core machine allows in a working session (issue 13): a 300k-step collection run, F2C and the two
-# strongest baselines x 3 seeds, policies of 200k steps at k = 0, 1, 2.
+# What this 2-core machine allows in a working session (issue 13): a 300k-step collection run (~30 min at ~170
+# PPO steps/s), F2C, SLAC+Dropout and MVTCAE x 3 seeds for 2,000 optimiser steps of 256 windows (~1.6 passes over
+# the data; the paper: 50 epochs; one step of the 84-dim LSTM model took ~0.4 s at 512 windows here) (+ the
+# drop-rate search 0.2 / 0.6 on seed 0), policies of 100k PPO steps (~10 min each) at k = 0, 1, 2 for F2C,
+# SLAC+Dropout and Vanilla-RL, seed 0.
 machine:
   run_dir: runs/sumo
   collect: {timesteps: 300000, log_chunk_steps: 50000}
   pretrain:
     methods: [f2c, slac_dropout, mvtcae]
-    overrides: ["epochs=10"]
+    overrides: ["batch_size=256", "max_steps=2000", "eval_every=500"]
+    workers: 2
   policy:
     methods: [f2c, slac_dropout, vanilla]
-    timesteps: 200000
+    seeds: [0]
+    timesteps: 100000
+    n_envs: 1                      # two units at a time, one SUMO each (in-process): the 2 cores, no IPC
+    vec_env: dummy
+    workers: 2
 
 # Tiny budgets for tests: seconds per stage, meaningless numbers.
 smoke:

@@ -1,13 +1,18 @@
-"""ros2 launch f2c_ros bipedal.launch.py [drop:=lidar] [drop_after:=25.0] [record:=bags/run1] [mode:=free]
+"""ros2 launch f2c_ros bipedal.launch.py [scenario:=SCENARIO_ROS_YAML] [drop:=lidar] [drop_after:=25.0]
+[record:=bags/run1] [mode:=free] [episodes:=2]
 
 The same graph as ``f2c launch`` for machines with ros2 launch: simulator, one sensor process per view of
-the scenario, belief node, policy node and (with ``record:=DIR``) the recorder. ``drop:=VIEW`` stops that
-sensor ``drop_after`` wall seconds after launch (ros2 launch timers are wall time; ``f2c launch --drop``
-follows the sim clock).
+the scenario, belief node, policy node and (with ``record:=DIR``) the recorder. Any scenario runs:
+``scenario:=`` (default: the package's ``config/bipedal_ros.yaml``; ``sumo.launch.py`` is this file with the
+package's ``config/sumo_ros.yaml``) names the sensors (its ``sensors:`` block) and the simulator node (its
+``sim.module``, started as that module's console script: :data:`SIM_EXECUTABLES`; a module without one runs as
+``python -m MODULE``). ``mode:=`` empty takes the scenario's ``sim.mode``. ``drop:=VIEW`` stops that sensor
+``drop_after`` wall seconds after launch (ros2 launch timers are wall time; ``f2c launch --drop`` follows the
+sim clock).
 """
+import sys
 from pathlib import Path
 
-import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import (
     DeclareLaunchArgument,
@@ -27,13 +32,33 @@ from launch_ros.actions import Node
 from launch import LaunchDescription
 
 PKG = "f2c_ros"
+SIM_EXECUTABLES = {
+    "sim_bridges.sim_node": "f2c-sim",           # f2c-sim is the generic node; -p scenario:= picks the simulator
+    "sim_bridges.bipedal.node": "f2c-sim",
+    "sim_bridges.sumo.node": "f2c-sim-sumo",     # + the SUMO grid's scenario check
+}
+"""The console script (setup.py) of each simulator node module a scenario's ``sim.module`` may name."""
+
+
+def _sim(module, params):
+    """The simulator node of ``module``: its console script, or ``python -m module`` for a module without one."""
+    exe = SIM_EXECUTABLES.get(module)
+    if exe is not None:
+        return Node(package=PKG, executable=exe, name="f2c_sim", output="screen", parameters=[params])
+    ros_args = ["-r", "__node:=f2c_sim"]
+    for k, v in params.items():
+        ros_args += ["-p", f"{k}:={v}"]
+    return ExecuteProcess(cmd=[sys.executable, "-m", module, "--ros-args", *ros_args], output="screen")
 
 
 def _graph(context):
+    from f2c_ros.scenario import load_scenario
+
     share = Path(get_package_share_directory(PKG))
     scenario = LaunchConfiguration("scenario").perform(context) or str(share / "config" / "bipedal_ros.yaml")
-    with open(scenario) as f:
-        views = list(yaml.safe_load(f)["sensors"])
+    scenario = str(Path(scenario).expanduser().resolve())
+    scen = load_scenario(scenario)        # validated: its sensors and its simulator node
+    views = list(scen.view_names)
     common = {"scenario": scenario}
     actions = []
     record = LaunchConfiguration("record").perform(context)
@@ -46,12 +71,12 @@ def _graph(context):
         sensors[v] = Node(package=PKG, executable="f2c-sensor", name=f"f2c_sensor_{v}",
                           parameters=[{**common, "view": v}], output="log")
         actions.append(sensors[v])
-    sim = Node(package=PKG, executable="f2c-sim", name="f2c_sim", output="screen",
-               parameters=[{**common, "mode": LaunchConfiguration("mode").perform(context),
-                            "episodes": int(LaunchConfiguration("episodes").perform(context)),
-                            # tick 0 waits for the sensors and the belief node (and the recorder when recording)
-                            "min_subscribers": len(views) + int(bool(record)),
-                            "min_clock_subscribers": 1 + int(bool(record))}])
+    mode = LaunchConfiguration("mode").perform(context) or scen.sim.mode
+    sim = _sim(scen.sim.module, {**common, "mode": mode,
+                                 "episodes": int(LaunchConfiguration("episodes").perform(context)),
+                                 # tick 0 waits for the sensors and the belief node (and the recorder when recording)
+                                 "min_subscribers": len(views) + int(bool(record)),
+                                 "min_clock_subscribers": 1 + int(bool(record))})
     actions.append(sim)
     actions.append(RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[Shutdown()])))
     drop = LaunchConfiguration("drop").perform(context)
@@ -67,7 +92,8 @@ def _graph(context):
 def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="", description="scenario YAML (default: the package's)"),
-        DeclareLaunchArgument("mode", default_value="free", description="simulator mode: free or lockstep"),
+        DeclareLaunchArgument("mode", default_value="free",
+                              description="simulator mode: free or lockstep (empty: the scenario's sim.mode)"),
         DeclareLaunchArgument("episodes", default_value="2", description="episodes to run (0 = until stopped)"),
         DeclareLaunchArgument("drop", default_value="", description="view whose sensor to stop"),
         DeclareLaunchArgument("drop_after", default_value="25.0", description="wall seconds before the drop"),

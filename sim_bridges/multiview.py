@@ -29,6 +29,12 @@ view is replaced by its train mean (e.g. 0.4), which is no valid ``MultiBinary``
 ``MultiInputPolicy`` casts ``MultiBinary`` to float anyway. Every stack passes
 ``gymnasium.utils.env_checker.check_env`` and SB3's ``check_env`` (rewards are returned as Python floats:
 the bare BipedalWalker's ``numpy.float32`` reward fails SB3's checker).
+
+A simulator whose observation is already a ``Dict`` holding every view (Metaworld's cameras,
+:mod:`sim_bridges.metaworld.env`: image views cannot be cut out of a flat vector) goes through
+:class:`MultiViewObservation` as it is: its views keep the simulator's spaces (image views ``[C, H, W]`` uint8)
+and its other keys (Metaworld's ``gripper`` state) pass through every wrapper up to the representation
+untouched, as extras: :class:`MissingViews` never hides them. Such views need no ``indices``.
 """
 from __future__ import annotations
 
@@ -63,6 +69,7 @@ __all__ = [
     "split_views",
     "view_means",
     "view_spaces",
+    "wrap_representation",
 ]
 
 # ---------------------------------------------------------------------------------------------- scenario
@@ -71,11 +78,11 @@ ScenarioFile = ViewsFile
 
 
 def load_scenario(path: str | Path) -> ScenarioFile:
-    """Read a scenario YAML (:func:`f2c_core.views.load_views_file`); every view must name the ``indices`` of the
-    flat observation it takes."""
+    """Read a scenario YAML (:func:`f2c_core.views.load_views_file`); every vector view must name the ``indices``
+    of the flat observation it takes (image views come from a Dict-of-views simulator and have none)."""
     scen = load_views_file(path)
     for v in scen.views:
-        if not v.indices:
+        if v.is_vector and not v.indices:
             raise ViewSpecError(f"{path}: view {v.name!r} has no `indices` into the flat observation")
     return scen
 
@@ -144,6 +151,25 @@ def view_spaces(src: spaces.Space, views: Sequence[ViewSpec]) -> spaces.Dict:
     return spaces.Dict(parts)  # a sequence keeps the spec order
 
 
+def holds_views(src: spaces.Space, views: Sequence[ViewSpec]) -> bool:
+    """Whether ``src`` is a Dict observation holding every view by name (a Dict-of-views simulator)."""
+    return isinstance(src, spaces.Dict) and all(v.name in src.spaces for v in views)
+
+
+def dict_view_spaces(src: spaces.Dict, views: Sequence[ViewSpec]) -> spaces.Dict:
+    """The observation space of a Dict-of-views simulator as :class:`MultiViewObservation` passes it on: the
+    views' own spaces in spec order, then the other keys (extras) in the simulator's order. Each view must be a
+    ``Box`` of the spec's shape (image views ``[C, H, W]``, vector views ``[size]``)."""
+    for v in views:
+        box = src.spaces[v.name]
+        if not isinstance(box, spaces.Box) or tuple(box.shape) != tuple(v.shape):
+            raise ViewSpecError(f"view {v.name!r} ({v.kind}, shape {list(v.shape)}): the simulator's observation "
+                                f"space there is {box}")
+    names = {v.name for v in views}
+    return spaces.Dict([*((v.name, src.spaces[v.name]) for v in views),
+                        *((k, s) for k, s in src.spaces.items() if k not in names)])
+
+
 def check_action_space(space: spaces.Space, scen: ScenarioFile) -> None:
     """Raise ValueError when the simulator's action space is not the scenario's (``action_dim``, ``action_nvec``)."""
     enc = ActionEncoding.from_space(space)
@@ -153,9 +179,10 @@ def check_action_space(space: spaces.Space, scen: ScenarioFile) -> None:
 
 
 def check_fill(fill: Mapping[str, np.ndarray], space: spaces.Dict) -> None:
-    """Raise ValueError when a view's fill value lies outside that view's observation space."""
+    """Raise ValueError when a view's fill value lies outside that view's observation space (keys of ``space``
+    without a fill value, the extras of a Dict-of-views simulator, are not checked)."""
     for name, box in space.spaces.items():
-        if isinstance(box, spaces.Box) and not box.contains(fill[name]):
+        if name in fill and isinstance(box, spaces.Box) and not box.contains(fill[name]):
             raise ValueError(f"fill value of view {name!r} {fill[name].tolist()} lies outside its "
                              f"observation space [{box.low.tolist()}, {box.high.tolist()}]")
 
@@ -166,16 +193,25 @@ class MultiViewObservation(gym.ObservationWrapper, gym.utils.RecordConstructorAr
 
     Real views keep the simulator's bounds at their indices; binary views are ``Box(0, 1, float32)``
     (see the module docstring for why not ``MultiBinary``). Attribute ``views`` holds the specs.
+
+    A simulator whose observation is already a Dict holding every view name passes through as it is
+    (:func:`dict_view_spaces`: the views in spec order, then its other keys as extras, values untouched).
     """
 
     def __init__(self, env: gym.Env, views: str | Path | Sequence[ViewSpec]):
         gym.utils.RecordConstructorArgs.__init__(self, views=views)
         gym.ObservationWrapper.__init__(self, env)
         self.views = _views_of(views)
-        self.observation_space = view_spaces(env.observation_space, self.views)
+        self._dict_source = holds_views(env.observation_space, self.views)
+        if self._dict_source:
+            self.observation_space = dict_view_spaces(env.observation_space, self.views)
+        else:
+            self.observation_space = view_spaces(env.observation_space, self.views)
         self._index = [(v.name, np.asarray(v.indices)) for v in self.views]
 
-    def observation(self, observation: np.ndarray) -> dict[str, np.ndarray]:
+    def observation(self, observation: Any) -> dict[str, np.ndarray]:
+        if self._dict_source:
+            return {k: observation[k] for k in self.observation_space.spaces}
         obs = np.asarray(observation, dtype=np.float32)
         return {name: obs[idx] for name, idx in self._index}
 
@@ -183,6 +219,13 @@ class MultiViewObservation(gym.ObservationWrapper, gym.utils.RecordConstructorAr
         obs, reward, terminated, truncated, info = self.env.step(action)
         # BipedalWalker returns a numpy.float32 reward, which SB3's env checker rejects
         return self.observation(obs), float(reward), terminated, truncated, info
+
+
+def _in_dtype(fill: np.ndarray, space: spaces.Space) -> np.ndarray:
+    """A fill value in the dtype of an integer ``Box`` view (an image view's uint8: rounded, clipped)."""
+    if isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.integer):
+        return np.clip(np.rint(fill), space.low, space.high).astype(space.dtype)
+    return fill
 
 
 class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -193,7 +236,9 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
     another block of T is drawn if an episode runs longer). At step t the current row is
     ``current_mask`` and ``info["view_mask"]`` (True = observed) and every missing view's observation is
     REPLACED by its fill value (``fill``: the train means for Vanilla-RL; zeros by default), so nothing
-    above this wrapper can see a missing view's true value.
+    above this wrapper can see a missing view's true value. Observation keys after the views (the extras of a
+    Dict-of-views simulator, e.g. Metaworld's ``gripper``) pass through untouched; an image view's fill is
+    rounded to its uint8 space.
 
     Seeding: the constructor ``seed`` seeds the mask stream; ``reset(seed=s)`` reseeds it from ``s``
     (and reseeds the simulator as usual). Same seeds -> same masks. The mask stream is salted so it is
@@ -210,15 +255,16 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise TypeError("MissingViews needs a Dict-of-views observation: wrap with MultiViewObservation first")
         self.views = list(views) if views is not None else list(env.get_wrapper_attr("views"))
         names = [v.name for v in self.views]
-        if list(env.observation_space.spaces) != names:
+        if list(env.observation_space.spaces)[:len(names)] != names:   # views first; extras may follow
             raise ViewSpecError(f"observation keys {list(env.observation_space.spaces)} differ from views {names}")
         self.pattern = parse_pattern(pattern, names) if isinstance(pattern, str) else pattern
-        self.fill = load_fill(fill, self.views)
+        self.fill = {n: _in_dtype(x, env.observation_space[n]) for n, x in load_fill(fill, self.views).items()}
         check_fill(self.fill, env.observation_space)
         spec = env.spec
         self.horizon = int(spec.max_episode_steps) if spec is not None and spec.max_episode_steps else int(horizon)
         self._stream = MaskStream(self.pattern, len(self.views), self.horizon, seed)
         self.current_mask = np.ones(len(self.views), dtype=bool)
+        self._extras = list(env.observation_space.spaces)[len(names):]
 
     @property
     def episode_masks(self) -> np.ndarray:
@@ -231,6 +277,8 @@ class MissingViews(gym.Wrapper, gym.utils.RecordConstructorArgs):
         out = {}
         for i, v in enumerate(self.views):
             out[v.name] = obs[v.name] if mask[i] else self.fill[v.name].copy()
+        for k in self._extras:   # not views (Metaworld's gripper state): never hidden
+            out[k] = obs[k]
         info = dict(info)
         info["view_mask"] = mask.copy()
         return out, info
@@ -419,7 +467,8 @@ class CMCObservation(_RepresentationWrapper):
 def make_multiview_env(views_yaml: str | Path, pattern: str | MissingPattern = "none",
                      seed: int | None = 0, representation: str | Path | None = None,
                      fill: Mapping[str, Any] | str | Path | None = None, *, use_variance: bool = False,
-                     max_episode_steps: int | None = None, render_mode: str | None = None) -> gym.Env:
+                     max_episode_steps: int | None = None, render_mode: str | None = None,
+                     env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
     """The multi-view env the pipelines train and evaluate policies on.
 
     views_yaml: scenario YAML (env id, action, views with indices). pattern: missing-view pattern spec
@@ -430,9 +479,10 @@ def make_multiview_env(views_yaml: str | Path, pattern: str | MissingPattern = "
     fill: fill values of missing views (mapping, or a TRAIN-split ``Trajectories`` npz whose per-view means
     are used; zeros when None; Vanilla-RL needs the train means). use_variance: belief mean + logvar.
     max_episode_steps: override the step limit (default: the registered one, 1600 for BipedalWalker).
+    env_kwargs: the simulator's constructor arguments (e.g. Metaworld's ``{"task": "hammer-v3"}``).
     """
     scen = load_scenario(views_yaml)
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = dict(env_kwargs or {})
     if max_episode_steps is not None:
         kwargs["max_episode_steps"] = int(max_episode_steps)
     if render_mode is not None:
@@ -443,6 +493,16 @@ def make_multiview_env(views_yaml: str | Path, pattern: str | MissingPattern = "
     env = MissingViews(env, pattern, seed=seed, fill=fill, horizon=scen.max_episode_steps or 1600)
     if seed is not None:
         env.action_space.seed(int(seed))
+    return wrap_representation(env, representation, use_variance=use_variance)
+
+
+def wrap_representation(env: gym.Env, representation: str | Path | None = None, *,
+                        use_variance: bool = False) -> gym.Env:
+    """Put the policy's representation on a raw Dict-of-views stack (``MultiViewObservation -> MissingViews``,
+    :func:`make_multiview_env` with ``representation=None``): ``None``/``"raw"`` returns ``env`` itself,
+    ``"vanilla"`` adds :class:`MeanImputationFlatten`, a checkpoint path :class:`BeliefObservation` (F2C, SLAC,
+    MVTCAE; ``use_variance``: mean + logvar) or :class:`CMCObservation` (CMC). A wrapper put on the raw stack
+    before this one sees the views as the representation does (:mod:`sim_bridges.record` records them so)."""
     rep = None if representation is None else str(representation)
     if rep in (None, "raw"):
         return env

@@ -1,4 +1,8 @@
-"""The launcher's plain logic: which processes, in which order, and --drop parsing (no ROS graph)."""
+"""The launcher's plain logic: which processes, in which order, and --drop parsing (no ROS graph); the ros2 launch
+files, statically and with stand-ins for ros2 launch."""
+import sys
+from pathlib import Path
+
 import pytest
 
 from f2c_ros.launch.plan import DEFAULT_SCENARIO, LaunchPlan, parse_timed_views
@@ -40,20 +44,17 @@ def test_fused_policy_runs_in_the_belief_node():
     assert any(a.startswith("policy:=") and a.endswith("models/x.zip") for a in belief)
 
 
-def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
-    """launch/bipedal.launch.py cannot run here (no ros2 launch wheels): check it statically instead: it
-    parses, every executable it starts is a console_script of setup.py, every node gets the scenario, and
-    every LaunchConfiguration it reads is declared."""
+def _launch_file_names(src):
+    """(executables started, LaunchConfigurations read, launch arguments declared, SIM_EXECUTABLES) of a launch
+    file's source, from its syntax tree."""
     import ast
-    import re
 
-    from .ros_helpers import ROOT
-
-    src = (ROOT / "launch" / "bipedal.launch.py").read_text()
     tree = ast.parse(src)
-    scripts = set(re.findall(r'"(f2c[\w-]*) = ', (ROOT / "setup.py").read_text()))
-    used, configs, declared = set(), set(), set()
+    used, configs, declared, sim_exes = set(), set(), set(), {}
     for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["SIM_EXECUTABLES"]:
+            sim_exes = ast.literal_eval(node.value)
+            used |= set(sim_exes.values())
         if isinstance(node, ast.Call):
             name = getattr(node.func, "id", getattr(node.func, "attr", ""))
             for kw in node.keywords:
@@ -65,11 +66,131 @@ def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
                 configs.add(node.args[0].value)
             if name == "DeclareLaunchArgument" and node.args and isinstance(node.args[0], ast.Constant):
                 declared.add(node.args[0].value)
-    assert {"f2c-sim", "f2c-sensor", "f2c-belief", "f2c-policy", "f2c-record"} <= used, used
-    assert used <= scripts, used - scripts
+    return used, configs, declared, sim_exes
+
+
+def test_ros2_launch_file_uses_this_packages_executables_and_arguments():
+    """launch/bipedal.launch.py cannot run here (no ros2 launch wheels): check it statically instead: it
+    parses, every executable it starts is a console_script of setup.py, every node gets the scenario, and
+    every LaunchConfiguration it reads is declared; the simulator is the scenario's sim.module: SIM_EXECUTABLES
+    names each simulator module's console script (setup.py: ``exe = module:main``; f2c-sim, the generic node
+    with the Bipedal default, also runs sim_bridges.sim_node), and every shipped ROS scenario's module is in it."""
+    import re
+
+    from f2c_ros.scenario import load_scenario
+
+    from .ros_helpers import ROOT
+
+    src = (ROOT / "launch" / "bipedal.launch.py").read_text()
+    entry_points = dict(re.findall(r'"(f2c[\w-]*) = ([\w.]+):main"', (ROOT / "setup.py").read_text()))
+    used, configs, declared, sim_exes = _launch_file_names(src)
+    assert {"f2c-sim", "f2c-sim-sumo", "f2c-sensor", "f2c-belief", "f2c-policy", "f2c-record"} <= used, used
+    assert used <= set(entry_points), used - set(entry_points)
     assert configs and configs <= declared, configs - declared
     assert src.count('parameters=[') >= 4
+    for module, exe in sim_exes.items():
+        assert entry_points[exe] == module or (module == "sim_bridges.sim_node" and exe == "f2c-sim"), (module, exe)
+    for scen in sorted((ROOT / "config").glob("*_ros.yaml")):
+        assert load_scenario(scen).sim.module in sim_exes, scen
 
+
+class _Action:
+    """Stand-in for every ros2 launch action: keeps its arguments."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _load_launch_file(monkeypatch, name):
+    """Import launch/NAME with stand-ins for the ros2 launch modules (the package's share directory = the
+    repository root, whose config/ and launch/ are the installed ones)."""
+    import importlib.util
+    import types
+
+    from .ros_helpers import ROOT
+
+    class LaunchConfiguration:
+        def __init__(self, key):
+            self.key = key
+
+        def perform(self, context):
+            return context[self.key]
+
+    stubs = {
+        "ament_index_python": {}, "launch_ros": {}, "launch.events.process": {"ShutdownProcess": _Action},
+        "ament_index_python.packages": {"get_package_share_directory": lambda pkg: str(ROOT)},
+        "launch": {"LaunchDescription": list},
+        "launch.actions": {n: type(n, (_Action,), {}) for n in (
+            "DeclareLaunchArgument", "EmitEvent", "ExecuteProcess", "OpaqueFunction", "RegisterEventHandler",
+            "Shutdown", "TimerAction", "IncludeLaunchDescription")},
+        "launch.event_handlers": {"OnProcessExit": _Action},
+        "launch.events": {"matches_action": lambda action: action},
+        "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
+        "launch.launch_description_sources": {"PythonLaunchDescriptionSource": _Action},
+        "launch_ros.actions": {"Node": type("Node", (_Action,), {})},
+    }
+    for mod, attrs in stubs.items():
+        m = types.ModuleType(mod)
+        m.__dict__.update(attrs)
+        monkeypatch.setitem(sys.modules, mod, m)
+    spec = importlib.util.spec_from_file_location(f"_launch_{name.split('.')[0]}", ROOT / "launch" / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run_graph(module, **args):
+    """The actions of a launch file's graph with these launch arguments (the rest at their declared defaults)."""
+    desc = module.generate_launch_description()
+    context = {a.args[0]: a.kwargs["default_value"] for a in desc if type(a).__name__ == "DeclareLaunchArgument"}
+    context.update(args)
+    graph = next(a for a in desc if type(a).__name__ == "OpaqueFunction")
+    return graph.kwargs["function"](context)
+
+
+def test_ros2_launch_file_starts_any_scenarios_simulator_and_sensors(monkeypatch, tmp_path):
+    """bipedal.launch.py run with stand-ins for ros2 launch: scenario:= sumo_ros.yaml starts f2c-sim-sumo (the
+    scenario's sim.module) and one sensor per junction, every node with the scenario; the default is Bipedal's
+    f2c-sim; mode:= empty is the scenario's sim.mode; a sim.module without a console script runs as python -m."""
+    from f2c_core.config_files import config_path
+
+    mod = _load_launch_file(monkeypatch, "bipedal.launch.py")
+    for scenario, sim_exe, views in (
+            ("", "f2c-sim", ["angles", "angular_speeds", "hull_velocity", "contacts", "lidar"]),
+            (str(config_path("sumo_ros.yaml")), "f2c-sim-sumo", [f"junction_{j}" for j in (1, 2, 5, 6)])):
+        want = str(config_path("sumo_ros.yaml" if scenario else "bipedal_ros.yaml").resolve())
+        actions = _run_graph(mod, scenario=scenario, record=str(tmp_path / "bag"), mode="")
+        nodes = {a.kwargs["name"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+        assert nodes["f2c_sim"]["executable"] == sim_exe
+        sim = nodes["f2c_sim"]["parameters"][0]
+        assert sim["scenario"] == want and sim["mode"] == "lockstep" and sim["episodes"] == 2
+        assert sim["min_subscribers"] == len(views) + 1 and sim["min_clock_subscribers"] == 2
+        assert [n["parameters"][0]["view"] for k, n in nodes.items() if k.startswith("f2c_sensor_")] == views
+        assert all(n["parameters"][0]["scenario"] == want for n in nodes.values())
+        assert {n["executable"] for n in nodes.values()} == {sim_exe, "f2c-sensor", "f2c-belief", "f2c-policy"}
+        recorder = next(a for a in actions if type(a).__name__ == "ExecuteProcess")
+        assert recorder.kwargs["cmd"][:3] == ["f2c-record", "-o", str(tmp_path / "bag")]
+    sim = next(a for a in _run_graph(mod, scenario=str(config_path("sumo_ros.yaml")))
+               if a.kwargs.get("name") == "f2c_sim")
+    assert sim.kwargs["parameters"][0]["mode"] == "free"            # the launch argument's default
+    other = mod._sim("my_sims.node", {"scenario": "s.yaml", "episodes": 2})
+    assert type(other).__name__ == "ExecuteProcess"
+    assert other.kwargs["cmd"] == [sys.executable, "-m", "my_sims.node", "--ros-args", "-r", "__node:=f2c_sim",
+                                   "-p", "scenario:=s.yaml", "-p", "episodes:=2"]
+
+
+def test_sumo_launch_file_is_the_generic_one_with_the_sumo_scenario(monkeypatch):
+    """launch/sumo.launch.py = bipedal.launch.py included with scenario defaulting to the package's
+    config/sumo_ros.yaml (declared before the include, so it wins over the included file's empty default)."""
+    from .ros_helpers import ROOT
+
+    used, configs, declared, _ = _launch_file_names((ROOT / "launch" / "sumo.launch.py").read_text())
+    assert not used and not configs and declared == {"scenario"}
+    desc = _load_launch_file(monkeypatch, "sumo.launch.py").generate_launch_description()
+    assert [type(a).__name__ for a in desc] == ["DeclareLaunchArgument", "IncludeLaunchDescription"]
+    assert desc[0].args == ("scenario",) and desc[0].kwargs["default_value"] == str(ROOT / "config" / "sumo_ros.yaml")
+    source = desc[1].args[0]
+    assert source.args == (str(ROOT / "launch" / "bipedal.launch.py"),) and Path(source.args[0]).is_file()
 
 
 def test_the_simulator_waits_for_every_sensor_and_the_recorder(tmp_path):

@@ -2,9 +2,11 @@
 sensor process per junction, the belief node feeding the model one-hot phases, the policy acting with integer
 phases): a lockstep run with a missing-view pattern gives the in-process evaluation's return with the pattern's
 masks and every recorded message reads strictly; killing one junction's sensor in a free-running run leaves the
-belief publishing every tick with that junction masked. Runs inside the private network namespace of
-scripts/netns.sh like every rclpy test. libsumo holds one simulation per process: the graph's runs in the
-simulator's process, the in-process evaluation's in this one."""
+belief publishing every tick with that junction masked; a recorded run's bag is the dataset that in-process
+collection (sim_bridges.record) with the same seeds and policy records, array for array, and ``f2c train``
+pretrains on it. Runs inside the private network namespace of scripts/netns.sh like every rclpy test. libsumo holds
+one simulation per process: the graph's runs in the simulator's process, the in-process evaluation's in this one."""
+import json
 import os
 import re
 import subprocess
@@ -19,7 +21,7 @@ from f2c_core.checkpoint import load_model, save_checkpoint
 from f2c_core.config_files import config_path
 from f2c_core.missing import episode_mask
 from f2c_core.mvssm import MVSSM, ModelConfig
-from f2c_ros.bags.bag_dataset import read_ticks
+from f2c_ros.bags.bag_dataset import load_data, read_ticks, trajectories_from_bag
 from f2c_ros.belief_core import make_belief_filter
 from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
@@ -59,9 +61,9 @@ def models(tmp_path_factory):
     return d
 
 
-def launch(models, bag, steps, *extra, timeout=120):
+def launch(models, bag, steps, *extra, episodes=1, timeout=120):
     require_private_netns()
-    cmd = [sys.executable, "-m", "f2c_ros.cli", "launch", "--scenario", "sumo", "--episodes", "1",
+    cmd = [sys.executable, "-m", "f2c_ros.cli", "launch", "--scenario", "sumo", "--episodes", str(episodes),
            "--model", str(models / "f2c.pt"), "--policy", str(models / "ppo.zip"),
            "--sim-param", f"max_episode_steps:={steps}", "--record", str(bag), *extra]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=os.environ.copy())
@@ -139,6 +141,82 @@ def test_lockstep_graph_reproduces_the_in_process_evaluation(models, tmp_path):
         np.testing.assert_array_equal(b.variance, np.exp(np.asarray(logvar, np.float64)))
         np.testing.assert_array_equal(b.fused, mask)
         prev = enc.encode(tt.actions[i].astype(np.int64))
+
+
+def assert_same_trajectories(got, want, what):
+    """Every array of two :class:`Trajectories` equal: views, per-view obs (float32, bit for bit), actions (the
+    one-hots), rewards (to float32 precision), episode starts and dones (so the same episode boundaries), masks."""
+    assert [v.to_dict() for v in got.views] == [v.to_dict() for v in want.views], what
+    assert len(got) == len(want) and got.episodes() == want.episodes(), (what, got.episodes(), want.episodes())
+    for v in want.views:
+        assert got.obs[v.name].dtype == want.obs[v.name].dtype == np.float32, (what, v.name)
+        np.testing.assert_array_equal(got.obs[v.name], want.obs[v.name], err_msg=f"{what}: view {v.name}")
+    assert got.actions.dtype == want.actions.dtype == np.float32, what
+    np.testing.assert_array_equal(got.actions, want.actions, err_msg=f"{what}: actions")
+    np.testing.assert_allclose(got.rewards, want.rewards, rtol=1e-6, atol=1e-6, err_msg=f"{what}: rewards")
+    for name in ("episode_starts", "dones", "masks"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=f"{what}: {name}")
+
+
+@pytest.mark.parametrize("pattern", ["none", "random_k:1"])
+def test_a_recorded_bag_is_the_in_process_dataset_and_f2c_trains_on_it(models, tmp_path, pattern, capsys):
+    """Issue 13: offline pretraining from a recorded SUMO bag reads the same dataset arrays as in-process collection
+    with the same seeds and policy. The graph runs 2 lockstep episodes (the simulator resets episode k with
+    seed + k); sim_bridges.record runs the same deterministic latent PPO on the same MV-SSM belief over
+    make_multiview_env(config/sumo.yaml, pattern) episodes reset with those seeds and records the raw views, the
+    one-hot phases, rewards, starts, dones and masks; the bag's rows (o_t with the action answering tick t and
+    the reward published at tick t+1; the terminal tick is no row) are exactly those rows."""
+    from stable_baselines3 import PPO
+
+    from sim_bridges.record import record_policy_episodes, sim_episode_seeds
+
+    seed, steps, episodes = 7, 25, 2
+    bag = tmp_path / "bag"
+    launch(models, bag, steps, "--seed", str(seed), "--pattern", pattern, episodes=episodes)
+    from_bag = trajectories_from_bag(bag, SCEN)
+    loaded = load_data([bag], SCENARIO)               # the loader of f2c train / f2c evaluate
+    policy = PPO.load(models / "ppo.zip")
+    in_process = record_policy_episodes(SCEN.views_path, lambda obs: policy.predict(obs, deterministic=True)[0],
+                                        sim_episode_seeds(seed, episodes), pattern,
+                                        representation=models / "f2c.pt", max_episode_steps=steps)
+    print(f"{pattern}: {len(in_process)} rows, episode returns {in_process.episode_returns().tolist()}")
+    assert in_process.episodes() == [(0, steps), (steps, 2 * steps)]
+    assert in_process.dones.sum() == episodes and in_process.actions.sum(1).tolist() == [4.0] * len(in_process)
+    assert len({tuple(a) for a in in_process.actions.tolist()}) > 1 and in_process.rewards.any()
+    for ep in range(episodes):                         # the pattern's masks, as the lockstep sensors draw them
+        want = episode_mask(pattern, seed, ep, steps, 4, rows=steps + 1)[:steps]
+        np.testing.assert_array_equal(in_process.masks[ep * steps:(ep + 1) * steps], want)
+    assert (in_process.masks.sum(1) == (4 if pattern == "none" else 3)).all()
+    for v in SCEN.views:                               # a missing view holds its fill (zeros), not its value
+        k = SCEN.view_index(v.name)
+        assert not in_process.obs[v.name][~in_process.masks[:, k]].any()
+    assert_same_trajectories(from_bag, in_process, "trajectories_from_bag")
+    assert_same_trajectories(loaded, in_process, "load_data")
+    if pattern != "none":
+        return
+    # and f2c train pretrains on the bag (the sumo preset's LSTM MV-SSM, smoke budget): the same weights as
+    # pretraining on the in-process dataset saved as .npz
+    from f2c_ros.cli import main
+
+    in_process.save(tmp_path / "in_process.npz")
+    models_of, losses = {}, {}
+    for name, data in (("bag", bag), ("npz", tmp_path / "in_process.npz")):
+        capsys.readouterr()
+        assert main(["train", "--data", str(data), "--views", str(SCENARIO), "--out", str(tmp_path / name),
+                     "--preset", "sumo", "--preset", "smoke", "--no-progress"]) == 0
+        if name == "bag":
+            out = capsys.readouterr().out
+            assert f"[bag] {bag}: {episodes} episodes, {episodes * steps} steps" in out, out
+        models_of[name], _ = load_model(tmp_path / name / "best.pt", expected_views=SCEN.views)
+        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert metrics["steps"] > 0 and metrics["train_windows"] > 0 and metrics["val_windows"] > 0, metrics
+        losses[name] = metrics["history"]["train_loss"]
+    assert losses["bag"] == losses["npz"]
+    model = models_of["bag"]
+    assert model.action_dim == 16 and model.cfg.latent_dim == 84 and model.cfg.transition == "lstm"
+    want = models_of["npz"].state_dict()
+    for k, w in model.state_dict().items():
+        torch.testing.assert_close(w, want[k], rtol=0, atol=0, msg=k)
 
 
 def test_killing_a_junction_sensor_masks_it_and_the_belief_goes_on(models, tmp_path):

@@ -122,8 +122,10 @@ def run_pretrain(run_dir: str | Path, methods: Sequence[str] = DEFAULT_METHODS, 
                               "train_windows": m["train_windows"], "val_windows": m["val_windows"],
                               "best_checkpoint": m["best_checkpoint"], "skipped": True}
                 continue
-            if out.exists():
-                log(f"[pretrain] {name}: unfinished (no metrics.json), training it again from scratch")
+            if (out / "resume.pt").exists():
+                log(f"[pretrain] {name}: unfinished (no metrics.json), continuing from its resume.pt")
+            elif out.exists():
+                log(f"[pretrain] {name}: unfinished (no metrics.json, no resume.pt), training it again from scratch")
             todo.append({"method": method, "seed": seed, "data": str(data), "out": str(out),
                          "train_config": tcfg, "progress": progress and workers == 1})
     t0 = time.perf_counter()
