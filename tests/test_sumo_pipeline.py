@@ -81,3 +81,20 @@ def test_results_tables_and_rerun_skips(run_dir):
     assert (res / "returns.png").stat().st_size > 0 and (res / "reconstruction.png").stat().st_size > 0
     again = protocol(run_dir, "--stages", "collect,pretrain,policy")
     assert "already complete" in again.stdout and "skipping" in again.stdout and "PPO from scratch" not in again.stdout
+
+
+def test_ship_copies_the_pair_the_ros_service_loads(run_dir, tmp_path):
+    from experiments.ship import ship
+    from f2c_core.checkpoint import load_model
+    from f2c_ros.latent_policy import LatentPolicy
+
+    out = ship(run_dir, "f2c_k1_s0", "sumo", ["python -m experiments.bipedal.protocol ..."], models=tmp_path)
+    model, _ = load_model(out["model"])
+    assert model.cfg.latent_dim == 84 and model.cfg.transition == "lstm"
+    policy = LatentPolicy.load(out["policy"])                    # finds the _vecnormalize.pkl beside it
+    assert policy.vecnormalize is not None
+    info = json.loads(Path(out["json"]).read_text())
+    assert info["model"]["source"] == "pretrain/f2c_s0/best.pt" and info["policy"]["timesteps"] >= 128
+    assert set(info["evaluation"]["by_missing_views"]) == {"0", "1"} and info["commands"]
+    with pytest.raises(ValueError, match="Vanilla-RL"):
+        ship(run_dir, "vanilla_k1_s0", "sumo", models=tmp_path)
