@@ -29,6 +29,7 @@ setup(
             "f2c-play = f2c_ros.bags.player:main",
             "f2c-sim = sim_bridges.bipedal.node:main",
             "f2c-sim-sumo = sim_bridges.sumo.node:main",
+            "f2c-sim-metaworld = sim_bridges.metaworld.node:main",
             "f2c-sensor = f2c_ros.nodes.sensor:main",
             "f2c-belief = f2c_ros.nodes.belief_node:main",
             "f2c-policy = f2c_ros.nodes.policy_node:main",

@@ -1,4 +1,5 @@
-"""The ROS scenario contract (``config/bipedal_ros.yaml``, ``config/sumo_ros.yaml``) as typed, validated dataclasses.
+"""The ROS scenario contract (``config/bipedal_ros.yaml``, ``config/sumo_ros.yaml``, ``config/metaworld_ros.yaml``)
+as typed, validated dataclasses.
 
 :func:`load_scenario` reads the YAML once; every node takes its block (``sim``, ``belief``, one entry of
 ``sensors``) and the shared ones (``views``, ``tick_hz``, ``action``, ``topics``) from the returned
@@ -14,8 +15,8 @@ Per-sensor defaults (the YAML's comment): ``rate_hz`` = ``tick_hz``, ``noise_std
 QoS names (:func:`qos_profile`): ``sensor_data`` = ``rclpy.qos.qos_profile_sensor_data`` (best effort,
 keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless: on the 2-core
 development machine a 30-100 ms stall, seen a few times a minute, dropped messages from ~1k msgs/s; keep-last
-100 held 7k msgs/s with no loss). The contract's non-sensor topics (observation, action, reward, episode,
-belief, skipped) use ``reliable``;
+100 held 7k msgs/s with no loss). The contract's non-sensor topics (observation, the image views' ground-truth
+frames ``topics.camera/<view>``, action, reward, episode, belief, skipped) use ``reliable``;
 the episode topic is additionally transient-local so a late-joining node learns the current episode.
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
@@ -179,6 +180,14 @@ class Topics:
     action: str = "/f2c/action"
     diagnostics: str = "/diagnostics"
     skipped: str = "/f2c/sensors/skipped"
+    camera: str = "/f2c/sim/camera"
+    """Prefix of the simulator's ground-truth image topics: image view ``V``'s frames (``sensor_msgs/Image``) are on
+    :meth:`camera_topic` ``(V)`` = ``<camera>/V``, which that view's camera sensor reads (an image cannot travel in
+    the flat observation)."""
+
+    def camera_topic(self, view: str) -> str:
+        """The simulator's ground-truth topic of image view ``view``: ``<camera>/<view>``."""
+        return f"{self.camera.rstrip('/')}/{view}"
 
 
 @dataclass(frozen=True)
@@ -488,8 +497,8 @@ def episode_qos() -> Any:
 
 
 # ---------------------------------------------------------------------------------------------- node helpers
-SCENARIO_DOC = ("scenario YAML (config/bipedal_ros.yaml, config/sumo_ros.yaml); the other parameters default to its "
-                "values")
+SCENARIO_DOC = ("scenario YAML (config/bipedal_ros.yaml, config/sumo_ros.yaml, config/metaworld_ros.yaml); the other "
+                "parameters default to its values")
 """Description of every node's ``scenario`` parameter."""
 
 

@@ -36,6 +36,7 @@ SIM_EXECUTABLES = {
     "sim_bridges.sim_node": "f2c-sim",           # f2c-sim is the generic node; -p scenario:= picks the simulator
     "sim_bridges.bipedal.node": "f2c-sim",
     "sim_bridges.sumo.node": "f2c-sim-sumo",     # + the SUMO grid's scenario check
+    "sim_bridges.metaworld.node": "f2c-sim-metaworld",   # + the task parameter (Metaworld's cameras)
 }
 """The console script (setup.py) of each simulator node module a scenario's ``sim.module`` may name."""
 
@@ -72,11 +73,15 @@ def _graph(context):
                           parameters=[{**common, "view": v}], output="log")
         actions.append(sensors[v])
     mode = LaunchConfiguration("mode").perform(context) or scen.sim.mode
-    sim = _sim(scen.sim.module, {**common, "mode": mode,
-                                 "episodes": int(LaunchConfiguration("episodes").perform(context)),
-                                 # tick 0 waits for the sensors and the belief node (and the recorder when recording)
-                                 "min_subscribers": len(views) + int(bool(record)),
-                                 "min_clock_subscribers": 1 + int(bool(record))})
+    images = [v.name for v in scen.views if v.kind == "image"]
+    params = {**common, "mode": mode, "episodes": int(LaunchConfiguration("episodes").perform(context)),
+              # tick 0 waits for the sensors and the belief node (and the recorder when recording): the vector
+              # views' sensors on the observation, each camera sensor on its view's ground-truth frames
+              "min_subscribers": len(views) - len(images) + int(bool(record)),
+              "min_clock_subscribers": 1 + int(bool(record))}
+    if images:
+        params["min_camera_subscribers"] = 1 + int(bool(record))
+    sim = _sim(scen.sim.module, params)
     actions.append(sim)
     actions.append(RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[Shutdown()])))
     drop = LaunchConfiguration("drop").perform(context)

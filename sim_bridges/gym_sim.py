@@ -9,6 +9,13 @@ one after the previous episode's final observation. Ticks count from 0 across ep
 (``info["sim_time"]``, seconds since its reset: SUMO's) must advance it by exactly ``1 / tick_hz`` per step (the
 scenario's ``tick_hz`` is its step length), or the step fails naming both.
 
+Observations: a flat ``Box`` observation is the tick's ``observation`` as it is (float32). A ``Dict`` observation
+(a simulator whose views include images, :mod:`sim_bridges.metaworld.env`) is split: each image view of the
+scenario (``image_views``: its key, a uint8 ``[C, H, W]`` entry) becomes one of the tick's ``images`` (the
+simulator node publishes each as ``sensor_msgs/Image`` on its ground-truth topic, which that view's camera sensor
+reads), and the other entries (Metaworld's ``gripper``), flattened in the space's order, are the ``observation``
+(the vector remainder, what vector views' ``indices`` point into).
+
 Actions (:meth:`GymSim.check_action`, the rule of :meth:`f2c_core.actions.ActionEncoding.check`): a ``Box``
 action is the right number of finite floats, clipped to the box when applied; a ``MultiDiscrete`` action is one
 integer per component in ``[0, nvec)`` (SUMO: the next green phase 0-3 of each junction). Anything else raises
@@ -21,7 +28,8 @@ latest action). :func:`tick_messages` lists one tick's messages in publication o
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +38,7 @@ from f2c_core.actions import ActionEncoding, InvalidAction
 from f2c_ros.scenario import stamp_ns_of_tick
 from f2c_ros.wire import adapters
 
-__all__ = ["SIM_TIME_TOLERANCE_S", "GymSim", "SimDriver", "SimTick", "tick_messages"]
+__all__ = ["SIM_TIME_TOLERANCE_S", "GymSim", "ObservationSplit", "SimDriver", "SimTick", "tick_messages"]
 
 SIM_TIME_TOLERANCE_S = 1e-6
 """How far a simulator's own clock (``info["sim_time"]``) may be from ``step / tick_hz``."""
@@ -45,10 +53,12 @@ class SimTick:
         stamp_ns: Sim time of the tick (tick / tick_hz), nanoseconds.
         episode: Episode index (0-based; reset with seed + episode).
         step: Step within the episode (0 = the reset observation).
-        observation: The flat observation (float32; the sensors cut their views out of it).
+        observation: The flat observation (float32; the sensors cut their views out of it); for a ``Dict``
+            simulator its non-image entries, flattened (:class:`ObservationSplit`).
         reward: Reward of the step that led here (0 at a reset tick).
         episode_return: Sum of the episode's rewards so far.
         terminated, truncated: Gymnasium's flags for this tick.
+        images: Image view name -> its ground-truth frame, uint8 ``[C, H, W]`` (empty for a flat simulator).
     """
 
     tick: int
@@ -60,6 +70,7 @@ class SimTick:
     episode_return: float = 0.0
     terminated: bool = False
     truncated: bool = False
+    images: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def start(self) -> bool:
@@ -70,6 +81,45 @@ class SimTick:
     def done(self) -> bool:
         """Last tick of an episode."""
         return self.terminated or self.truncated
+
+
+class ObservationSplit:
+    """A simulator observation -> ``(observation float32 [N], images {view: uint8 [C, H, W]})`` (module docstring).
+
+    Args:
+        space: The simulator's observation space: a flat ``Box`` (no image views allowed) or a ``Dict`` holding
+            every image view under its name.
+        image_views: The scenario's image views (:class:`f2c_core.views.ViewSpec` of kind ``image``).
+
+    Raises:
+        ValueError: An image view the observation does not hold as a uint8 ``Box`` of the view's shape.
+    """
+
+    def __init__(self, space: Any, image_views: Sequence[Any] = ()) -> None:
+        from gymnasium import spaces
+
+        self.image_views = [v.name for v in image_views]
+        self.dict = isinstance(space, spaces.Dict)
+        if not self.dict:
+            if self.image_views:
+                raise ValueError(f"image views {self.image_views} need a Dict observation holding them; the "
+                                 f"simulator's is {space}")
+            self.rest: list[str] = []
+            return
+        for v in image_views:
+            box = space.spaces.get(v.name)
+            if not (isinstance(box, spaces.Box) and box.dtype == np.uint8 and tuple(box.shape) == tuple(v.shape)):
+                raise ValueError(f"image view {v.name!r}: the simulator's observation has {box} there, not a uint8 "
+                                 f"Box of shape {list(v.shape)} (keys: {list(space.spaces)})")
+        self.rest = [k for k in space.spaces if k not in self.image_views]
+        """The Dict entries that make the flat observation, in the space's order."""
+
+    def __call__(self, obs: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        if not self.dict:
+            return np.asarray(obs, np.float32), {}
+        flat = [np.asarray(obs[k], np.float32).reshape(-1) for k in self.rest]
+        vec = np.concatenate(flat) if flat else np.zeros(0, np.float32)
+        return vec, {n: np.ascontiguousarray(obs[n], dtype=np.uint8) for n in self.image_views}
 
 
 class GymSim:
@@ -84,16 +134,25 @@ class GymSim:
         action_dim: The scenario's ``action_dim`` (a ``Box`` action's size, or a multi-discrete action's one-hot
             size ``sum(nvec)``), checked against the env.
         action_nvec: The scenario's ``action_nvec`` (None: a ``Box`` action), checked against the env.
+        env_kwargs: The simulator's constructor arguments (``gym.make`` keywords; Metaworld's ``task``).
+        image_views: The scenario's image views: split out of a ``Dict`` observation into the ticks' ``images``
+            (:class:`ObservationSplit`).
 
     Raises:
-        ValueError: The env's action space is not the scenario's.
+        ValueError: The env's action space is not the scenario's, or its observation lacks an image view.
     """
 
     def __init__(self, env_id: str, tick_hz: float, seed: int = 0, episodes: int = 0, max_episode_steps: int = 1600,
-                 action_dim: int = 4, action_nvec: tuple[int, ...] | None = None) -> None:
+                 action_dim: int = 4, action_nvec: tuple[int, ...] | None = None,
+                 env_kwargs: Mapping[str, Any] | None = None, image_views: Sequence[Any] = ()) -> None:
         import gymnasium as gym
 
-        self.env = gym.make(env_id, max_episode_steps=int(max_episode_steps))
+        self.env = gym.make(env_id, max_episode_steps=int(max_episode_steps), **dict(env_kwargs or {}))
+        try:
+            self.split = ObservationSplit(self.env.observation_space, image_views)
+        except ValueError as err:
+            self.env.close()
+            raise ValueError(f"{env_id}: {err}") from None
         space = self.env.action_space
         try:
             self.encoding = ActionEncoding.from_space(space)
@@ -144,7 +203,8 @@ class GymSim:
         self.tick += 1
         obs, info = self.env.reset(seed=self.seed + self.episode)
         self._sim_time0 = info.get("sim_time")
-        self.current = SimTick(self.tick, self._stamp(), self.episode, 0, np.asarray(obs, np.float32))
+        vec, images = self.split(obs)
+        self.current = SimTick(self.tick, self._stamp(), self.episode, 0, vec, images=images)
         return self.current
 
     def _check_sim_time(self, info: dict[str, Any], step: int) -> None:
@@ -185,8 +245,9 @@ class GymSim:
         self._check_sim_time(info, cur.step + 1)
         self.tick += 1
         r = float(reward)
-        self.current = SimTick(self.tick, self._stamp(), cur.episode, cur.step + 1, np.asarray(obs, np.float32), r,
-                               cur.episode_return + r, bool(terminated), bool(truncated))
+        vec, images = self.split(obs)
+        self.current = SimTick(self.tick, self._stamp(), cur.episode, cur.step + 1, vec, r, cur.episode_return + r,
+                               bool(terminated), bool(truncated), images)
         return self.current
 
     def close(self) -> None:
@@ -194,12 +255,20 @@ class GymSim:
         self.env.close()
 
 
-def tick_messages(t: SimTick) -> list[tuple[str, Any]]:
+def tick_messages(t: SimTick, encode_image: Callable[[str, np.ndarray, int], Any] | None = None
+                  ) -> list[tuple[str, Any]]:
     """The messages of one tick, in publication order, as ``(topic role, message)``; the role is a field
-    name of :class:`f2c_ros.scenario.Topics` (``clock``, ``episode``, ``observation``, ``reward``)."""
+    name of :class:`f2c_ros.scenario.Topics` (``clock``, ``episode``, ``observation``, ``reward``), or
+    ``camera:<view>`` for an image view's ground-truth frame (:meth:`f2c_ros.scenario.Topics.camera_topic`), made by
+    ``encode_image(view, frame, stamp_ns)`` (the view's image codec; required when the tick has images). The frames
+    come right before the observation."""
     out: list[tuple[str, Any]] = [("clock", adapters.clock_to_msg(t.stamp_ns))]
     if t.start:
         out.append(("episode", adapters.episode_to_msg(adapters.EpisodeEvent("start", t.episode, t.stamp_ns))))
+    if t.images:
+        if encode_image is None:
+            raise ValueError(f"tick {t.tick} has images {list(t.images)}: pass encode_image")
+        out.extend((f"camera:{name}", encode_image(name, frame, t.stamp_ns)) for name, frame in t.images.items())
     out.append(("observation", adapters.observation_to_msg(t.observation, t.stamp_ns)))
     out.append(("reward", adapters.reward_to_msg(t.reward, t.episode_return, t.done, t.stamp_ns)))
     if t.done:

@@ -390,11 +390,13 @@ class BeliefObservation(_RepresentationWrapper):
     """The frozen MV-SSM's belief as the observation (paper 5.1: PPO on the pretrained latent state).
 
     Per step: ``(mean, logvar) = MVSSM.step(belief_{t-1}, a_{t-1}, views_t, mask_t)`` run by
-    :class:`f2c_core.fast_step.NumpyBeliefFilter` (Eq. 11). At ``reset`` the filter restarts (N(0, I) prior,
-    a_{-1} = 0); after ``step(a)``, ``a`` (clipped to the action space) is the previous action. The mask is
-    read from ``info["view_mask"]`` (written by :class:`MissingViews`, which must be BELOW this wrapper;
-    without it all views are present). Missing views' values (their fill) are never used: they are masked
-    out of the fusion. Observation: ``Box(latent_dim)`` (the mean), or ``Box(2 latent_dim)`` = [mean, logvar]
+    :class:`f2c_core.fast_step.NumpyBeliefFilter` (Eq. 11), or for a model with image views (Metaworld's cameras)
+    by :class:`f2c_ros.belief_core.TorchBeliefFilter` (``MVSSM.step`` at batch 1, the images as uint8: what the
+    ROS belief node runs for such a model, :func:`f2c_ros.belief_core.make_belief_filter`). At ``reset`` the
+    filter restarts (N(0, I) prior, a_{-1} = 0); after ``step(a)``, ``a`` (clipped to the action space) is the
+    previous action. The mask is read from ``info["view_mask"]`` (written by :class:`MissingViews`, which must be
+    BELOW this wrapper; without it all views are present). Missing views' values (their fill) are never used: they
+    are masked out of the fusion. Observation: ``Box(latent_dim)`` (the mean), or ``Box(2 latent_dim)`` = [mean, logvar]
     with ``use_variance=True``.
     """
 
@@ -413,7 +415,13 @@ class BeliefObservation(_RepresentationWrapper):
         if model.action_dim != self._zero_action.shape[0]:
             raise ValueError(f"model action_dim {model.action_dim} != env action size {self._zero_action.shape[0]}")
         self.model = model
-        self.filter = NumpyBeliefFilter.from_model(model)
+        self._torch = bool(model.image_views)
+        if self._torch:
+            from f2c_ros.belief_core import TorchBeliefFilter
+
+            self.filter = TorchBeliefFilter(model)
+        else:
+            self.filter = NumpyBeliefFilter.from_model(model)
         self.episode_clamp_hits = 0
         """Steps of the current episode whose belief mean reached the +-MEAN_LIMIT clamp (a diverging belief)."""
         self.use_variance = bool(use_variance)
@@ -427,7 +435,11 @@ class BeliefObservation(_RepresentationWrapper):
             self.filter.reset()
             self.episode_clamp_hits = 0
         hits = self.filter.clamp_hits
-        mean, logvar = self.filter.step(prev_action, self._pack(obs), mask)
+        if self._torch:       # the views as they are (images uint8), missing ones not given (masked out anyway)
+            views = {n: (obs[n] if mask[i] else None) for i, n in enumerate(self._names)}
+            mean, logvar = self.filter.step_views(prev_action, views, mask)
+        else:
+            mean, logvar = self.filter.step(prev_action, self._pack(obs), mask)
         self.episode_clamp_hits += self.filter.clamp_hits - hits
         if self.use_variance:
             return np.concatenate([mean, logvar]).astype(np.float32)

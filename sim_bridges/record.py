@@ -6,8 +6,9 @@ checkpoint's belief) and stores what pretraining reads, in the layout of :mod:`f
 each episode,
 
 * ``obs[view][t]``: the RAW views o_t as the representation got them: the Dict observation of the
-  ``MultiViewObservation -> MissingViews`` stack (float32), so a missing view holds its fill value (zeros by
-  default), never its true value;
+  ``MultiViewObservation -> MissingViews`` stack (float32; an image view uint8 ``[C, H, W]``, as
+  :mod:`f2c_core.dataset` stores images), so a missing view holds its fill value (zeros by default), never its
+  true value;
 * ``masks[t]``: the pattern's availability row (``info["view_mask"]``);
 * ``actions[t]``: a_t, the policy's answer to the representation of o_t, as the model sees it
   (:class:`f2c_core.actions.ActionEncoding`: a Box action clipped, a multi-discrete action's one-hots);
@@ -37,6 +38,11 @@ from f2c_core.missing import MissingPattern
 __all__ = ["record_policy_episodes", "sim_episode_seeds"]
 
 
+def _dtype(view: Any) -> Any:
+    """How a view's observations are stored: uint8 for an image view (pixel levels), float32 otherwise."""
+    return np.uint8 if view.kind == "image" else np.float32
+
+
 def sim_episode_seeds(seed: int, episodes: int) -> list[int]:
     """The reset seeds of the ROS simulator node's first ``episodes`` episodes: episode k is reset with ``seed + k``."""
     return [int(seed) + k for k in range(int(episodes))]
@@ -51,7 +57,8 @@ class _ViewTap(gym.Wrapper):
         self.last: dict[str, np.ndarray] = {}
 
     def _keep(self, obs: Mapping[str, np.ndarray]) -> None:
-        self.last = {k: np.array(v, np.float32) for k, v in obs.items()}
+        self.last = {k: np.array(v, np.uint8 if np.asarray(v).dtype == np.uint8 else np.float32)
+                     for k, v in obs.items()}
 
     def reset(self, **kwargs: Any):
         obs, info = self.env.reset(**kwargs)
@@ -67,7 +74,8 @@ class _ViewTap(gym.Wrapper):
 def record_policy_episodes(views_yaml: str | Path, policy_fn: Callable[[Any], Any], seeds: Sequence[int],
                            pattern: str | MissingPattern = "none", *, representation: str | Path | None = None,
                            fill: Mapping[str, Any] | str | Path | None = None, use_variance: bool = False,
-                           max_episode_steps: int | None = None) -> Trajectories:
+                           max_episode_steps: int | None = None,
+                           env_kwargs: Mapping[str, Any] | None = None) -> Trajectories:
     """Run one episode per seed with ``policy_fn`` and return them as :class:`Trajectories` (module docstring).
 
     Args:
@@ -77,14 +85,15 @@ def record_policy_episodes(views_yaml: str | Path, policy_fn: Callable[[Any], An
         seeds: Reset seed of each episode, in order (one env: ``reset(seed=s)`` reseeds the simulator and the
             mask stream); :func:`sim_episode_seeds` gives the ROS simulator's.
         pattern: Missing-view pattern (:mod:`f2c_core.missing`).
-        representation, fill, use_variance, max_episode_steps: As for
-            :func:`sim_bridges.multiview.make_multiview_env`.
+        representation, fill, use_variance, max_episode_steps, env_kwargs: As for
+            :func:`sim_bridges.multiview.make_multiview_env` (``env_kwargs``: the simulator's constructor
+            arguments, e.g. Metaworld's ``{"task": "hammer-v3"}``, as the ROS simulator node's parameters pass them).
     """
     from sim_bridges.multiview import make_multiview_env, wrap_representation
 
     seeds = [int(s) for s in seeds]
     raw = make_multiview_env(views_yaml, pattern, seeds[0] if seeds else 0, None, fill,
-                             max_episode_steps=max_episode_steps)
+                             max_episode_steps=max_episode_steps, env_kwargs=env_kwargs)
     views = list(raw.get_wrapper_attr("views"))
     tap = _ViewTap(raw)
     env = wrap_representation(tap, representation, use_variance=use_variance)
@@ -117,6 +126,6 @@ def record_policy_episodes(views_yaml: str | Path, policy_fn: Callable[[Any], An
     def stack(xs: list[np.ndarray], shape: tuple[int, ...], dtype: Any) -> np.ndarray:
         return np.stack(xs).astype(dtype) if xs else np.zeros((0, *shape), dtype)
 
-    return Trajectories(views, {v.name: stack(obs_l[v.name], v.shape, np.float32) for v in views},
+    return Trajectories(views, {v.name: stack(obs_l[v.name], v.shape, _dtype(v)) for v in views},
                         stack(act_l, (enc.dim,), np.float32), np.asarray(rew_l, np.float32),
                         np.asarray(start_l, bool), np.asarray(done_l, bool), stack(mask_l, (len(views),), bool))

@@ -1,10 +1,11 @@
 """The simulator node: any gymnasium simulator of a scenario as the ROS 2 node that is the clock
 (``python -m sim_bridges.sim_node --ros-args -p scenario:=config/sumo_ros.yaml``).
 
-The simulator is the views YAML's ``env`` (BipedalWalker-v3, the SUMO grid, ...); ``f2c-sim``
-(:mod:`sim_bridges.bipedal.node`) and ``f2c-sim-sumo`` (:mod:`sim_bridges.sumo.node`) are this node with their
-scenario as the default. Per the scenario contract (``config/bipedal_ros.yaml``, ``config/sumo_ros.yaml``), at every
-tick the node publishes, in this order:
+The simulator is the views YAML's ``env`` (BipedalWalker-v3, the SUMO grid, a Metaworld task, ...); ``f2c-sim``
+(:mod:`sim_bridges.bipedal.node`), ``f2c-sim-sumo`` (:mod:`sim_bridges.sumo.node`) and ``f2c-sim-metaworld``
+(:mod:`sim_bridges.metaworld.node`, plus its ``task`` parameter: ``env_parameters``) are this node with their
+scenario as the default. Per the scenario contract (``config/bipedal_ros.yaml``, ``config/sumo_ros.yaml``,
+``config/metaworld_ros.yaml``), at every tick the node publishes, in this order:
 
 1. ``/clock`` (rosgraph_msgs/Clock): sim time = tick / tick_hz (BipedalWalker 50 Hz: 20 ms per tick; SUMO 0.2 Hz:
    one env step = 5 simulated seconds, so tick t is at t * 5 s). Ticks count from 0 across episodes (sim time
@@ -12,7 +13,11 @@ tick the node publishes, in this order:
    episode's final observation.
 2. the episode START event (f2c_msgs/EpisodeEvent: kind START, episode n, stamped with the tick), at an
    episode's first tick.
-3. the observation (sensor_msgs/JointState, position = the flat observation, header.stamp = the tick).
+3. the ground-truth frame of each image view (sensor_msgs/Image rgb8, header.stamp = the tick, frame_id = the
+   view, on ``topics.camera/<view>``, reliable; :mod:`f2c_ros.wire.codecs.image`), when the simulator's
+   observation is a Dict holding image views (Metaworld's cameras): its camera sensor reads that topic; then
+   the observation (sensor_msgs/JointState, position = the flat observation, or a Dict simulator's non-image
+   entries flattened: Metaworld's gripper; header.stamp = the tick).
 4. the reward (geometry_msgs/Vector3Stamped: x the step's reward, y the return so far, z 1 at the episode's
    last tick; 0, 0, 0 at a reset tick).
 5. the episode END event (kind END, episode n, ``episode_return`` the return, ``steps`` the episode's length)
@@ -32,7 +37,8 @@ answers nothing. Modes:
 
 Episode k is reset with ``seed + k`` and truncated at ``max_episode_steps``; after ``episodes`` episodes
 (0 = until stopped) the node prints the returns and exits. Before tick 0 it waits (at most
-``start_wait_s``) until the observation topic has ``min_subscribers`` subscriptions, ``/clock`` and the
+``start_wait_s``) until the observation topic has ``min_subscribers`` subscriptions, each image view's
+ground-truth topic ``min_camera_subscribers``, ``/clock`` and the
 episode topic ``min_clock_subscribers`` (the belief node, the recorder) and, in lockstep, the action topic
 a publisher, then ``start_delay_s`` more, so that the sensors, the belief node and the policy see tick 0
 (a belief node that misses tick 0 misses the episode's START and the first tick: its beliefs, the policy's
@@ -68,6 +74,7 @@ from f2c_ros.scenario import (
     qos_profile,
 )
 from f2c_ros.wire import adapters
+from f2c_ros.wire.codecs import codec_for
 from sim_bridges.gym_sim import GymSim, SimDriver, SimTick, tick_messages
 
 __all__ = ["SimNode", "build_parser", "main", "parameter_table"]
@@ -85,8 +92,11 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
         ("seed", s.seed, "episode k is reset with seed + k"),
         ("episodes", s.episodes, "stop after this many episodes (0 = until stopped)"),
         ("max_episode_steps", s.max_episode_steps, "truncate an episode after this many steps"),
-        ("min_subscribers", len(scen.sensors), "before tick 0, wait until the observation topic has this many "
-                                               "subscriptions (the sensors)"),
+        ("min_subscribers", sum(v.kind != "image" for v in scen.views),
+         "before tick 0, wait until the observation topic has this many subscriptions (the sensors of vector views)"),
+        ("min_camera_subscribers", 1, "image views: before tick 0, wait until each view's ground-truth topic "
+                                      "(topics.camera/VIEW) has this many subscriptions (its camera sensor; the "
+                                      "recorder when recording)"),
         ("min_clock_subscribers", 1, "before tick 0, wait until /clock and the episode topic have this many "
                                      "subscriptions (the belief node; the recorder when recording)"),
         ("start_wait_s", 30.0, "longest wall wait for the graph before tick 0 (then start anyway, with a warning)"),
@@ -104,20 +114,27 @@ class SimNode(Node):
         default_scenario: The scenario when the ``scenario`` parameter is not given.
         check: Called with the loaded scenario before the simulator starts (a simulator's own checks; raise
             ``ScenarioError`` or ``ValueError`` to refuse it).
+        env_parameters: ``(name, default, description)`` of extra ROS parameters handed to the simulator's
+            constructor as keyword arguments of the same names (Metaworld's ``task``).
     """
 
     def __init__(self, node_name: str = "f2c_sim", context: Any = None, default_scenario: str | Path = DEFAULT_SCENARIO,
-                 check: Callable[[Scenario], None] | None = None) -> None:
+                 check: Callable[[Scenario], None] | None = None,
+                 env_parameters: Sequence[tuple[str, Any, str]] = ()) -> None:
         super().__init__(node_name, context=context)
-        scen, values = declare_scenario_parameters(self, parameter_table, default_scenario)
+        env_parameters = list(env_parameters)
+        scen, values = declare_scenario_parameters(self, lambda sc: parameter_table(sc) + env_parameters,
+                                                   default_scenario)
         replace(scen.sim, **{k: values[k] for k in ("mode", "real_time_factor", "action_timeout_s", "seed",
                                                      "episodes", "max_episode_steps")}).check("parameters")
         if check is not None:
             check(scen)
         self.scenario = scen
         self.params = values
+        image_views = [v for v in scen.views if v.kind == "image"]
         self.sim = GymSim(scen.sim.env_id, scen.tick_hz, values["seed"], values["episodes"],
-                          values["max_episode_steps"], scen.action.dim, scen.action.nvec)
+                          values["max_episode_steps"], scen.action.dim, scen.action.nvec,
+                          {name: values[name] for name, _, _ in env_parameters}, image_views)
         self.driver = SimDriver(self.sim, values["mode"], values["real_time_factor"], values["action_timeout_s"])
         t = scen.topics
         reliable = qos_profile("reliable")
@@ -134,6 +151,12 @@ class SimNode(Node):
             "episode": self.create_publisher(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
                                              episode_qos()),
         }
+        # image views: each view's ground-truth frames on its own topic, as its camera sensor publishes them (the
+        # view's codec, header frame_id = the view), reliable like the observation
+        self.image_codecs = {v.name: codec_for(replace(scen.sensor(v.name), topic=t.camera_topic(v.name)))
+                             for v in image_views}
+        for name, codec in self.image_codecs.items():
+            self.pubs[f"camera:{name}"] = self.create_publisher(codec.message_class, t.camera_topic(name), reliable)
         self.action_names = scen.action.names
         # a multi-discrete action is read as sent (float64) so that 1.0000001 is refused, not rounded to 1
         self._action_dtype = np.float64 if scen.action.discrete else np.float32
@@ -153,9 +176,12 @@ class SimNode(Node):
             self.get_logger().warning(f"rejected action {action.tolist()} stamped {stamp_ns} ns: not an action of "
                                       f"{self.sim.env.action_space} ({self.driver.rejected})")
 
+    def _encode_image(self, view: str, frame: np.ndarray, stamp_ns: int) -> Any:
+        return self.image_codecs[view].encode(frame, stamp_ns)
+
     def publish_tick(self, tick: SimTick) -> None:
         """Publish one tick's messages (see the module docstring for the order)."""
-        for role, msg in tick_messages(tick):
+        for role, msg in tick_messages(tick, self._encode_image):
             self.pubs[role].publish(msg)
         if tick.done:
             why = "terminated" if tick.terminated else "truncated"
@@ -166,6 +192,8 @@ class SimNode(Node):
         """Wait (spinning) until subscribers/publishers are there, at most ``start_wait_s``."""
         need_subs = int(self.params["min_subscribers"])
         need_clock = int(self.params["min_clock_subscribers"])
+        need_camera = int(self.params["min_camera_subscribers"])
+        cameras = [self.pubs[f"camera:{name}"] for name in self.image_codecs]
         need_action = self.driver.mode == "lockstep"
         deadline = time.monotonic() + float(self.params["start_wait_s"])
         next_log = time.monotonic() + 5.0
@@ -174,10 +202,13 @@ class SimNode(Node):
             return (f"{self.pubs['observation'].get_subscription_count()}/{need_subs} observation subscribers, "
                     f"{self.pubs['clock'].get_subscription_count()}/{need_clock} /clock and "
                     f"{self.pubs['episode'].get_subscription_count()}/{need_clock} episode subscribers"
+                    + "".join(f", {p.get_subscription_count()}/{need_camera} {p.topic_name} subscribers"
+                              for p in cameras)
                     + (f", {self.action_sub.get_publisher_count()}/1 action publishers" if need_action else ""))
 
         def ready() -> bool:
             return (self.pubs["observation"].get_subscription_count() >= need_subs
+                    and all(p.get_subscription_count() >= need_camera for p in cameras)
                     and self.pubs["clock"].get_subscription_count() >= need_clock
                     and self.pubs["episode"].get_subscription_count() >= need_clock
                     and (not need_action or self.action_sub.get_publisher_count() >= 1))
@@ -234,21 +265,26 @@ class SimNode(Node):
 
 # ---------------------------------------------------------------------------------------------- command line
 def build_parser(ros_argv: Sequence[str], prog: str = "f2c-sim", default_scenario: str | Path = DEFAULT_SCENARIO,
-                 what: str = "the scenario's gymnasium simulator") -> argparse.ArgumentParser:
+                 what: str = "the scenario's gymnasium simulator",
+                 env_parameters: Sequence[tuple[str, Any, str]] = ()) -> argparse.ArgumentParser:
     """``--help`` text: what the node does and its ROS parameters with their defaults."""
     return node_parser(
         prog,
-        f"Simulator node ({what}): publishes /clock, the observation, reward and episode events of the scenario "
-        "contract and applies the actions it receives (lockstep or free).",
-        f"{prog} --ros-args -p episodes:=2 -p mode:=free", parameter_table, ros_argv, default_scenario)
+        f"Simulator node ({what}): publishes /clock, the observation (and image views' ground-truth frames), reward "
+        "and episode events of the scenario contract and applies the actions it receives (lockstep or free).",
+        f"{prog} --ros-args -p episodes:=2 -p mode:=free", lambda sc: parameter_table(sc) + list(env_parameters),
+        ros_argv, default_scenario)
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "f2c-sim", default_scenario: str | Path = DEFAULT_SCENARIO,
-         what: str = "the scenario's gymnasium simulator", check: Callable[[Scenario], None] | None = None) -> int:
+         what: str = "the scenario's gymnasium simulator", check: Callable[[Scenario], None] | None = None,
+         env_parameters: Sequence[tuple[str, Any, str]] = ()) -> int:
     """Entry point of a simulator node; returns the exit status (0 after the episodes or on SIGINT/SIGTERM, 2 on a
-    configuration error)."""
-    return run_node(prog, lambda ros_argv: SimNode(default_scenario=default_scenario, check=check),
-                    lambda ros_argv: build_parser(ros_argv, prog, default_scenario, what), argv)
+    configuration error). ``env_parameters``: extra ROS parameters passed to the simulator's constructor
+    (:class:`SimNode`)."""
+    return run_node(prog, lambda ros_argv: SimNode(default_scenario=default_scenario, check=check,
+                                                   env_parameters=env_parameters),
+                    lambda ros_argv: build_parser(ros_argv, prog, default_scenario, what, env_parameters), argv)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ acting sees:
   ``action.names`` and stored as the model sees them (the scenario's :class:`f2c_core.actions.ActionEncoding`: a
   continuous action's floats, a multi-discrete one's one-hots; a tick without a valid action gets zeros, counted
   in ``stats`` as ``ticks_without_action`` / ``invalid_actions``);
+* views are stored as :mod:`f2c_core.dataset` stores them: float32, image views (``sensor_msgs/Image``, read by
+  :mod:`f2c_ros.wire.codecs.image`) uint8 ``[C, H, W]``;
 * messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
   are the ones the presence rule rejects (``stats``: ``<view>/<reason>``).
 
@@ -132,7 +134,7 @@ class TickTable:
     scenario: Scenario
     ticks: np.ndarray                       # [T] tick stamps (ns), sorted
     masks: np.ndarray                       # [T, V] view present at the tick (f2c_ros.presence)
-    values: dict[str, np.ndarray]           # view -> [T, *shape] (zeros where masked)
+    values: dict[str, np.ndarray]           # view -> [T, *shape] (zeros where masked; float32, images uint8)
     actions: np.ndarray                     # [T, A] action stamped with the tick, as on the wire (zeros if none)
     has_action: np.ndarray                  # [T]
     rewards: np.ndarray                     # [T] reward published at the tick (for the previous step)
@@ -204,7 +206,8 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
     specs = [sc.sensor(v.name) for v in views]
     read_as: dict[tuple[int, str], Any] = {}   # (view, recorded type) -> the codec that reads it (_view_spec)
     masks = np.zeros((len(ticks), len(views)), bool)
-    values = {v.name: np.zeros((len(ticks), *v.shape), np.float32) for v in views}
+    values = {v.name: np.zeros((len(ticks), *v.shape), np.uint8 if v.kind == "image" else np.float32)
+              for v in views}
     buf: list[np.ndarray | None] = [None] * len(views)
     tick_list = ticks.tolist()
     nxt = 0                          # index of the next tick to take

@@ -2,11 +2,13 @@
 
     f2c launch config/bipedal_ros.yaml --episodes 2 --drop lidar@20 --record bags/run1
     f2c launch --scenario sumo --model M --policy P --drop junction_2@600    # config/sumo_ros.yaml
+    f2c launch --scenario metaworld --model M --policy P --sim-param task:=hammer-v3   # config/metaworld_ros.yaml
 
 Processes (one each): the simulator, one sensor per view, the belief node, the policy node and, with
 ``--record``, the recorder (started first, so it discovers every topic). The simulator is the scenario's
-``sim.module`` (``python -m MODULE``: ``sim_bridges.bipedal.node``, ``sim_bridges.sumo.node``; by default
-``sim_bridges.sim_node``, which runs the views YAML's gymnasium env). ``--drop VIEW@SECONDS`` stops
+``sim.module`` (``python -m MODULE``: ``sim_bridges.bipedal.node``, ``sim_bridges.sumo.node``,
+``sim_bridges.metaworld.node``; by default ``sim_bridges.sim_node``, which runs the views YAML's gymnasium env);
+a camera's sensor reads the simulator's ground-truth frames of its view. ``--drop VIEW@SECONDS`` stops
 that sensor process (SIGINT) when the simulator's clock reaches SECONDS of sim time, ``--restore
 VIEW@SECONDS`` starts it again (with --no-monitor: wall seconds after the simulator started).
 The launcher's own small rclpy node prints a status line every second
@@ -92,6 +94,9 @@ class LaunchPlan:
     fused_policy: bool = False
     sim_module: str = "sim_bridges.sim_node"
     """The simulator node's module (the scenario's ``sim.module``)."""
+    image_views: list[str] = field(default_factory=list)
+    """The views that are images (cameras): their sensors read the simulator's ground-truth frames of the view
+    (``topics.camera/<view>``), not the observation."""
     monitor: bool = False
     """The launcher's monitor node runs (:func:`run` sets it): it subscribes to /clock and the episode topic too."""
 
@@ -112,7 +117,8 @@ class LaunchPlan:
         from f2c_ros.scenario import load_scenario
 
         scen = load_scenario(path)
-        return cls(scenario=path, views=scen.view_names, sim_module=scen.sim.module, **kw)
+        return cls(scenario=path, views=scen.view_names, sim_module=scen.sim.module,
+                   image_views=[v.name for v in scen.views if v.kind == "image"], **kw)
 
     def processes(self) -> list[ProcessSpec]:
         py = [sys.executable, "-m"]
@@ -134,9 +140,13 @@ class LaunchPlan:
         for v in self.views:
             procs.append(ProcessSpec(f"sensor:{v}", self.sensor_argv(v)))
         sim = py + [self.sim_module, "--ros-args"] + sc + ["-p", f"episodes:={self.episodes}"]
-        # tick 0 waits for every launched sensor on the observation topic; the recorder subscribes to it too
+        # tick 0 waits for every launched sensor on the observation topic (a camera sensor: on its view's
+        # ground-truth frames); the recorder subscribes to all of them too
         rec = 1 if self.record is not None else 0
-        sim += ["-p", f"min_subscribers:={len(self.views) + rec}"]
+        cameras = [v for v in self.views if v in self.image_views]
+        sim += ["-p", f"min_subscribers:={len(self.views) - len(cameras) + rec}"]
+        if cameras:
+            sim += ["-p", f"min_camera_subscribers:={1 + rec}"]
         # and for the belief node (+ recorder, + the monitor) on /clock and the episode topic: else it can miss tick 0
         # and START (without counting the monitor, a free-running simulator started before a slow belief node)
         sim += ["-p", f"min_clock_subscribers:={1 + rec + int(self.monitor)}"]
@@ -284,8 +294,8 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", nargs="?", help=f"scenario YAML (default: {DEFAULT_SCENARIO.name})")
     p.add_argument("--scenario", dest="scenario_name", metavar="NAME",
-                   help=f"the repository's scenario NAME (config/NAME{SCENARIO_SUFFIX}: bipedal, sumo) instead of a "
-                        "path")
+                   help=f"the repository's scenario NAME (config/NAME{SCENARIO_SUFFIX}: bipedal, sumo, metaworld) "
+                        "instead of a path")
     p.add_argument("--episodes", type=int, default=1, help="episodes the simulator runs (0 = until Ctrl-C)")
     p.add_argument("--mode", choices=["lockstep", "free"], help="simulator mode (default: the scenario's)")
     p.add_argument("--seed", type=int, help="simulator seed (default: the scenario's)")

@@ -5,12 +5,16 @@ One executable serves every view of the scenario (``config/bipedal_ros.yaml``, `
 subscribes to the simulator's ground-truth observation, cuts out its view (``obs[view.indices]``) and
 publishes it on the view's topic with the view's natural message type (:mod:`f2c_ros.wire.codecs`: a stock type,
 or ``f2c_msgs/ViewState`` for a reading no standard message fits, such as the Bipedal contacts) and QoS,
-stamped with the observation's stamp (the tick; a headerless Float32MultiArray view carries none). On the way
-the sensor can be imperfect:
+stamped with the observation's stamp (the tick; a headerless Float32MultiArray view carries none). An image
+view (a camera, ``config/metaworld_ros.yaml``) cannot travel in the flat observation: its sensor subscribes to
+the simulator's ground-truth frames of that view instead (``sensor_msgs/Image`` on ``topics.camera/<view>``,
+reliable; :meth:`f2c_ros.scenario.Topics.camera_topic`) and republishes each frame the same way, with the
+same options. On the way the sensor can be imperfect:
 
 * ``rate_hz``: publish every tick when it equals ``tick_hz``, else decimate by sim time (the first tick of
   every ``1 / rate_hz`` sim-time period is published).
-* ``noise_std``: additive Gaussian noise (raw units); ``dropout``: probability that a tick's message is not
+* ``noise_std``: additive Gaussian noise (raw units; an image's uint8 pixel levels: the noise is added, the
+  result rounded and clipped to 0..255); ``dropout``: probability that a tick's message is not
   sent. Both are seeded per tick (``noise_seed``, view index, stamp): reproducible, whatever got lost.
 * ``latency_s``: the message is sent once the sim clock (``/clock``, or a newer observation) reaches
   stamp + latency; it keeps its ORIGINAL stamp.
@@ -88,9 +92,10 @@ class Reading:
 
 
 class SensorCore:
-    """What the sensor sends, and when; no ROS. Feed it observations, episode events and clock times; each
-    ``on_*`` call returns the :class:`Reading` objects to publish now, in order: every observation received
-    (duplicates aside) becomes exactly one of them, its reading or a skip (``values`` None).
+    """What the sensor sends, and when; no ROS. Feed it observations (:meth:`on_observation`; an image view's
+    ground-truth frames: :meth:`on_image`), episode events and clock times; each ``on_*`` call returns the
+    :class:`Reading` objects to publish now, in order: every observation received (duplicates aside) becomes
+    exactly one of them, its reading or a skip (``values`` None).
 
     Args:
         spec: The sensor spec (parameter overrides already applied).
@@ -107,9 +112,10 @@ class SensorCore:
     def __init__(self, spec: SensorSpec, tick_hz: float, view_index: int, view_names: Sequence[str],
                  pattern: str = "none", pattern_seed: int = 0, horizon: int = 1600, noise_seed: int = 0,
                  max_pending: int = 256) -> None:
-        if spec.view.kind == "image" or not spec.view.indices:
-            raise ScenarioError(f"sensor {spec.name!r}: needs a vector view with `indices` into the simulator "
-                                "observation (image views need a camera source, which this sensor has not)")
+        self.image = spec.view.kind == "image"
+        """An image view: fed the simulator's ground-truth frames (:meth:`on_image`), not the observation."""
+        if not self.image and not spec.view.indices:
+            raise ScenarioError(f"sensor {spec.name!r}: a vector view needs `indices` into the simulator observation")
         self.spec = spec
         self.tick_hz = float(tick_hz)
         self.view_index = int(view_index)
@@ -139,11 +145,35 @@ class SensorCore:
 
     # -------------------------------------------------------------------------------- inputs
     def on_observation(self, obs: np.ndarray, stamp_ns: int) -> list[Reading]:
-        """A full simulator observation stamped ``stamp_ns``."""
+        """A full simulator observation stamped ``stamp_ns`` (a vector view's sensor)."""
+        if self.image:
+            raise TypeError(f"sensor {self.spec.name!r} reads its image view's frames (on_image), not the observation")
         obs = np.asarray(obs, dtype=np.float32).reshape(-1)
         if obs.shape[0] <= int(self.indices.max()):
             raise adapters.AdapterError("wrong_length", f"observation has {obs.shape[0]} values; view "
                                         f"{self.spec.name!r} needs index {int(self.indices.max())}")
+        return self._on_tick(stamp_ns, lambda: obs[self.indices].copy())
+
+    def on_image(self, image: np.ndarray, stamp_ns: int) -> list[Reading]:
+        """The simulator's ground-truth frame of this sensor's image view (uint8 ``[C, H, W]``) stamped ``stamp_ns``.
+
+        Raises:
+            AdapterError: ``wrong_size`` (not the view's shape), ``wrong_type`` (not uint8).
+        """
+        if not self.image:
+            raise TypeError(f"sensor {self.spec.name!r} reads the observation (on_observation), not image frames")
+        image = np.asarray(image)
+        if tuple(image.shape) != tuple(self.spec.view.shape):
+            raise adapters.AdapterError("wrong_size", f"frame of shape {list(image.shape)}; view {self.spec.name!r} "
+                                                      f"is {list(self.spec.view.shape)}")
+        if image.dtype != np.uint8:
+            raise adapters.AdapterError("wrong_type", f"frame of dtype {image.dtype}; view {self.spec.name!r} is "
+                                                      "uint8")
+        return self._on_tick(stamp_ns, image.copy)
+
+    def _on_tick(self, stamp_ns: int, cut: Any) -> list[Reading]:
+        """The ground truth of tick ``stamp_ns`` arrived; ``cut()`` gives the view's values (called only when the
+        tick is not decimated)."""
         if self._last_stamp is not None and stamp_ns <= self._last_stamp:
             if stamp_ns == self._last_stamp:
                 self.counters["duplicates"] += 1
@@ -154,7 +184,7 @@ class SensorCore:
         self.counters["received"] += 1
         values: np.ndarray | None = None
         if self._due(stamp_ns):
-            values = obs[self.indices].copy()
+            values = cut()
         else:
             self.counters["decimated"] += 1
         if self.masked_pattern:  # (decimated ticks too, so that readings and skips leave in stamp order)
@@ -268,7 +298,11 @@ class SensorCore:
                 self._skip(stamp_ns)
                 return
             if spec.noise_std > 0:
-                values = (values + rng.normal(0.0, spec.noise_std, size=values.shape)).astype(np.float32)
+                noise = rng.normal(0.0, spec.noise_std, size=values.shape)
+                if self.image:           # pixel levels: add, round, clip to 0..255
+                    values = np.clip(np.rint(values + noise), 0, 255).astype(np.uint8)
+                else:
+                    values = (values + noise).astype(np.float32)
         self._delayed.append((stamp_ns + self.latency_ns, Reading(values, stamp_ns)))
 
     def _skip(self, stamp_ns: int) -> None:
@@ -334,7 +368,8 @@ class _Unreadable(Exception):
 class SensorNode(Node):
     """Thin rclpy node around :class:`SensorCore`.
 
-    Subscriptions: observation (reliable keep-last 100); the episode topic (reliable, transient local, so a
+    Subscriptions: observation (reliable keep-last 100), or for an image view the simulator's frames of that view
+    (``topics.camera/<view>``, the same QoS); the episode topic (reliable, transient local, so a
     restarted sensor learns the current episode) only with a pattern; ``/clock`` (best effort) only with a
     latency. Publishers: the view's topic with the sensor's QoS; the skipped topic (reliable) when the sensor
     can skip a tick and ``announce_skips`` is on.
@@ -372,8 +407,16 @@ class SensorNode(Node):
         self._joint_state = joint_state
         self._raw_observation = bool(values["raw_observation"])
         self._obs_decoder = SizedDecoder(RawViewDecoder.for_observation)
-        self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
-                                 raw=self._raw_observation)
+        self.source = t.camera_topic(name) if self.core.image else t.observation
+        """The ground truth this sensor reads: the observation, or its image view's frames."""
+        if self.core.image:
+            # the simulator's frames of this view: the same message as this sensor's (the view's codec), reliable
+            self._frame_codec = codec_for(replace(spec, topic=self.source))
+            self.create_subscription(self._frame_codec.message_class, self.source, self._on_frame,
+                                     qos_profile("reliable"))
+        else:
+            self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
+                                     raw=self._raw_observation)
         if self.core.masked_pattern:
             self.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
                                      self._on_episode, episode_qos())
@@ -383,7 +426,8 @@ class SensorNode(Node):
             self.create_subscription(Clock, t.clock, self._on_clock,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.get_logger().info(
-            f"view {name!r} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate {spec.rate_hz:g} Hz, noise "
+            f"view {name!r} from {self.source} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate "
+            f"{spec.rate_hz:g} Hz, noise "
             f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
             f"{values['pattern']} (seed {values['pattern_seed']})"
             + (", as CDR bytes" if self.codec.encodes_raw else "")
@@ -431,6 +475,16 @@ class SensorNode(Node):
         except (adapters.AdapterError, _Unreadable) as err:   # rejected, never a crash
             self.rejected += 1
             self.get_logger().warning(f"rejected observation ({getattr(err, 'reason', 'malformed')}): {err}")
+            return
+        self._send(readings)
+
+    def _on_frame(self, msg: Any) -> None:
+        try:
+            frame, stamp, _ = self._frame_codec.decode(msg)
+            readings = self.core.on_image(frame, stamp)
+        except adapters.AdapterError as err:                  # rejected (counted by reason), never a crash
+            self.rejected += 1
+            self.get_logger().warning(f"rejected a frame of {self.source} ({err.reason}): {err}")
             return
         self._send(readings)
 
