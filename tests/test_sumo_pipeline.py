@@ -98,3 +98,19 @@ def test_ship_copies_the_pair_the_ros_service_loads(run_dir, tmp_path):
     assert set(info["evaluation"]["by_missing_views"]) == {"0", "1"} and info["commands"]
     with pytest.raises(ValueError, match="Vanilla-RL"):
         ship(run_dir, "vanilla_k1_s0", "sumo", models=tmp_path)
+
+
+def test_returns_of_policies_trained_on_a_pattern_mix(tmp_path):
+    """A policy trained on a pattern mix (one policy for every k, like `random`) is tabled, plotted and compared."""
+    from experiments.bipedal.evaluate import write_returns
+
+    mix = "mix:none|random_k:1|random_k:2"
+    results = [{"unit": f"{m}_x_s0", "method": m, "train_k": mix, "seed": 0,
+                "by_k": {str(k): {"mean": base - 2 * k, "returns": [base - 2 * k], "clamp_steps": None}
+                         for k in (0, 1, 2)}} for m, base in (("f2c", 30.0), ("vanilla", 25.0))]
+    files = write_returns(results, [0, 1, 2], tmp_path, "SumoGrid2x2-v0")
+    md = files["returns_md"].read_text()
+    assert f"| F2C | {mix} | 1 | 30.0" in md and "| Vanilla-RL |" in md
+    diffs = json.loads(files["returns_json"].read_text())["f2c_vs_best_baseline"]
+    assert [d["eval_k"] for d in diffs] == [0, 1, 2] and diffs[1]["difference"] == pytest.approx(5.0)
+    assert files["returns_png"].stat().st_size > 0

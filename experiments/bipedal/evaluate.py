@@ -234,6 +234,12 @@ def clamp_fraction(by_k: Sequence[Mapping[str, Any]]) -> float | None:
     return float(np.mean([c > 0 for c in steps])) if steps else None
 
 
+def _per_k(train_k: Any) -> bool:
+    """True for a policy trained at one fixed k (the paper's protocol), False for one trained for every k
+    (``random`` k per step, or a pattern spec such as ``mix:none|random_k:1|random_k:2``)."""
+    return str(train_k).isdigit()
+
+
 def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> list[dict[str, Any]]:
     """Per (method, training k, evaluation k): mean +- std over seeds of the per-policy mean returns."""
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
@@ -279,7 +285,8 @@ def f2c_vs_best_baseline(rows: Sequence[Mapping[str, Any]], ks: Sequence[int], n
     out = []
     for k in ks:
         at_k = [r for r in rows if r["eval_k"] == int(k)]
-        pool = [r for r in at_k if str(r["train_k"]) == str(k)] or [r for r in at_k if r["train_k"] == "random"]
+        pool = ([r for r in at_k if str(r["train_k"]) == str(k)]
+                or [r for r in at_k if not _per_k(r["train_k"])])    # policies for every k (random, a mix)
         f2c = [r for r in pool if r["method"] == "f2c"]
         others = [r for r in pool if r["method"] != "f2c"]
         if not f2c or not others:
@@ -331,8 +338,8 @@ def plot_returns(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> N
 
     series: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for r in rows:
-        if r["train_k"] == "random":
-            series.setdefault((r["method"], "random"), []).append(r)
+        if not _per_k(r["train_k"]):        # one policy for every k: random k per step, or a pattern mix
+            series.setdefault((r["method"], str(r["train_k"])), []).append(r)
         elif int(r["train_k"]) == r["eval_k"]:
             series.setdefault((r["method"], "matched"), []).append(r)
     has_matched = any(kind == "matched" for _, kind in series)
@@ -345,9 +352,10 @@ def plot_returns(rows: Sequence[Mapping[str, Any]], path: Path, title: str) -> N
         m = np.array([r["mean_return"] for r in rs])
         s = np.array([r["std_return"] for r in rs])
         color = colors[order.get(method, 0) % len(colors)]
-        label = DISPLAY.get(method, method) + (" (random k)" if kind == "random" and has_matched else "")
-        ax.plot(x, m, marker="o", color=color, linestyle="--" if kind == "random" and has_matched else "-",
-                label=label)
+        all_k = kind != "matched"
+        label = DISPLAY.get(method, method) + (f" ({kind.replace('random', 'random k')})" if all_k and has_matched
+                                               else "")
+        ax.plot(x, m, marker="o", color=color, linestyle="--" if all_k and has_matched else "-", label=label)
         ax.fill_between(x, m - s, m + s, color=color, alpha=0.15)
     ax.set_xlabel("number of missing views (k)")
     ax.set_ylabel("mean episode return")
