@@ -26,14 +26,15 @@ from f2c_ros.bags.bag_writer import BagWriter  # noqa: E402
 
 
 def belief_bytes() -> bytes:
-    """One belief message as the belief node publishes it (CdrTemplate.for_belief: D = 24, the 5 Bipedal views)."""
+    """One belief message as the belief node publishes it (its codec's template, BeliefCodec: D = 24, the 5 Bipedal
+    views)."""
     import numpy as np
 
     from f2c_ros.scenario import load_scenario
-    from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.contract import BeliefCodec
 
     scen = load_scenario()
-    tpl = CdrTemplate.for_belief(24, scen.view_names, scen.name)
+    tpl = BeliefCodec(24, scen.view_names, scen.name).template
     assert tpl is not None
     return tpl.encode_fields(1_000_000_000, 50, 0, np.zeros(24, np.float32), np.ones(24), np.ones(5, bool))
 

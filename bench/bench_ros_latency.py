@@ -242,9 +242,9 @@ class Harness:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
 
-        from f2c_ros.scenario import episode_qos, qos_profile
         from f2c_ros.wire import adapters
         from f2c_ros.wire.codecs import codec_for
+        from f2c_ros.wire.qos import episode_qos, qos_profile
 
         self.scen, self.rollout, self.adapters = scen, rollout, adapters
         self.observe = observe

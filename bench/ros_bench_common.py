@@ -310,7 +310,7 @@ def init_rclpy() -> Any:
 
 def make_executor(kind: str) -> Any:
     """``events`` (EventsExecutor) or ``single`` (SingleThreadedExecutor), as the F2C nodes choose it."""
-    from f2c_ros.nodes.node_main import make_executor as _make
+    from f2c_ros.runtime import make_executor as _make
 
     executor = _make(kind)
     return executor

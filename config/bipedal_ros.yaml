@@ -30,6 +30,24 @@ belief:                              # f2c_ros belief node
   wait_s: 0.05                       # lockstep: wall seconds to wait for missing views of tick t before fusing
   max_future_s: 0.005                # stamps further ahead of the sim clock are rejected as "from the future"
   diagnostics_hz: 1.0                # /diagnostics publication rate (wall time)
+  # Late, faulty and missing sensors (all off by default; README "Late, faulty and missing sensors"):
+  history_s: 0.0                     # re-filtering: a message arriving after its tick was fused, stamped within this
+                                     # many seconds before the last tick's window, is fused into its tick and the
+                                     # ticks since are filtered again before the next one (0 = rejected as late)
+  gate_thresholds: {}                # consistency gating, view -> threshold: a present view whose statistic against
+                                     # the tick's prior exceeds it is masked for that tick. For the shipped model
+                                     # bench/bench_sensor_faults.py calibrated (2 x the 0.999 quantile over 5 healthy
+                                     # episodes) lidar 25.1 (observation space) / 13.0 (latent space), e.g.
+                                     # {lidar: 25.1}
+  gate_space: observation            # latent: the view's posterior r^v against the prior r^0 (normalised
+                                     # Mahalanobis); observation: its reading against the view decoded from the prior
+                                     # mean (the innovation; catches crossed rays and noise the latent misses here)
+  frozen_after_s: {}                 # view -> seconds: a reading bit-identical for this long is masked too (a frozen
+                                     # driver), e.g. {lidar: 0.5}; only for views whose real readings never repeat
+  fault_after_s: 1.0                 # a gated view inconsistent this long is reported faulty (/diagnostics ERROR)
+  view_information: false            # publish each view's information (KL, nats) on topics.information every tick
+  virtual_views: []                  # views whose reconstruction is published on topics.virtual/<view> when missing,
+                                     # in the sensor's message type, e.g. [lidar]
 
 # QoS of these topics (fixed in code, f2c_ros/scenario.py qos_profile/episode_qos): observation, reward, belief,
 # action, skipped: reliable, keep-last 100, volatile; episode: the same + transient-local (a late joiner gets
@@ -53,6 +71,10 @@ topics:
                                                  # sensor sends nothing stamped with that tick (missing-view
                                                  # pattern, dropout, decimation); the header its message would
                                                  # have had. The belief node stops waiting for it at that tick
+  virtual: /f2c/virtual                          # prefix of the virtual sensors (belief.virtual_views): view V's
+                                                 # reconstruction on /f2c/virtual/V, in V's sensor's message type
+  information: /f2c/belief/information           # f2c_msgs/ViewState (belief.view_information): names = the views,
+                                                 # data = nats each fused view added to the tick's belief
 
 sensors:                             # one process per view: f2c_ros sensor --ros-args -p view:=<name>
   # type: message type; field: where the view's floats live in it; names: JointState / ViewState names (or

@@ -355,6 +355,23 @@ class NumpyBeliefFilter:
         if self._c is not None:
             self._c[:] = 0.0
 
+    def snapshot(self) -> tuple:
+        """The belief state (mean, logvar, recurrent state, started) as copies, for :meth:`restore`."""
+        return (self._mean_buf.copy(), self._logvar_buf.copy(), None if self._h is None else self._h.copy(),
+                None if self._c is None else self._c.copy(), self._started)
+
+    def restore(self, state: tuple) -> None:
+        """Go back to a :meth:`snapshot`: the next step continues from that belief (re-filtering)."""
+        mean, logvar, h, c, started = state
+        self._mean_buf[:] = mean
+        self._logvar_buf[:] = logvar
+        if h is not None:
+            self._h[:] = h
+        if c is not None:
+            self._c[:] = c
+        self._started = started
+        self._prior_ready = False
+
     @property
     def started(self) -> bool:
         """Whether a step has run since the last :meth:`reset`."""
@@ -502,6 +519,31 @@ class NumpyBeliefFilter:
         self._run_prior(prev_action)
         self._transform(self.n_views)
         self._prior_ready = True
+
+    def prepare_step(self, prev_action: np.ndarray) -> None:
+        """Compute THIS step's prior r^0(. | s_{t-1}, a_{t-1}) now, for every transition (the GRU / LSTM state
+        advances here, once): the next :meth:`step_encoded` with the same ``prev_action`` uses it. Call it
+        right before that step, to read :meth:`experts` first (consistency gating picks the mask from them)."""
+        if not (self._prior_ready and (self._action == prev_action).all()):
+            self._run_prior(prev_action)
+            self._transform(self.n_views)
+        self._prior_ready = True
+
+    def experts(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mu [V + 1, D], precision [V + 1, D]) of the experts Eq. 11 fuses: rows 0..V-1 the views' latest
+        encodings (:meth:`encode_view`), row V the prior of :meth:`prepare_step`. Read-only views of the
+        filter's buffers (overwritten by the next encoding / step)."""
+        mu, prec = self._r_mu.view(), self._e_nlv.view()
+        mu.flags.writeable = prec.flags.writeable = False
+        return mu, prec
+
+    @property
+    def precision(self) -> np.ndarray:
+        """The fused precision of the last step, sum of the fused experts' precisions + EPS [D] (read-only view;
+        ``exp(-logvar)`` up to float32 rounding)."""
+        p = self._sum_prec.view()
+        p.flags.writeable = False
+        return p
 
     def step_encoded(self, prev_action: np.ndarray, mask: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:

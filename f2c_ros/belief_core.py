@@ -60,11 +60,13 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from f2c_core.actions import ActionEncoding, InvalidAction
+from f2c_core.view_information import innovation, leave_one_out_kl, prior_consistency
 from f2c_core.views import ViewSpec
 
 from .presence import Presence
 
 __all__ = [
+    "GATE_SPACES",
     "BeliefCore",
     "BeliefFilter",
     "NumpyFilterAdapter",
@@ -75,6 +77,9 @@ __all__ = [
     "as_belief_filter",
     "make_belief_filter",
 ]
+
+GATE_SPACES = ("latent", "observation")
+"""What consistency gating compares (:class:`BeliefCore` ``gate_space``)."""
 
 REASONS = ("malformed", "wrong_length", "wrong_shape", "non_finite", "no_clock", "bad_stamp", "future",
            "duplicate", "late", "out_of_order")
@@ -143,13 +148,37 @@ class NumpyFilterAdapter:
                    mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fuse the present views (encoding those not announced with :meth:`view_arrived`) with the prior;
         returns read-only views of the filter's buffers."""
+        self._encode_present(views, mask)
+        return self.filter.step_encoded(prev_action, mask)
+
+    def _encode_present(self, views: Mapping[str, np.ndarray | None], mask: np.ndarray) -> None:
         encoded = self._encoded
         for i, name in enumerate(self.view_names):
             if mask[i]:
                 x = views[name]
                 if encoded[i] is not x:
                     self.view_arrived(i, x)
-        return self.filter.step_encoded(prev_action, mask)
+
+    def experts(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
+                mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The experts of the coming :meth:`step_views` with ``prev_action``, before fusing: (mu [V + 1, D],
+        precision [V + 1, D]), rows in spec order (rows of views not in ``mask`` are stale), the last row the
+        tick's prior (``NumpyBeliefFilter.experts``). The step then reuses all of it (exactly the same result)."""
+        self._encode_present(views, mask)
+        self.filter.prepare_step(prev_action)
+        return self.filter.experts()
+
+    def fused_precision(self) -> np.ndarray:
+        """The last step's fused precision [D] (the sum of Eq. 11, EPS included)."""
+        return self.filter.precision
+
+    def snapshot(self) -> Any:
+        """The belief state, for :meth:`restore` (re-filtering)."""
+        return self.filter.snapshot()
+
+    def restore(self, state: Any) -> None:
+        """Continue from a :meth:`snapshot`."""
+        self.filter.restore(state)
 
 
 class TorchBeliefFilter:
@@ -169,6 +198,7 @@ class TorchBeliefFilter:
         self.action_dim = int(model.action_dim)
         self._image_names = {v.name for v in model.image_views}
         self._belief: Any = None
+        self._prepared: Any = None              # (mu_v, lv_v, prior_mu, prior_lv, hidden) of the coming step
         from f2c_core.gaussian import MEAN_LIMIT
 
         self._limit = float(MEAN_LIMIT)
@@ -178,17 +208,64 @@ class TorchBeliefFilter:
     def reset(self) -> None:
         """Forget the belief: the next step uses the N(0, I) prior (``MVSSM.step(belief=None)``)."""
         self._belief = None
+        self._prepared = None
+
+    def _prepare(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None], mask: np.ndarray) -> None:
+        """Encode the views and run the prior of the coming step (what ``MVSSM.step`` does before it fuses)."""
+        torch = self.torch
+        model = self.model
+        obs = {n: (None if x is None else (x[None] if n in self._image_names else x)) for n, x in views.items()}
+        with torch.inference_mode():
+            vec, images = model.pack_views(obs, (1,))
+            a = torch.as_tensor(np.asarray(prev_action, _F32)).reshape(1, self.action_dim)
+            mu_v, lv_v = model.encode_views(vec, images)
+            hidden = None
+            if self._belief is None or model.cfg.transition == "none":
+                prior_mu, prior_lv = vec.new_zeros(1, self.latent_dim), vec.new_zeros(1, self.latent_dim)
+            else:
+                prior_mu, prior_lv, hidden = model.transition(self._belief.mean, a, self._belief.hidden)
+        self._prepared = (mu_v, lv_v, prior_mu, prior_lv, hidden)
+
+    def experts(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
+                mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu [V + 1, D], precision [V + 1, D]) of the coming step's experts, views in spec order, the prior last;
+        the next :meth:`step_views` fuses exactly these."""
+        self._prepare(prev_action, views, mask)
+        mu_v, lv_v, prior_mu, prior_lv, _ = self._prepared
+        order = self.model._to_spec_order
+        mu = np.concatenate([order(mu_v)[:, 0].numpy(), prior_mu.numpy()], 0)
+        prec = np.exp(-np.concatenate([order(lv_v)[:, 0].numpy(), prior_lv.numpy()], 0))
+        return mu, prec
+
+    def snapshot(self) -> Any:
+        """The belief (immutable tensors), for :meth:`restore` (re-filtering)."""
+        return self._belief
+
+    def restore(self, state: Any) -> None:
+        """Continue from a :meth:`snapshot`."""
+        self._belief = state
+        self._prepared = None
+
+    def fused_precision(self) -> np.ndarray:
+        """The last step's fused precision [D] (``exp(-logvar)``)."""
+        return np.exp(-self._belief.logvar[0].numpy().astype(np.float64))
 
     def step_views(self, prev_action: np.ndarray, views: Mapping[str, np.ndarray | None],
                    mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One ``MVSSM.step`` at batch 1 -> (mean [D], logvar [D]) as float32 numpy arrays."""
+        """One ``MVSSM.step`` at batch 1 -> (mean [D], logvar [D]) as float32 numpy arrays (using what
+        :meth:`experts` prepared for this step, when it ran)."""
         torch = self.torch
-        obs = {n: (None if x is None else (x[None] if n in self._image_names else x)) for n, x in views.items()}
+        from f2c_core.gaussian import fuse
+        from f2c_core.mvssm import Belief
+
+        if self._prepared is None:
+            self._prepare(prev_action, views, mask)
+        mu_v, lv_v, prior_mu, prior_lv, hidden = self._prepared
+        self._prepared = None
         with torch.inference_mode():
-            vec, images = self.model.pack_views(obs, (1,))
-            a = torch.as_tensor(np.asarray(prev_action, _F32)).reshape(1, self.action_dim)
             m = torch.as_tensor(np.asarray(mask, _F32)).reshape(1, len(self.view_names))
-            self._belief = self.model.step(self._belief, a, vec, images, m)
+            mu, logvar = fuse(prior_mu, prior_lv, mu_v, lv_v, self.model._internal_mask(m))
+            self._belief = Belief(mu, logvar, hidden)
         mean = self._belief.mean[0].numpy()
         if np.abs(mean).max() >= self._limit:
             self.clamp_hits += 1
@@ -243,6 +320,21 @@ class ViewHealth:
     """Receive time (the caller's wall clock) of the last accepted message."""
     last_rejection: str | None = None
     """Reason of the latest rejection."""
+    inconsistent_ticks: int = 0
+    """Ticks at which the view was present but masked by consistency gating (its posterior too far from the prior)."""
+    consistency: float | None = None
+    """Its consistency statistic c_v with the prior at the last tick it was present after the first tick of an
+    episode (:func:`f2c_core.view_information.prior_consistency`; computed with gating or view information on)."""
+    inconsistent_since_ns: int | None = None
+    """Sim time of the first tick of the current run of inconsistent ticks (None: consistent at its last check)."""
+    faulty: bool = False
+    """Inconsistent for ``fault_after_s`` of sim time without a consistent tick in between (diagnostics ERROR)."""
+    frozen: bool = False
+    """Masked at the last tick because its reading had not changed for ``frozen_after_s``."""
+    late: int = 0
+    """Messages accepted after their tick was fused (``history_s``): fused into that tick by re-filtering."""
+    information: float = 0.0
+    """What it added to the last tick's belief: KL(fused || fused without it), nats (0 when not fused)."""
     receive_times: deque[int] = field(default_factory=deque, repr=False)
     """Receive times of the accepted messages of the last ``rate_window_s``."""
 
@@ -258,10 +350,28 @@ class ViewStatus:
 
     name: str
     level: str
-    """``OK``, ``WARN`` (missing at the last tick, or missing ticks / rejections since the last report) or
-    ``STALE`` (no accepted message for ``stale_after_s`` wall seconds, or none yet)."""
+    """``OK``, ``WARN`` (missing at the last tick, or missing ticks / rejections / inconsistent ticks since the
+    last report), ``ERROR`` (faulty: inconsistent with the prior for ``fault_after_s``) or ``STALE`` (no accepted
+    message for ``stale_after_s`` wall seconds, or none yet)."""
     message: str
     values: dict[str, str]
+
+
+@dataclass
+class TickRecord:
+    """One fused tick kept for re-filtering (``history_s``)."""
+
+    t_ns: int
+    action: np.ndarray
+    """a_{t-1} the tick was fused with (encoded)."""
+    mask: np.ndarray
+    """Which views it fused (a late message sets its entry)."""
+    values: list[np.ndarray | None]
+    """The values fused per view (copies)."""
+    stamps: list[int | None]
+    """Their stamps."""
+    state: Any
+    """The filter's belief before this tick (:meth:`NumpyFilterAdapter.snapshot`)."""
 
 
 # ---------------------------------------------------------------------------------------------- the core
@@ -286,13 +396,36 @@ class BeliefCore:
         stale_after_s: A view with no accepted message for this long (wall seconds) reports ``STALE``.
         latency_window: Number of recent ticks the step-latency p50/max are computed over.
         clock_ns: Wall clock for latencies (``time.perf_counter_ns``).
+        gate_thresholds: Consistency gating: view -> threshold on its statistic c_v with the tick's prior
+            (:func:`f2c_core.view_information.prior_consistency`); a present view above it is masked for that
+            tick and counted ``inconsistent``. Views not listed are never gated; None / empty = gating off. The
+            first tick of an episode (prior N(0, I), no transition yet) is not gated.
+        gate_space: What gating compares: ``latent`` (c_v, the view's posterior r^v against the tick's prior r^0)
+            or ``observation`` (e_v, the view's reading against its decoding from the prior mean,
+            :func:`f2c_core.view_information.innovation`; needs ``predictor``).
+        predictor: ``gate_space='observation'``: prior mean [D] -> view -> (predicted reading, scale) for the gated
+            views (:meth:`f2c_ros.virtual_views.VirtualViews.predict`).
+        fault_after_s: A gated view inconsistent at every check for this long (sim seconds) is ``faulty``.
+        history_s: Re-filtering: keep the ticks of the last ``history_s`` sim seconds (belief state, a_{t-1}, views,
+            masks); a message stamped inside such a tick's window that arrives after the tick was fused (a
+            sensor's latency, a slow link) is accepted, put into that tick, and the ticks from there are filtered
+            again before the next tick, so the next belief includes it. 0 = such messages are rejected ``late``.
+        frozen_after_s: view -> seconds: a view whose reading stays bit-identical for this long (sim time) is
+            masked as inconsistent too (a frozen driver; only for views whose real readings never repeat exactly).
+        view_information: Compute each fused view's information (KL from the fused belief to the belief fused
+            without it, :func:`f2c_core.view_information.leave_one_out_kl`) in :meth:`settle`, after the tick.
     """
 
     def __init__(self, views: Sequence[ViewSpec], filter: Any, window_s: float, max_future_s: float, *,
                  action_dim: int | None = None, action_clip: float | None = 1.0,
                  action_encoding: ActionEncoding | None = None, waited_views: Sequence[str] | None = None,
                  rate_window_s: float = 2.0, stale_after_s: float = 1.0, latency_window: int = 1000,
-                 clock_ns: Callable[[], int] = time.perf_counter_ns) -> None:
+                 clock_ns: Callable[[], int] = time.perf_counter_ns,
+                 gate_thresholds: Mapping[str, float] | None = None, fault_after_s: float = 1.0,
+                 view_information: bool = False, gate_space: str = "latent",
+                 frozen_after_s: Mapping[str, float] | None = None, history_s: float = 0.0,
+                 predictor: Callable[[np.ndarray], Mapping[str, tuple[np.ndarray, np.ndarray]]] | None = None
+                 ) -> None:
         self.views = list(views)
         self.filter = as_belief_filter(filter)
         # optional early work of the filter (NumpyFilterAdapter): encode a view on arrival, prepare the prior
@@ -301,7 +434,15 @@ class BeliefCore:
         names = [v.name for v in self.views]
         if names != list(self.filter.view_names):
             raise ValueError(f"the filter's views {list(self.filter.view_names)} differ from the core's views {names}")
-        self.presence = Presence(len(names), window_s, max_future_s)   # the window and the stamp checks
+        self.presence = Presence(len(names), window_s, max_future_s, history_s)   # the window and the stamp checks
+        self.history_ns = self.presence.history_ns
+        self.history: deque[TickRecord] = deque()
+        """The kept ticks, oldest first (``history_s``)."""
+        self._dirty: int | None = None           # index into history of the first tick a late message changed
+        self.refilters = 0
+        """Re-filterings done (one per tick that found late messages)."""
+        self.refiltered_steps = 0
+        """Belief steps re-run by them."""
         self.names = names
         self.index = {n: i for i, n in enumerate(names)}
         self.window_ns = self.presence.window_ns
@@ -342,6 +483,46 @@ class BeliefCore:
         self.health = {n: ViewHealth() for n in names}
         self.unknown_views: dict[str, int] = {}
 
+        thresholds = dict(gate_thresholds or {})
+        unknown = set(thresholds) - set(names)
+        if unknown:
+            raise ValueError(f"gate_thresholds name views {sorted(unknown)} the model does not have ({names})")
+        for n, thr in thresholds.items():
+            if not float(thr) > 0:
+                raise ValueError(f"gate threshold of view {n!r} must be > 0, got {thr}")
+        self.gate_threshold = np.array([float(thresholds.get(n, np.inf)) for n in names])
+        """Per view (spec order): the consistency threshold; inf = not gated."""
+        self.gating = bool(thresholds)
+        if gate_space not in GATE_SPACES:
+            raise ValueError(f"gate_space must be one of {GATE_SPACES}, got {gate_space!r}")
+        if gate_space == "observation" and self.gating and predictor is None:
+            raise ValueError("gate_space='observation' needs a predictor (the model's decoders)")
+        self.gate_space = gate_space
+        self._predictor = predictor
+        frozen = dict(frozen_after_s or {})
+        unknown = set(frozen) - set(names)
+        if unknown:
+            raise ValueError(f"frozen_after_s names views {sorted(unknown)} the model does not have ({names})")
+        self._frozen_ns: list[int | None] = [None if n not in frozen else int(float(frozen[n]) * _NS) for n in names]
+        self._unchanged_since: list[int | None] = [None] * V   # stamp of the first of the identical readings
+        self.gating = self.gating or bool(frozen)
+        if not fault_after_s >= 0:
+            raise ValueError(f"fault_after_s must be >= 0, got {fault_after_s}")
+        self.fault_after_ns = int(fault_after_s * _NS)
+        self.view_information = bool(view_information)
+        if (self.gating or self.view_information) and not hasattr(self.filter, "experts"):
+            raise ValueError(f"{type(self.filter).__name__} does not expose its experts: gating and view "
+                             "information need a NumpyFilterAdapter or a TorchBeliefFilter")
+        self.information = np.zeros(V)
+        """Per view (spec order): nats it added to the last tick's belief (``view_information``; 0 = not fused)."""
+        self.consistency = np.full(V, np.nan)
+        """Per view: c_v at the last tick (NaN where not computed: absent, first tick, features off)."""
+        self.gated = np.zeros(V, bool)
+        """Per view: masked by gating at the last tick."""
+        self._experts: tuple[np.ndarray, np.ndarray] | None = None   # the last tick's (mu, precision) [V + 1, D]
+        self._fused_mask: np.ndarray | None = None
+        self._fused_mean: np.ndarray | None = None
+
         self._action = np.zeros(self.action_dim, _F32)
         self._action_stamp: int | None = None
         self._early_actions: list[tuple[int, np.ndarray]] = []   # answers to ticks not fused yet (a replay)
@@ -357,7 +538,7 @@ class BeliefCore:
         self.episodes = 0
         self.time_jumps = 0
         self._latency_us: deque[float] = deque(maxlen=int(latency_window))
-        self._reported = {n: (0, 0) for n in names}           # (missing_ticks, rejected) at the last report
+        self._reported = {n: (0, 0, 0) for n in names}    # (missing_ticks, rejected, inconsistent) at the last report
         self.filter.reset()
 
     @property
@@ -371,6 +552,47 @@ class BeliefCore:
         return self.presence.stamps
 
     # ------------------------------------------------------------------ inputs
+    def _late_message(self, i: int, arr: np.ndarray, stamp: int) -> None:
+        """A message of view ``i`` for ticks already fused: put it into every kept tick whose window holds it and
+        that had no newer message of the view; those ticks are filtered again before the next one."""
+        w = self.window_ns
+        copy = None
+        for k, r in enumerate(self.history):
+            if r.t_ns - w < stamp <= r.t_ns and (r.stamps[i] is None or r.stamps[i] < stamp):
+                if copy is None:
+                    copy = np.array(arr, copy=True)
+                r.values[i], r.stamps[i] = copy, stamp
+                r.mask[i] = True
+                if self._dirty is None or k < self._dirty:
+                    self._dirty = k
+
+    def _refilter(self) -> None:
+        """Filter the kept ticks again from the first one a late message changed, with what they hold now."""
+        k = self._dirty
+        self._dirty = None
+        hist = self.history
+        self.filter.restore(hist[k].state)
+        values = self._values
+        for j in range(k, len(hist)):
+            r = hist[j]
+            if j > k:
+                r.state = self.filter.snapshot()
+            for i, name in enumerate(self.names):
+                values[name] = r.values[i] if r.mask[i] else None
+            self.filter.step_views(r.action, values, r.mask)
+            self.refiltered_steps += 1
+        self.refilters += 1
+
+    def _remember(self, t_ns: int, a: np.ndarray, mask: np.ndarray, state: Any) -> None:
+        """Keep tick ``t_ns`` for re-filtering; forget the ticks no message can reach any more."""
+        hist = self.history
+        hist.append(TickRecord(t_ns, a.copy(), mask.copy(),
+                               [self._buf[i].copy() if mask[i] else None for i in range(len(self.names))],
+                               [self._stamp[i] if mask[i] else None for i in range(len(self.names))], state))
+        oldest = t_ns - self.history_ns - self.window_ns
+        while hist and hist[0].t_ns <= oldest:
+            hist.popleft()
+
     def _view_index(self, view: str) -> int | None:
         """Settle the last tick's bookkeeping, then the spec index of ``view`` (None, counted, for an unknown one)."""
         if self._unsettled is not None:
@@ -409,7 +631,14 @@ class BeliefCore:
             h.rejected[reason] = h.rejected.get(reason, 0) + 1
             h.last_rejection = reason
             return reason
+        late = self.history_ns and self.last_tick_ns is not None and stamp <= self.last_tick_ns
+        if late:                                  # its tick was fused already: re-filter it (history_s)
+            self._late_message(i, arr, stamp)
+            h.late += 1
         buf = self._buf[i]
+        if self._frozen_ns[i] is not None:       # frozen-reading check: when did this exact reading first come?
+            if buf is None or self._unchanged_since[i] is None or not np.array_equal(buf, arr):
+                self._unchanged_since[i] = stamp
         if buf is None or buf.dtype != arr.dtype:
             self._buf[i] = arr.copy()
         else:
@@ -417,7 +646,8 @@ class BeliefCore:
         self._view_arrived(i, self._buf[i])
         self.presence.accept(i, stamp)
         self._fresh[i] = True
-        self._expected[i] = self._waitable[i]
+        if not late:                              # a late sensor is never waited for: its message comes after
+            self._expected[i] = self._waitable[i]
         h.accepted += 1
         h.last_receive_ns = receive_ns
         times = h.receive_times
@@ -548,6 +778,8 @@ class BeliefCore:
         if start_ns is not None and self.last_tick_ns is not None and start_ns < self.last_tick_ns:
             self.time_jump()
         self.filter.reset()
+        self.history.clear()                     # a late message of the previous episode re-filters nothing
+        self._dirty = None
         self._action[:] = 0.0
         self._action_stamp = None
         self._early_actions.clear()
@@ -591,6 +823,8 @@ class BeliefCore:
         self.episode_start_ns = None
         self._action_stamp = None
         self._early_actions.clear()
+        self.history.clear()
+        self._dirty = None
         self.time_jumps += 1
 
     # ------------------------------------------------------------------ ticks
@@ -651,20 +885,84 @@ class BeliefCore:
         if self._action_needed() and not self._action_answered():
             self._action_expected = False      # the policy did not answer the last tick: stop waiting for it
         self._action_fresh = False
-        mask = self.presence.tick(t_ns, self._mask).copy()     # t_ns becomes the last tick
+        present = self.presence.tick(t_ns, self._mask).copy()     # t_ns becomes the last tick
         a = self._action if prev_action is None else np.asarray(prev_action, _F32).reshape(self.action_dim)
+        if self.history_ns:
+            if self._dirty is not None:
+                self._refilter()
+            state = self.filter.snapshot()
         values = self._values
         for i, name in enumerate(self.names):
-            values[name] = self._buf[i] if mask[i] else None
+            values[name] = self._buf[i] if present[i] else None
+        mask = present
+        if self.gating or self.view_information:
+            mask = self._gate(t_ns, a, values, present)
         mean, logvar = self.filter.step_views(a, values, mask)
+        if self.history_ns:
+            self._remember(t_ns, a, mask, state)
         mean = np.array(mean, dtype=_F32)
         var = np.exp(np.asarray(logvar, np.float64))
         self.ticks += 1
         self.ticks_in_episode += 1
         self._latency_us.append((self.clock_ns() - start) / 1000.0)
-        self._unsettled = mask
+        self._unsettled = present
+        if self.view_information:
+            self._fused_mask, self._fused_mean = mask, mean
         self._promote_early_actions(t_ns)            # an answer to this tick that came before it was fused
         return mean, var, mask
+
+    def _gate(self, t_ns: int, a: np.ndarray, values: dict[str, np.ndarray | None], present: np.ndarray
+              ) -> np.ndarray:
+        """The experts of the tick, and with gating the mask without the present views inconsistent with the
+        prior (their ``values`` entries set to None); counts and fault state per view."""
+        mu, prec = self.filter.experts(a, values, present)
+        self._experts = (mu, prec)
+        V = len(self.names)
+        self.consistency.fill(np.nan)
+        self.gated.fill(False)
+        if self.ticks_in_episode == 0:           # the N(0, I) prior of an episode start: nothing to check against
+            return present
+        if self.gating and self.gate_space == "observation" and self._predictor is not None:
+            c = np.full(V, np.nan)
+            predicted = self._predictor(mu[V])
+            for i, name in enumerate(self.names):
+                if present[i] and name in predicted:
+                    x = values[name]
+                    if self._kind[i] == "image":
+                        x = np.asarray(x, np.float64) / 255.0 if x.dtype == np.uint8 else x
+                    c[i] = innovation(x, *predicted[name])
+        else:
+            c = prior_consistency(mu[:V], prec[:V], mu[V], prec[V])
+        self.consistency[present] = c[present]
+        for i, name in enumerate(self.names):
+            if present[i]:
+                self.health[name].consistency = float(c[i])
+        if not self.gating:
+            return present
+        with np.errstate(invalid="ignore"):
+            bad = present & (c > self.gate_threshold)
+        for i, name in enumerate(self.names):
+            limit = self._frozen_ns[i]
+            h = self.health[name]
+            h.frozen = False
+            if present[i] and limit is not None and self._unchanged_since[i] is not None:
+                if self._stamp[i] - self._unchanged_since[i] >= limit:
+                    bad[i] = h.frozen = True
+            if not present[i] or not (np.isfinite(self.gate_threshold[i]) or limit is not None):
+                continue
+            if bad[i]:
+                h.inconsistent_ticks += 1
+                if h.inconsistent_since_ns is None:
+                    h.inconsistent_since_ns = t_ns
+                h.faulty = t_ns - h.inconsistent_since_ns >= self.fault_after_ns
+                values[name] = None
+            else:
+                h.inconsistent_since_ns = None
+                h.faulty = False
+        if not bad.any():
+            return present
+        self.gated[:] = bad
+        return present & ~bad
 
     def settle(self) -> None:
         """The view bookkeeping of the last :meth:`fuse_tick` (a no-op when done): presence and missing counts,
@@ -673,6 +971,8 @@ class BeliefCore:
         mask, self._unsettled = self._unsettled, None
         if mask is None:
             return
+        if self.view_information:
+            self._view_information()
         t_ns = self.last_tick_ns
         inside = self.presence.inside
         for i, name in enumerate(self.names):
@@ -694,6 +994,21 @@ class BeliefCore:
             self._fresh[i] = False
             if k is not None and k <= t_ns:
                 self._skip[i] = None
+
+    def gated_view(self, view: str) -> bool:
+        """Whether gating checks ``view`` (a threshold or a frozen-reading limit)."""
+        i = self.index[view]
+        return bool(np.isfinite(self.gate_threshold[i]) or self._frozen_ns[i] is not None)
+
+    def _view_information(self) -> None:
+        """Per fused view of the last tick: KL(fused || fused without it) (Eq. 11 in closed form)."""
+        V = len(self.names)
+        mu, prec = self._experts
+        fused = self._fused_mask
+        info = leave_one_out_kl(self._fused_mean, self.filter.fused_precision(), mu[:V], prec[:V], fused)
+        self.information[:] = info
+        for i, name in enumerate(self.names):
+            self.health[name].information = float(info[i])
 
     # ------------------------------------------------------------------ diagnostics
     @property
@@ -731,9 +1046,9 @@ class BeliefCore:
         out = []
         for name in self.names:
             h = self.health[name]
-            missed0, rej0 = self._reported[name]
-            missed, rej = h.missing_ticks - missed0, h.rejected_total - rej0
-            self._reported[name] = (h.missing_ticks, h.rejected_total)
+            missed0, rej0, inc0 = self._reported[name]
+            missed, rej, inc = h.missing_ticks - missed0, h.rejected_total - rej0, h.inconsistent_ticks - inc0
+            self._reported[name] = (h.missing_ticks, h.rejected_total, h.inconsistent_ticks)
             rate = self.rate_hz(name, now_ns)
             silent_s = None if h.last_receive_ns is None else (now_ns - h.last_receive_ns) / _NS
             problems = []
@@ -744,8 +1059,15 @@ class BeliefCore:
             if rej:
                 recent = h.last_rejection or "?"
                 problems.append(f"{rej} rejected since the last report (latest: {recent})")
+            if inc:
+                problems.append(f"{inc} inconsistent tick(s) since the last report (masked by gating)")
             if h.last_receive_ns is None:
                 level, message = "STALE", "no message yet"
+            elif h.faulty:
+                level = "ERROR"
+                what = ("its reading is frozen" if h.frozen else
+                        f"inconsistent with the prior ({self.gate_space} space)")
+                message = "; ".join([f"faulty: {what} for >= {self.fault_after_ns / _NS:g} s"] + problems)
             elif silent_s is not None and silent_s * _NS > self.stale_after_ns:
                 level, message = "STALE", f"no message for {silent_s:.1f} s"
             elif problems:
@@ -763,6 +1085,18 @@ class BeliefCore:
                 "skips": str(h.skips),
                 "rejected": str(h.rejected_total),
             }
+            if self.gating or self.view_information:
+                values["inconsistent_ticks"] = str(h.inconsistent_ticks)
+                values["consistency"] = "none" if h.consistency is None else f"{h.consistency:.3f}"
+                values["gate_threshold"] = f"{self.gate_threshold[self.index[name]]:g}"
+                values["faulty"] = str(h.faulty).lower()
+            if self.view_information:
+                values["information_nats"] = f"{h.information:.4f}"
+            if self.history_ns:
+                values["late_refiltered"] = str(h.late)
+                values["history_ticks"] = str(len(self.history))
+                values["history_s"] = f"{self.history_ns / _NS:g}"
+                values["refiltered_steps"] = str(self.refiltered_steps)
             for reason in sorted(h.rejected):
                 values[f"rejected_{reason}"] = str(h.rejected[reason])
             values["ticks"] = str(self.ticks)

@@ -17,7 +17,10 @@ reason              when
 ``bad_stamp``       a negative stamp
 ``future``          the stamp is more than ``max_future`` ahead of the sim clock at arrival
 ``duplicate``       the same stamp as the view's last accepted message
-``late``            stamp <= last tick - window: it can never be inside a later tick's window
+``late``            stamp <= last tick - window - history: it can never be inside a later tick's window
+                    (with ``history`` > 0 a message stamped inside a fused tick's window no longer than
+                    ``history`` ago is accepted: :meth:`Presence.is_late` tells it belongs to a past tick,
+                    which the belief node re-filters)
 ``out_of_order``    older than the view's last accepted message
 ==================  =================================================================================
 
@@ -51,6 +54,7 @@ class Presence:
         n_views: Number of views.
         window_s: A view is present at tick t iff its buffered stamp is in (t - window_s, t] (sim seconds).
         max_future_s: Stamps more than this ahead of the sim clock at arrival are rejected (``future``).
+        history_s: Accept messages up to this much older than the last tick's window (for re-filtering).
 
     Attributes:
         stamps: Per view, the stamp of the buffered (newest accepted) message; None = nothing buffered.
@@ -58,15 +62,18 @@ class Presence:
         last_tick_ns: The last tick taken (:meth:`tick`), None before any and after a :meth:`time_jump`.
     """
 
-    __slots__ = ("window_ns", "max_future_ns", "stamps", "last_stamps", "last_tick_ns")
+    __slots__ = ("window_ns", "max_future_ns", "history_ns", "stamps", "last_stamps", "last_tick_ns")
 
-    def __init__(self, n_views: int, window_s: float, max_future_s: float) -> None:
+    def __init__(self, n_views: int, window_s: float, max_future_s: float, history_s: float = 0.0) -> None:
         if not (window_s > 0 and math.isfinite(window_s)):
             raise ValueError(f"window_s must be a positive number of seconds, got {window_s}")
         if not (max_future_s >= 0 and math.isfinite(max_future_s)):
             raise ValueError(f"max_future_s must be >= 0, got {max_future_s}")
         self.window_ns = int(round(window_s * _NS))
         self.max_future_ns = int(round(max_future_s * _NS))
+        if not (history_s >= 0 and math.isfinite(history_s)):
+            raise ValueError(f"history_s must be >= 0, got {history_s}")
+        self.history_ns = int(round(history_s * _NS))
         self.stamps: list[int | None] = [None] * int(n_views)
         self.last_stamps: list[int | None] = [None] * int(n_views)
         self.last_tick_ns: int | None = None
@@ -88,11 +95,16 @@ class Presence:
         last = self.last_stamps[i]
         if last is not None and stamp == last:
             return "duplicate", None
-        if self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns:
+        if self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns - self.history_ns:
             return "late", None
         if last is not None and stamp < last:
             return "out_of_order", None
         return None, stamp
+
+    def is_late(self, stamp: int) -> bool:
+        """Whether an accepted ``stamp`` lies at or before the last tick's window: it can only count at ticks
+        already taken (re-filtering, ``history_s``), never at a coming one."""
+        return self.last_tick_ns is not None and stamp <= self.last_tick_ns - self.window_ns
 
     def accept(self, i: int, stamp: int) -> None:
         """Buffer view ``i``'s message stamped ``stamp`` (a stamp :meth:`check` passed)."""

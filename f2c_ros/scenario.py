@@ -12,16 +12,15 @@ with a :class:`ScenarioError` that names the file and the field.
 Per-sensor defaults (the YAML's comment): ``rate_hz`` = ``tick_hz``, ``noise_std`` 0, ``dropout`` 0,
 ``latency_s`` 0, ``qos`` ``sensor_data``.
 
-QoS names (:func:`qos_profile`): ``sensor_data`` = ``rclpy.qos.qos_profile_sensor_data`` (best effort,
-keep last 5); ``reliable`` = reliable, volatile, keep last 100 (keep-last 10 is not lossless: on the 2-core
-development machine a 30-100 ms stall, seen a few times a minute, dropped messages from ~1k msgs/s; keep-last
-100 held 7k msgs/s with no loss). The contract's non-sensor topics (observation, the image views' ground-truth
-frames ``topics.camera/<view>``, action, reward, episode, belief, skipped) use ``reliable``;
-the episode topic is additionally transient-local so a late-joining node learns the current episode.
+QoS names (:data:`QOS_NAMES`, validated here): ``sensor_data`` (best effort, keep last 5) and ``reliable``
+(reliable, volatile, keep last 100). The contract's non-sensor topics (observation, the image views' ground-truth
+frames ``topics.camera/<view>``, action, reward, episode, belief, skipped) use ``reliable``; the episode topic is
+additionally transient-local so a late-joining node learns the current episode. The rclpy profiles of these
+names are :mod:`f2c_ros.wire.qos`'s (this module is plain data: no rclpy object is made here).
 
 Node helpers: :func:`declare` declares a ROS parameter whose default comes from the scenario (so any field
 can be overridden with ``--ros-args -p name:=value``). Signal handling and the executor are the node runtime's
-(:mod:`f2c_ros.nodes.node_main`).
+(:mod:`f2c_ros.runtime`).
 """
 
 from __future__ import annotations
@@ -29,7 +28,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -39,9 +38,11 @@ from f2c_core.actions import ActionEncoding
 from f2c_core.config_files import config_path
 from f2c_core.errors import UserError
 from f2c_core.views import ViewSpec, ViewSpecError, load_views_file
-from f2c_ros.wire.adapters import ACTION_NAMES  # the names when the scenario has no ``action:`` block
 from f2c_ros.wire.codecs import check_spec, default_field
-from f2c_ros.wire.message_types import AdapterError
+from f2c_ros.wire.message_types import (
+    ACTION_NAMES,  # the names when the scenario has no ``action:`` block
+    AdapterError,
+)
 
 __all__ = [
     "ACTION_NAMES",
@@ -58,10 +59,8 @@ __all__ = [
     "Topics",
     "declare",
     "declare_scenario_parameters",
-    "episode_qos",
     "load_scenario",
     "parameter_help",
-    "qos_profile",
     "stamp_ns_of_tick",
 ]
 
@@ -166,6 +165,24 @@ class BeliefSpec:
     wait_s: float = 0.05
     max_future_s: float = 0.005
     diagnostics_hz: float = 1.0
+    history_s: float = 0.0
+    """Re-filtering: a message that arrives after its tick was fused, stamped at most this long before the last
+    tick's window, is fused into its tick and the ticks since are filtered again (0 = rejected as late)."""
+    gate_thresholds: Mapping[str, float] = field(default_factory=dict)
+    """Consistency gating: view -> threshold on the statistic c_v of its posterior against the tick's prior
+    (f2c_core/view_information.py); a present view above it is masked for that tick. Unlisted views: not gated."""
+    gate_space: str = "observation"
+    """What gating compares: ``latent`` (the view's posterior against the prior) or ``observation`` (the reading
+    against its decoding from the prior mean, as a Kalman filter's innovation)."""
+    fault_after_s: float = 1.0
+    """A gated view inconsistent for this long (sim seconds) is reported faulty (diagnostics ERROR)."""
+    frozen_after_s: Mapping[str, float] = field(default_factory=dict)
+    """View -> seconds: a reading bit-identical for this long (sim time) is masked as inconsistent (a frozen
+    driver); only for views whose real readings never repeat exactly."""
+    view_information: bool = False
+    """Publish each view's information (KL from the belief to the belief fused without it) every tick."""
+    virtual_views: tuple[str, ...] = ()
+    """Views whose decoded reconstruction is published on ``topics.virtual/<view>`` at ticks they are not fused."""
 
 
 @dataclass(frozen=True)
@@ -180,10 +197,20 @@ class Topics:
     action: str = "/f2c/action"
     diagnostics: str = "/diagnostics"
     skipped: str = "/f2c/sensors/skipped"
+    virtual: str = "/f2c/virtual"
+    """Prefix of the virtual sensors' topics (``belief.virtual_views``): view ``V``'s reconstruction on
+    ``<virtual>/V``, in the type of V's sensor."""
+    information: str = "/f2c/belief/information"
+    """Per-view information of each tick (``belief.view_information``): f2c_msgs/ViewState, names = the views,
+    data = nats each fused view added to the belief (0 for a view not fused)."""
     camera: str = "/f2c/sim/camera"
     """Prefix of the simulator's ground-truth image topics: image view ``V``'s frames (``sensor_msgs/Image``) are on
     :meth:`camera_topic` ``(V)`` = ``<camera>/V``, which that view's camera sensor reads (an image cannot travel in
     the flat observation)."""
+
+    def virtual_topic(self, view: str) -> str:
+        """The virtual sensor topic of view ``view``: ``<virtual>/<view>``."""
+        return f"{self.virtual.rstrip('/')}/{view}"
 
     def camera_topic(self, view: str) -> str:
         """The simulator's ground-truth topic of image view ``view``: ``<camera>/<view>``."""
@@ -330,6 +357,38 @@ def _block(doc: Mapping[str, Any], key: str, cls: type, where: str) -> Any:
     return cls(**values)
 
 
+def _belief_views(belief: BeliefSpec, names: list[str], where: str) -> BeliefSpec:
+    """Check the belief block's per-view settings against the views; thresholds as floats, views as a tuple."""
+    thr = belief.gate_thresholds
+    if not isinstance(thr, Mapping):
+        raise ScenarioError(f"{where}: belief.gate_thresholds must be a mapping view -> threshold, got {thr!r}")
+    out = {}
+    for view, value in thr.items():
+        if view not in names:
+            raise ScenarioError(f"{where}: belief.gate_thresholds names an unknown view {view!r}; views: {names}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ScenarioError(f"{where}: belief.gate_thresholds.{view} must be a number > 0, got {value!r}")
+        out[view] = float(value)
+    frozen = belief.frozen_after_s
+    if not isinstance(frozen, Mapping):
+        raise ScenarioError(f"{where}: belief.frozen_after_s must be a mapping view -> seconds, got {frozen!r}")
+    for view, value in frozen.items():
+        if view not in names:
+            raise ScenarioError(f"{where}: belief.frozen_after_s names an unknown view {view!r}; views: {names}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ScenarioError(f"{where}: belief.frozen_after_s.{view} must be a number > 0, got {value!r}")
+    if belief.gate_space not in ("latent", "observation"):
+        raise ScenarioError(f"{where}: belief.gate_space must be 'latent' or 'observation', got {belief.gate_space!r}")
+    virtual = belief.virtual_views
+    if isinstance(virtual, str) or not isinstance(virtual, (list, tuple)):
+        raise ScenarioError(f"{where}: belief.virtual_views must be a list of view names, got {virtual!r}")
+    unknown = [v for v in virtual if v not in names]
+    if unknown:
+        raise ScenarioError(f"{where}: belief.virtual_views names unknown view(s) {unknown}; views: {names}")
+    return replace(belief, gate_thresholds=out, virtual_views=tuple(virtual),
+                   frozen_after_s={k: float(v) for k, v in frozen.items()})
+
+
 def _coerce(value: Any, default: Any) -> Any:
     """Convert a YAML value to the type of ``default`` (int <-> float where lossless, str as is)."""
     if isinstance(default, bool):
@@ -443,9 +502,10 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     belief = _block(doc, "belief", BeliefSpec, where)
     _positive(where, "belief.window_s", belief.window_s)
     _positive(where, "belief.diagnostics_hz", belief.diagnostics_hz)
-    for name in ("wait_s", "max_future_s"):
+    for name in ("wait_s", "max_future_s", "fault_after_s", "history_s"):
         if not (math.isfinite(getattr(belief, name)) and getattr(belief, name) >= 0):
             raise ScenarioError(f"{where}: belief.{name} must be >= 0, got {getattr(belief, name)}")
+    belief = _belief_views(belief, [v.name for v in views], where)
     topics = _block(doc, "topics", Topics, where)
     for f_ in fields(Topics):
         if not getattr(topics, f_.name):
@@ -472,28 +532,6 @@ def load_scenario(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         policy=_resolve(base, doc.get("policy"), where, "policy"),
         tick_hz=tick_hz, sim=sim, belief=belief, topics=topics, sensors=sensors, action=action,
     )
-
-
-# ---------------------------------------------------------------------------------------------- QoS
-def qos_profile(name: str) -> Any:
-    """The rclpy ``QoSProfile`` of a QoS name: ``sensor_data`` (best effort, keep last 5) or ``reliable``
-    (reliable, volatile, keep last 100)."""
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-
-    if name == "sensor_data":
-        return qos_profile_sensor_data
-    if name == "reliable":
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    raise ScenarioError(f"unknown QoS name {name!r}; expected one of {QOS_NAMES}")
-
-
-def episode_qos() -> Any:
-    """QoS of the episode topic's publisher: reliable, keep last 100, transient local (late joiners get the
-    recent start/end events; volatile subscribers still match)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 # ---------------------------------------------------------------------------------------------- node helpers

@@ -24,7 +24,8 @@ never answers a tick.
 
 :class:`SimDriver` decides when to step and with which action: ``lockstep`` (wait for the action stamped with
 the current tick, hold the last applied one after a timeout) or ``free`` (step on the wall clock with the
-latest action). :func:`tick_messages` lists one tick's messages in publication order.
+latest action). :func:`tick_messages` lists one tick's messages in publication order, made by the contract's
+codecs (:class:`TickCodecs`, :mod:`f2c_ros.wire.contract`).
 """
 from __future__ import annotations
 
@@ -36,9 +37,9 @@ import numpy as np
 
 from f2c_core.actions import ActionEncoding, InvalidAction
 from f2c_ros.scenario import stamp_ns_of_tick
-from f2c_ros.wire import adapters
+from f2c_ros.wire.contract import ClockCodec, EpisodeCodec, EpisodeEvent, ObservationCodec, RewardCodec
 
-__all__ = ["SIM_TIME_TOLERANCE_S", "GymSim", "ObservationSplit", "SimDriver", "SimTick", "tick_messages"]
+__all__ = ["SIM_TIME_TOLERANCE_S", "GymSim", "ObservationSplit", "SimDriver", "SimTick", "TickCodecs", "tick_messages"]
 
 SIM_TIME_TOLERANCE_S = 1e-6
 """How far a simulator's own clock (``info["sim_time"]``) may be from ``step / tick_hz``."""
@@ -255,25 +256,41 @@ class GymSim:
         self.env.close()
 
 
-def tick_messages(t: SimTick, encode_image: Callable[[str, np.ndarray, int], Any] | None = None
-                  ) -> list[tuple[str, Any]]:
+@dataclass
+class TickCodecs:
+    """The codecs of the simulator's messages (:mod:`f2c_ros.wire.contract`); their counters count what the
+    simulator sent and refused. The observation codec takes any size (a simulator's flat observation, or a Dict
+    simulator's vector remainder); its messages are built (``rclpy`` serialises them)."""
+
+    clock: ClockCodec = field(default_factory=ClockCodec)
+    episode: EpisodeCodec = field(default_factory=EpisodeCodec)
+    observation: ObservationCodec = field(default_factory=ObservationCodec)
+    reward: RewardCodec = field(default_factory=RewardCodec)
+
+
+def tick_messages(t: SimTick, encode_image: Callable[[str, np.ndarray, int], Any] | None = None,
+                  codecs: TickCodecs | None = None) -> list[tuple[str, Any]]:
     """The messages of one tick, in publication order, as ``(topic role, message)``; the role is a field
     name of :class:`f2c_ros.scenario.Topics` (``clock``, ``episode``, ``observation``, ``reward``), or
     ``camera:<view>`` for an image view's ground-truth frame (:meth:`f2c_ros.scenario.Topics.camera_topic`), made by
     ``encode_image(view, frame, stamp_ns)`` (the view's image codec; required when the tick has images). The frames
-    come right before the observation."""
-    out: list[tuple[str, Any]] = [("clock", adapters.clock_to_msg(t.stamp_ns))]
+    come right before the observation. ``codecs`` encode the rest (default: a fresh :class:`TickCodecs`).
+
+    Raises:
+        AdapterError: a message the codecs refuse (a NaN/Inf observation or reward, a stamp out of range).
+    """
+    c = codecs if codecs is not None else TickCodecs()
+    out: list[tuple[str, Any]] = [("clock", c.clock.encode(t.stamp_ns))]
     if t.start:
-        out.append(("episode", adapters.episode_to_msg(adapters.EpisodeEvent("start", t.episode, t.stamp_ns))))
+        out.append(("episode", c.episode.encode(EpisodeEvent("start", t.episode, t.stamp_ns))))
     if t.images:
         if encode_image is None:
             raise ValueError(f"tick {t.tick} has images {list(t.images)}: pass encode_image")
         out.extend((f"camera:{name}", encode_image(name, frame, t.stamp_ns)) for name, frame in t.images.items())
-    out.append(("observation", adapters.observation_to_msg(t.observation, t.stamp_ns)))
-    out.append(("reward", adapters.reward_to_msg(t.reward, t.episode_return, t.done, t.stamp_ns)))
+    out.append(("observation", c.observation.encode(t.observation, t.stamp_ns)))
+    out.append(("reward", c.reward.encode(t.reward, t.episode_return, t.done, t.stamp_ns)))
     if t.done:
-        out.append(("episode", adapters.episode_to_msg(
-            adapters.EpisodeEvent("end", t.episode, t.stamp_ns, t.episode_return, t.step))))
+        out.append(("episode", c.episode.encode(EpisodeEvent("end", t.episode, t.stamp_ns, t.episode_return, t.step))))
     return out
 
 

@@ -64,18 +64,14 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
-from f2c_ros.scenario import (
-    DEFAULT_SCENARIO,
-    SCENARIO_DOC,
-    Scenario,
-    declare_scenario_parameters,
-    episode_qos,
-    qos_profile,
-)
-from f2c_ros.wire import adapters
+from f2c_ros.nodes.node_main import node_parser, run_node
+from f2c_ros.runtime import StopFlag
+from f2c_ros.scenario import DEFAULT_SCENARIO, SCENARIO_DOC, Scenario, declare_scenario_parameters
 from f2c_ros.wire.codecs import codec_for
-from sim_bridges.gym_sim import GymSim, SimDriver, SimTick, tick_messages
+from f2c_ros.wire.contract import ActionCodec
+from f2c_ros.wire.message_types import AdapterError
+from f2c_ros.wire.qos import episode_qos, qos_profile
+from sim_bridges.gym_sim import GymSim, SimDriver, SimTick, TickCodecs, tick_messages
 
 __all__ = ["SimNode", "build_parser", "main", "parameter_table"]
 
@@ -139,17 +135,16 @@ class SimNode(Node):
         t = scen.topics
         reliable = qos_profile("reliable")
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
 
         clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # matches best-effort subscribers too
+        self.codecs = TickCodecs()
+        """The codecs of the clock, episode, observation and reward messages (:mod:`f2c_ros.wire.contract`)."""
+        c = self.codecs
         self.pubs = {
-            "clock": self.create_publisher(Clock, t.clock, clock_qos),
-            "observation": self.create_publisher(adapters.get_message_class(adapters.JOINT_STATE), t.observation,
-                                                 reliable),
-            "reward": self.create_publisher(adapters.get_message_class("geometry_msgs/msg/Vector3Stamped"), t.reward,
-                                            reliable),
-            "episode": self.create_publisher(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
-                                             episode_qos()),
+            "clock": self.create_publisher(c.clock.message_class, t.clock, clock_qos),
+            "observation": self.create_publisher(c.observation.message_class, t.observation, reliable),
+            "reward": self.create_publisher(c.reward.message_class, t.reward, reliable),
+            "episode": self.create_publisher(c.episode.message_class, t.episode, episode_qos()),
         }
         # image views: each view's ground-truth frames on its own topic, as its camera sensor publishes them (the
         # view's codec, header frame_id = the view), reliable like the observation
@@ -158,19 +153,25 @@ class SimNode(Node):
         for name, codec in self.image_codecs.items():
             self.pubs[f"camera:{name}"] = self.create_publisher(codec.message_class, t.camera_topic(name), reliable)
         self.action_names = scen.action.names
-        # a multi-discrete action is read as sent (float64) so that 1.0000001 is refused, not rounded to 1
-        self._action_dtype = np.float64 if scen.action.discrete else np.float32
-        self.action_sub = self.create_subscription(adapters.get_message_class(adapters.JOINT_STATE), t.action,
-                                                   self._on_action, reliable)
+        # the action's codec: a multi-discrete action is read as sent (float64) so that 1.0000001 is refused, not
+        # rounded to 1; canonical messages are read straight from their CDR bytes
+        self.action_codec = ActionCodec.for_spec(scen.action)
+        self.action_sub = self.create_subscription(self.action_codec.message_class, t.action, self._on_action,
+                                                   reliable, raw=self.action_codec.decodes_raw)
         self.rejected_actions = 0
-        """Action messages the adapter refused (wrong type, length, names, NaN); the driver counts the rest."""
+        """Action messages the codec refused (wrong type, length, names, NaN, stamp; bytes rclpy cannot read); the
+        driver counts the rest."""
 
     def _on_action(self, msg: Any) -> None:
         try:
-            action, stamp_ns = adapters.action_from_msg(msg, self.action_names, self._action_dtype)
-        except adapters.AdapterError as err:
+            action, stamp_ns, _ = self.action_codec.decode(msg)
+        except AdapterError as err:
             self.rejected_actions += 1
             self.get_logger().warning(f"rejected action ({err.reason}): {err}")
+            return
+        except Exception as err:  # noqa: BLE001 - bytes rclpy cannot deserialise: counted, never a crash
+            self.rejected_actions += 1
+            self.get_logger().warning(f"rejected action (malformed): {type(err).__name__}: {err}")
             return
         if self.driver.on_action(action, stamp_ns) == "rejected":
             self.get_logger().warning(f"rejected action {action.tolist()} stamped {stamp_ns} ns: not an action of "
@@ -181,7 +182,7 @@ class SimNode(Node):
 
     def publish_tick(self, tick: SimTick) -> None:
         """Publish one tick's messages (see the module docstring for the order)."""
-        for role, msg in tick_messages(tick, self._encode_image):
+        for role, msg in tick_messages(tick, self._encode_image, self.codecs):
             self.pubs[role].publish(msg)
         if tick.done:
             why = "terminated" if tick.terminated else "truncated"

@@ -12,9 +12,10 @@ import pytest
 import yaml
 
 from f2c_core.views import ViewSpec
-from f2c_ros.scenario import DEFAULT_SCENARIO, ScenarioError, SensorSpec, load_scenario, qos_profile
+from f2c_ros.scenario import DEFAULT_SCENARIO, QOS_NAMES, ScenarioError, SensorSpec, load_scenario
 from f2c_ros.wire import adapters as A
 from f2c_ros.wire.codecs import check_spec, codec_for, default_field
+from f2c_ros.wire.qos import PROFILE_NAMES, UnknownQosError, qos_profile
 
 SCEN = load_scenario()
 CONTACTS_ARRAY = replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)
@@ -54,8 +55,9 @@ def test_qos_profiles():
     assert qos_profile("sensor_data") is qos_profile_sensor_data
     rel = qos_profile("reliable")
     assert rel.reliability == ReliabilityPolicy.RELIABLE and rel.depth == 100
-    with pytest.raises(ScenarioError, match="unknown QoS"):
+    with pytest.raises(UnknownQosError, match="unknown QoS"):
         qos_profile("fast")
+    assert set(PROFILE_NAMES) == set(QOS_NAMES)              # every name the scenario accepts has its profile
 
 
 def _write(tmp_path: Path, edit) -> Path:

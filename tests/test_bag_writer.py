@@ -254,13 +254,13 @@ def test_f2c_msgs_topics_carry_their_full_definitions_and_read_without_the_proje
 
     from f2c_ros.scenario import load_scenario
     from f2c_ros.wire import adapters
-    from f2c_ros.wire.cdr_template import CdrTemplate
+    from f2c_ros.wire.contract import BeliefCodec
 
     from .wire_helpers import msg_tree, read_bag_strictly, read_bag_without_project
 
     scen = load_scenario()
     views = scen.view_names
-    belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
+    belief_tpl = BeliefCodec(24, views, scen.name).template
     contacts = scen.sensor("contacts")
     view_tpl = codec_for(contacts).template
     assert belief_tpl is not None and view_tpl is not None

@@ -359,8 +359,8 @@ def _publishers(node: Any, best_effort_topic: str | None = None) -> dict[str, An
 
 @functools.cache
 def _templates() -> tuple[Any, Any]:
-    """The byte templates the sensor nodes publish with (f2c_ros.wire.cdr_template): angles (JointState) and contacts
-    as a headerless Float32MultiArray (the type a scenario may still give a view)."""
+    """The byte templates the sensor nodes publish with (their codecs' templates, f2c_ros.wire.cdr_patch): angles
+    (JointState) and contacts as a headerless Float32MultiArray (the type a scenario may still give a view)."""
     from dataclasses import replace
 
     from f2c_ros.scenario import load_scenario
@@ -540,16 +540,17 @@ def test_recorded_f2c_msgs_read_from_the_bags_own_definitions(ctx: Any, tmp_path
     from rclpy.node import Node
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
+    from f2c_ros.scenario import load_scenario
     from f2c_ros.wire import adapters
-    from f2c_ros.wire.cdr_template import CdrTemplate
     from f2c_ros.wire.codecs import codec_for
+    from f2c_ros.wire.contract import BeliefCodec
+    from f2c_ros.wire.qos import episode_qos, qos_profile
 
     from .wire_helpers import msg_tree, read_bag_without_project
 
     scen = load_scenario()
     views, n = scen.view_names, 40
-    belief_tpl = CdrTemplate.for_belief(24, views, scen.name)
+    belief_tpl = BeliefCodec(24, views, scen.name).template
     contacts = scen.sensor("contacts")
     view_tpl = codec_for(contacts).template
     assert belief_tpl is not None and view_tpl is not None

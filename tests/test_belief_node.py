@@ -225,7 +225,8 @@ class _Driver:
         from std_srvs.srv import Trigger
 
         from f2c_msgs.msg import EpisodeEvent
-        from f2c_ros.scenario import episode_qos, load_scenario, qos_profile
+        from f2c_ros.scenario import load_scenario
+        from f2c_ros.wire.qos import episode_qos, qos_profile
 
         self.scen = load_scenario(SCENARIO_YAML)
         self.node = Node("test_driver", context=ctx, start_parameter_services=False)
@@ -442,7 +443,8 @@ def test_belief_node_timer_ticks(ctx, checkpoint, tmp_path):
     from rclpy.node import Node
 
     from f2c_msgs.msg import Belief
-    from f2c_ros.scenario import load_scenario, qos_profile
+    from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire.qos import qos_profile
 
     scen = load_scenario(SCENARIO_YAML)
     proc = start_node("f2c_ros.nodes.belief_node", "--ros-args", "-p", f"model:={checkpoint}",
@@ -513,7 +515,8 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
     from stable_baselines3 import PPO
 
     from f2c_msgs.msg import Belief
-    from f2c_ros.scenario import load_scenario, qos_profile
+    from f2c_ros.scenario import load_scenario
+    from f2c_ros.wire.qos import qos_profile
     from f2c_ros.wire import adapters
 
     scen = load_scenario(SCENARIO_YAML)

@@ -1,4 +1,5 @@
-"""CdrTemplate (f2c_ros/wire/cdr_template.py): its bytes read back as rclpy's serialisation of codec.to_msg does,
+"""CdrTemplate (f2c_ros/wire/cdr_patch.py), as the codecs build it: its bytes read back as rclpy's serialisation of
+codec.to_msg does,
 field for field, and they are what a stock publisher sends for that message (canonical CDR: strict readers such as
 rosbags accept them; captured from another process, equal to a stock rclpy publisher's bytes off the padding)."""
 from __future__ import annotations
@@ -12,8 +13,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from f2c_ros.scenario import DEFAULT_SCENARIO, load_scenario
 from f2c_ros.wire import adapters
 from f2c_ros.wire.cdr_padding import ignored_bytes
-from f2c_ros.wire.cdr_template import CdrTemplate
 from f2c_ros.wire.codecs import codec_for
+from f2c_ros.wire.contract import ActionCodec, BeliefCodec, ObservationCodec
 from tests.ros_helpers import random_belief
 
 SCEN = load_scenario(DEFAULT_SCENARIO)
@@ -45,8 +46,8 @@ def test_template_bytes_read_back_as_the_message(view):
 
 
 def test_action_template_bytes_deserialise_to_the_same_action():
-    """CdrTemplate.for_action (a patched byte template) equals serialising action_to_msg."""
-    tpl = CdrTemplate.for_action()
+    """The action codec's template (a patched byte template) equals serialising action_to_msg."""
+    tpl = ActionCodec().template
     assert tpl is not None
     cls = adapters.get_message_class(adapters.JOINT_STATE)
     rng = np.random.default_rng(0)
@@ -72,17 +73,17 @@ def _random_fused(rng: np.random.Generator, n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("frame_id", ["bipedal", ""])
 def test_belief_template_equals_the_canonical_belief(frame_id):
-    """CdrTemplate.for_belief (what the belief node sends, f2c_msgs/Belief): for random means, variances, fused masks,
-    ticks, episodes and stamps its bytes ARE the canonical serialisation of belief_to_msg's message (what a stock
+    """The belief codec's template (what the belief node sends, f2c_msgs/Belief): for random means, variances, fused
+    masks, ticks, episodes and stamps its bytes ARE the canonical serialisation of belief_to_msg's message (what a stock
     publisher sends), and they deserialise to that message: the variance bit for bit in float64 (log gives the
-    float32 log-variance back). RawViewDecoder.for_belief (what the policy node reads) returns what the slow path
+    float32 log-variance back). Its raw decoder (what the policy node reads) returns what the slow path
     (deserialise + belief_from_msg) returns; another layout (names, size, frame id) falls back to it (None)."""
     from f2c_ros.wire.cdr_padding import canonical_bytes
-    from f2c_ros.wire.raw_views import RawViewDecoder
 
     Belief = adapters.get_message_class(adapters.BELIEF)
     D, views = 24, SCEN.view_names
-    tpl, dec = CdrTemplate.for_belief(D, views, frame_id), RawViewDecoder.for_belief(D, views, frame_id)
+    codec = BeliefCodec(D, views, frame_id)
+    tpl, dec = codec.template, codec.decoder
     assert tpl is not None and dec is not None
     assert [f.name for f in tpl.fields] == ["tick", "episode", "mean", "variance", "fused"]
     assert [str(f.dtype) for f in tpl.fields] == ["<u8", "<u4", "<f4", "<f8", "?"]
@@ -108,6 +109,12 @@ def test_belief_template_equals_the_canonical_belief(frame_id):
         assert x.dtype == np.float64 and got == stamp
         np.testing.assert_array_equal(x[:D], slow.mean)
         np.testing.assert_array_equal(x[D:], slow.variance)
+        fast, got, checked = codec.decode(data)             # the codec's fast read: every field
+        assert checked and got == stamp and (fast.tick, fast.episode, fast.frame_id, fast.views) == (
+            tick, episode, frame_id, tuple(views))
+        assert fast.mean.dtype == np.float32 and fast.variance.dtype == np.float64
+        for name in ("mean", "variance", "fused"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
     # serialize_message's own bytes (trailing bytes, uninitialised padding) take the fast path too
     x, got = dec.decode(bytes(serialize_message(msg)))
     assert got == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -135,7 +142,7 @@ def test_belief_template_equals_the_canonical_belief(frame_id):
 def test_belief_template_validates_like_belief_to_msg():
     """Nothing malformed is ever encoded: the same reasons as belief_to_msg."""
     D, views = 4, SCEN.view_names
-    tpl = CdrTemplate.for_belief(D, views, SCEN.name)
+    tpl = BeliefCodec(D, views, SCEN.name).template
     ok = (0, 0, np.zeros(D, np.float32), np.ones(D), np.ones(5, bool))
 
     def reason(i, value):
@@ -156,13 +163,28 @@ def test_belief_template_validates_like_belief_to_msg():
         tpl.encode_fields(7, *ok[:4])
     with pytest.raises(TypeError, match="encode_fields"):
         tpl.encode(np.zeros(2 * D), 7)
-    assert tpl.encode_fields(7, *ok) == CdrTemplate.for_belief(D, views, SCEN.name).encode_fields(7, *ok)
-    assert CdrTemplate.for_belief(0, views) is None
+    assert tpl.encode_fields(7, *ok) == BeliefCodec(D, views, SCEN.name).template.encode_fields(7, *ok)
+    assert BeliefCodec(0, views, "").template is None
     # without views the fused field is empty
-    empty = CdrTemplate.for_belief(D)
+    empty = BeliefCodec(D, (), "").template
     data = empty.encode_fields(7, 1, 2, np.zeros(D, np.float32), np.ones(D), [])
     assert deserialize_message(data, adapters.get_message_class(adapters.BELIEF)) == adapters.belief_to_msg(
         np.zeros(D, np.float32), np.ones(D), 7, tick=1, episode=2)
+
+
+def test_the_old_template_constructors_are_the_codecs_templates():
+    """f2c_ros.wire.cdr_template.CdrTemplate.for_action / for_belief / for_observation (kept for the belief node) give
+    the codecs' templates: the same bytes for the same values."""
+    from f2c_ros.wire.cdr_template import CdrTemplate
+
+    rng = np.random.default_rng(7)
+    a, mean, var = rng.normal(size=4).astype(np.float32), rng.normal(size=24).astype(np.float32), np.ones(24)
+    fused = np.ones(len(SCEN.view_names), bool)
+    assert CdrTemplate.for_action().encode(a, 9) == ActionCodec().template.encode(a, 9) == ActionCodec().encode(a, 9)
+    old, new = CdrTemplate.for_belief(24, SCEN.view_names, SCEN.name), BeliefCodec(24, SCEN.view_names, SCEN.name)
+    assert old.encode_fields(9, 3, 1, mean, var, fused) == new.encode(mean, var, 9, tick=3, episode=1, fused=fused)
+    assert CdrTemplate.for_observation(24).encode(mean, 9) == ObservationCodec(24).encode(mean, 9)
+    assert CdrTemplate.for_belief(0) is None
 
 
 # ---------------------------------------------------------------------------------------------- on the wire
@@ -176,10 +198,10 @@ def _cases():
 
     out = [(v, codec_for(s).template, plain, codec_for(s).to_msg, s.type)
            for v, s in SPECS.items()]
-    out.append(("action", CdrTemplate.for_action(), plain, adapters.action_to_msg, adapters.JOINT_STATE))
-    out.append(("belief", CdrTemplate.for_belief(24, SCEN.view_names, SCEN.name),
+    out.append(("action", ActionCodec().template, plain, adapters.action_to_msg, adapters.JOINT_STATE))
+    out.append(("belief", BeliefCodec(24, SCEN.view_names, SCEN.name).template,
                 lambda tpl: lambda x, t: tpl.encode_fields(t, *belief_fields(x, t)), belief_message, adapters.BELIEF))
-    out.append(("observation", CdrTemplate.for_observation(24), plain, adapters.observation_to_msg,
+    out.append(("observation", ObservationCodec(24).template, plain, adapters.observation_to_msg,
                 adapters.JOINT_STATE))
     return out
 

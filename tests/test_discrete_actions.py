@@ -20,7 +20,7 @@ from f2c_ros.belief_core import BeliefCore
 from f2c_ros.latent_policy import LatentPolicy, PolicyError
 from f2c_ros.scenario import ScenarioError, load_scenario
 from f2c_ros.wire import adapters
-from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.wire.contract import ActionCodec
 
 SUMO = load_scenario(config_path("sumo_ros.yaml"))
 BIPEDAL = load_scenario(config_path("bipedal_ros.yaml"))
@@ -121,7 +121,7 @@ def test_phases_travel_exactly_with_the_junction_names():
 
     from f2c_ros.wire.cdr_padding import canonical_bytes
 
-    tpl = CdrTemplate.for_action(SUMO.action.names)
+    tpl = ActionCodec(SUMO.action.names).template
     assert tpl is not None
     reused = adapters.ActionMessage(SUMO.action.names)
     for k, a in enumerate(([0, 1, 2, 3], [3, 3, 3, 3], np.array([1, 0, 0, 2], np.int64))):

@@ -11,7 +11,7 @@ from f2c_core.views import ViewSpec
 from f2c_ros.scenario import SensorSpec, load_scenario
 from f2c_ros.wire import adapters as A
 from f2c_ros.wire.codecs import codec_for
-from f2c_ros.wire.raw_views import RawViewDecoder
+from f2c_ros.wire.contract import ObservationCodec
 
 SCEN = load_scenario()
 SPECS = {**SCEN.sensors, "contacts_array": replace(SCEN.sensor("contacts"), type=A.FLOAT32_MULTI_ARRAY)}
@@ -132,7 +132,7 @@ def test_observation_decoder_equals_observation_from_msg():
     deserialise + observation_from_msg; another layout (names, other size) falls back (None)."""
     from sensor_msgs.msg import JointState
 
-    dec = RawViewDecoder.for_observation(24)
+    dec = ObservationCodec(24).decoder
     assert dec is not None
     rng = np.random.default_rng(1)
     for _ in range(100):
@@ -166,7 +166,7 @@ def _messages():
             values = (values > 0).astype(np.float32)
         out.append((codec_for(spec).decoder, codec_for(spec).to_msg(values, 77_000_000_123), values))
     obs = rng.normal(0, 2, 24).astype(np.float32)
-    out.append((RawViewDecoder.for_observation(24), A.observation_to_msg(obs, 77_000_000_123), obs))
+    out.append((ObservationCodec(24).decoder, A.observation_to_msg(obs, 77_000_000_123), obs))
     return out
 
 
@@ -221,7 +221,7 @@ def test_messages_serialised_in_another_process_take_the_fast_path(tmp_path):
         got = codec_for(spec).decoder.decode(sent[view])
         assert got is not None, view
         np.testing.assert_array_equal(got[0], np.arange(spec.view.size, dtype=np.float32))
-    got = RawViewDecoder.for_observation(24).decode(sent["observation"])
+    got = ObservationCodec(24).decoder.decode(sent["observation"])
     assert got is not None and got[1] == 9
     np.testing.assert_array_equal(got[0], np.arange(24, dtype=np.float32))
 

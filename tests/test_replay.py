@@ -78,19 +78,46 @@ def test_sensors_only_needs_a_recorded_clock():
     assert plan_replay(no_clock, clock_hz=40.0, scenario=SC).clock == "generated"   # a bag without /clock
 
 
-def test_a_bag_recorded_before_f2c_msgs_is_flagged():
-    """The sample bag predates the f2c_msgs types: its episode events (std_msgs/Header) and contacts
-    (Float32MultiArray) would not reach a fresh node, which takes f2c_msgs/EpisodeEvent and ViewState; the player
-    says so (its belief, JointState then, is not replayed with --sensors-only, so not flagged)."""
+def test_a_bag_recorded_before_f2c_msgs_is_flagged(tmp_path):
+    """A bag in the encodings before the f2c_msgs types (tests/test_bag_dataset.py's legacy bag): its episode events
+    (std_msgs/Header) and contacts (Float32MultiArray) would not reach a fresh node, which takes
+    f2c_msgs/EpisodeEvent and ViewState; the player says so (its belief, JointState then, is not replayed with
+    --sensors-only, so not flagged)."""
     from f2c_ros.bags.player import Player
 
-    player = Player(ROOT / "bags" / "sample_bipedal", sensors_only=True, scenario=SC)
+    from .test_bag_dataset import write_bag
+
+    write_bag(tmp_path / "legacy", legacy=True)
+    player = Player(tmp_path / "legacy", sensors_only=True, scenario=SC)
     try:
         assert player.type_mismatches == {
             TP.episode: ("std_msgs/msg/Header", adapters.EPISODE_EVENT),
             SC.sensor("contacts").topic: ("std_msgs/msg/Float32MultiArray", adapters.VIEW_STATE)}
         assert f"{TP.episode}: recorded as std_msgs/msg/Header, the scenario's nodes take " \
                f"{adapters.EPISODE_EVENT}" in player.summary()
+    finally:
+        player.finish()
+
+
+def test_the_sample_bag_is_in_todays_format():
+    """bags/sample_bipedal carries today's types (f2c_msgs Belief, EpisodeEvent, ViewState) with their definitions:
+    every message reads strictly with rosbags (the bag's own schemas) and the mcap ROS 2 decoder, every message on
+    the service's topics is what a stock publisher sends, and the player replays it to today's nodes as recorded."""
+    from f2c_ros.bags.player import Player
+
+    from .wire_helpers import assert_messages_canonical, read_bag_strictly
+
+    bag = ROOT / "bags" / "sample_bipedal"
+    got = read_bag_strictly(bag)
+    types = {topic: msgs[0].msgtype for topic, msgs in got.items()}
+    assert types[TP.belief] == adapters.BELIEF and types[TP.episode] == adapters.EPISODE_EVENT
+    assert types[SC.sensor("contacts").topic] == adapters.VIEW_STATE
+    assert len(got[TP.belief]) == len(got[TP.clock]) == 401 and len(got[TP.episode]) == 2
+    service = [m for topic, msgs in got.items() if topic.startswith("/f2c/") or topic == TP.clock for m in msgs]
+    assert assert_messages_canonical(service) == len(service)
+    player = Player(bag, sensors_only=True, scenario=SC)
+    try:
+        assert player.type_mismatches == {}
     finally:
         player.finish()
 

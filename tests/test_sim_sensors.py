@@ -270,7 +270,7 @@ def test_sensor_holds_observations_until_their_episode_is_known():
     assert core.counters["held"] == 2 and core.counters["unknown_episode"] == 0
 
 
-def test_sensor_node_reads_raw_observations_like_deserialising(monkeypatch):
+def test_sensor_node_reads_raw_observations_like_deserialising():
     """raw_observation (default): the node reads the observation's CDR bytes with the fast decoder after one slow
     read (which builds it), gets what observation_from_msg gets, and rejects garbage bytes as malformed."""
     from tests.ros_helpers import in_private_netns, start_context
@@ -285,21 +285,20 @@ def test_sensor_node_reads_raw_observations_like_deserialising(monkeypatch):
     ctx = start_context()
     node = sensor_mod.SensorNode(context=ctx, view="lidar")
     try:
-        slow_reads = []
-        real = sensor_mod.deserialize_message
-        monkeypatch.setattr(sensor_mod, "deserialize_message", lambda d, c: slow_reads.append(1) or real(d, c))
+        codec = node.observation_codec
+        assert codec.decodes_raw                         # subscribed raw
         for k in range(1, 6):
             obs = _obs(k)
             data = bytes(serialize_message(A.observation_to_msg(obs, k * TICK_NS)))
             got, stamp = node._read_observation(data)
             np.testing.assert_array_equal(got, obs)
             assert got.dtype == np.float32 and stamp == k * TICK_NS
-        assert len(slow_reads) == 1                      # only the first message was deserialised
+        assert codec.slow_decodes == 1                   # only the first message was deserialised
         named = A.observation_to_msg(_obs(9), 9 * TICK_NS)
         named.name = [f"j{i}" for i in range(24)]        # another layout: read the slow way, same values
         got, stamp = node._read_observation(bytes(serialize_message(named)))
         np.testing.assert_array_equal(got, _obs(9))
-        assert len(slow_reads) == 2 and stamp == 9 * TICK_NS
+        assert codec.slow_decodes == 2 and stamp == 9 * TICK_NS
         before = node.rejected
         node._on_observation(b"\x00\x01garbage")
         assert node.rejected == before + 1
@@ -326,7 +325,7 @@ def test_graph_lockstep_sim_two_sensors_and_a_responder(tmp_path):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState, LaserScan
 
-    from f2c_ros.scenario import qos_profile
+    from f2c_ros.wire.qos import qos_profile
 
     topics = SCEN.topics
     seed, T, pattern = 3, 60, "random_k:2"

@@ -3,10 +3,10 @@ send and, for each such message, what a stock rclpy publisher sends for the same
 
 Each kind (every sensor view, the belief (``f2c_msgs/Belief``), the action) gets two topics,
 ``/wire/<kind>/service`` and ``/wire/<kind>/stock``. The views go through the sensor node itself
-(:class:`f2c_ros.nodes.sensor.SensorNode`, its ``_send``: CDR bytes from its
-:class:`~f2c_ros.wire.cdr_template.CdrTemplate`);
-the belief and the action through the templates the belief and policy nodes publish with
-(``publisher.publish(template.encode_fields(...))`` / ``template.encode(...)``). The
+(:class:`f2c_ros.nodes.sensor.SensorNode`, its ``_send``: CDR bytes from its view codec's template);
+the belief and the action through the codecs the belief and policy nodes publish with
+(:class:`~f2c_ros.wire.contract.BeliefCodec`, :class:`~f2c_ros.wire.contract.ActionCodec`: ``publisher.publish(
+codec.encode(...))``, CDR bytes from their templates). The
 stock message is the service's bytes deserialised, published as a message object. Everything is reliable, so
 the test (another process: the bytes cross a real transport) receives each message once, in order.
 Used by tests/test_cdr_template.py.
@@ -85,12 +85,13 @@ def stock_message(kind: str, x: np.ndarray, stamp: int) -> object:
     return codec_for(load_scenario().sensor(kind)).to_msg(x, stamp)
 
 
-def _publish_encoded(pub: object, tpl: object, x: np.ndarray, stamp: int) -> None:
-    pub.publish(tpl.encode(x, stamp))      # what PolicyNode._on_belief does
+def _publish_encoded(pub: object, codec: object, x: np.ndarray, stamp: int) -> None:
+    pub.publish(codec.encode(x, stamp))      # what PolicyNode._on_belief does
 
 
-def _publish_belief(pub: object, tpl: object, x: np.ndarray, stamp: int) -> None:
-    pub.publish(tpl.encode_fields(stamp, *belief_fields(x, stamp)))     # what BeliefNode.fuse does
+def _publish_belief(pub: object, codec: object, x: np.ndarray, stamp: int) -> None:
+    tick, episode, mean, var, fused = belief_fields(x, stamp)
+    pub.publish(codec.encode(mean, var, stamp, tick=tick, episode=episode, fused=fused))     # BeliefNode.fuse
 
 
 def _sensor_send(sensor: object, reading: type, x: np.ndarray, stamp: int) -> None:
@@ -107,8 +108,8 @@ def main(argv: list[str]) -> int:
     from f2c_msgs.msg import Belief
     from f2c_ros.nodes.sensor import Reading, SensorNode
     from f2c_ros.scenario import load_scenario
-    from f2c_ros.wire.cdr_template import CdrTemplate
     from f2c_ros.wire.codecs import codec_for
+    from f2c_ros.wire.contract import ActionCodec, BeliefCodec
     from f2c_ros.wire.ros_env import ensure_ros_env
 
     n = int(argv[0]) if argv else 5
@@ -126,13 +127,13 @@ def main(argv: list[str]) -> int:
         sensor.destroy_publisher(sensor.pub)
         sensor.pub = service[view]           # what the node sends (SensorNode._send) goes out on /wire/<view>/service
         send[view] = functools.partial(_sensor_send, sensor, Reading)
-    belief_tpl, action_tpl = CdrTemplate.for_belief(BELIEF_DIM, scen.view_names, scen.name), CdrTemplate.for_action()
-    assert belief_tpl is not None and action_tpl is not None
-    for kind, cls, tpl, publish in (("belief", Belief, belief_tpl, _publish_belief),       # as BeliefNode.fuse,
-                                    ("action", JointState, action_tpl, _publish_encoded)):  # PolicyNode._on_belief
+    belief_codec, action_codec = BeliefCodec(BELIEF_DIM, scen.view_names, scen.name), ActionCodec()
+    assert belief_codec.encodes_raw and action_codec.encodes_raw
+    for kind, cls, codec, publish in (("belief", Belief, belief_codec, _publish_belief),       # as BeliefNode.fuse,
+                                      ("action", JointState, action_codec, _publish_encoded)):  # PolicyNode._on_belief
         classes[kind] = cls
         service[kind] = node.create_publisher(cls, f"/wire/{kind}/service", reliable)
-        send[kind] = functools.partial(publish, service[kind], tpl)
+        send[kind] = functools.partial(publish, service[kind], codec)
     for kind, cls in classes.items():
         stock[kind] = node.create_publisher(cls, f"/wire/{kind}/stock", reliable)
 

@@ -28,8 +28,12 @@ acting sees:
   in ``stats`` as ``ticks_without_action`` / ``invalid_actions``);
 * views are stored as :mod:`f2c_core.dataset` stores them: float32, image views (``sensor_msgs/Image``, read by
   :mod:`f2c_ros.wire.codecs.image`) uint8 ``[C, H, W]``;
-* messages the adapters reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
-  are the ones the presence rule rejects (``stats``: ``<view>/<reason>``).
+* messages the codecs reject (wrong length, NaN/Inf, ...) are counted and treated as missing; so
+  are the ones the presence rule rejects (``stats``: ``<view>/<reason>``); a refused action leaves its tick
+  without one (``action/<reason>``), a refused reward is no tick (``reward/<reason>``).
+
+Every message is read by its codec (:mod:`f2c_ros.wire.codecs` for the views, :mod:`f2c_ros.wire.contract` for
+the action, belief, episode, reward and clock), from the bag's raw bytes.
 
 Messages are deserialised with rclpy's type support (no ROS graph or network is involved); the belief topic
 (``f2c_msgs/Belief``) gives :attr:`TickTable.belief_stamps` / ``belief_var``.
@@ -58,7 +62,11 @@ from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
 from f2c_ros.presence import Presence
 from f2c_ros.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
-from f2c_ros.wire import adapters, codecs
+from f2c_ros.wire import codecs
+from f2c_ros.wire.contract import ActionCodec, BeliefCodec, ClockCodec, EpisodeCodec, EpisodeEvent, RewardCodec
+from f2c_ros.wire.fields import stamp_to_ns
+from f2c_ros.wire.message_types import JOINT_STATE, AdapterError
+from f2c_ros.wire.ros_env import get_message_class
 
 
 class BagDatasetError(UserError, ValueError):
@@ -81,37 +89,40 @@ def _read(bag: Path, topics: set[str]) -> tuple[dict[str, list[tuple[int, bytes,
 def _deserialize(raw: bytes, msgtype: str):
     from rclpy.serialization import deserialize_message
 
-    return deserialize_message(raw, adapters.get_message_class(msgtype))
+    return deserialize_message(raw, get_message_class(msgtype))
 
 
 _LEGACY_EPISODE = "std_msgs/msg/Header"
-_LEGACY_BELIEF = adapters.JOINT_STATE
+_LEGACY_BELIEF = JOINT_STATE
+_EPISODE, _BELIEF, _CLOCK, _REWARD = EpisodeCodec(), BeliefCodec(fast=False), ClockCodec(), RewardCodec()
 
 
-def _episode(raw: bytes, msgtype: str) -> adapters.EpisodeEvent:
-    """An episode event: ``f2c_msgs/EpisodeEvent``, or the ``std_msgs/Header`` of bags recorded before it."""
-    msg = _deserialize(raw, msgtype)
+def _episode(raw: bytes, msgtype: str) -> EpisodeEvent:
+    """An episode event: ``f2c_msgs/EpisodeEvent`` (its codec), or the ``std_msgs/Header`` of bags recorded
+    before it."""
     if msgtype != _LEGACY_EPISODE:
-        return adapters.episode_from_msg(msg)
+        return _EPISODE.decode(raw)[0]
+    msg = _deserialize(raw, msgtype)
     parts = msg.frame_id.split()
     try:
         if len(parts) == 2 and parts[0] == "start":
-            return adapters.EpisodeEvent("start", int(parts[1]), adapters.stamp_to_ns(msg.stamp))
+            return EpisodeEvent("start", int(parts[1]), stamp_to_ns(msg.stamp))
         if len(parts) == 3 and parts[0] == "end" and math.isfinite(ret := float(parts[2])):
-            return adapters.EpisodeEvent("end", int(parts[1]), adapters.stamp_to_ns(msg.stamp), ret)
+            return EpisodeEvent("end", int(parts[1]), stamp_to_ns(msg.stamp), ret)
     except ValueError:
         pass
-    raise adapters.AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
-                                "'end <n> <return>'")
+    raise AdapterError("bad_frame_id", f"episode: frame_id {msg.frame_id!r} is neither 'start <n>' nor "
+                       "'end <n> <return>'")
 
 
 def _belief(raw: bytes, msgtype: str) -> tuple[np.ndarray, int]:
-    """(variance, stamp) of a belief: ``f2c_msgs/Belief``, or the JointState of bags recorded before it."""
-    msg = _deserialize(raw, msgtype)
+    """(variance, stamp) of a belief: ``f2c_msgs/Belief`` (its codec), or the JointState of bags recorded before
+    it."""
     if msgtype != _LEGACY_BELIEF:
-        b = adapters.belief_from_msg(msg)
-        return b.variance, b.stamp_ns
-    return np.asarray(msg.effort, np.float64), adapters.stamp_to_ns(msg.header.stamp)
+        b, stamp, _ = _BELIEF.decode(raw)
+        return b.variance, stamp
+    msg = _deserialize(raw, msgtype)
+    return np.asarray(msg.effort, np.float64), stamp_to_ns(msg.header.stamp)
 
 
 def _view_spec(spec: Any, msgtype: str) -> Any:
@@ -122,7 +133,7 @@ def _view_spec(spec: Any, msgtype: str) -> Any:
     try:
         other = replace(spec, type=msgtype, field=codecs.default_field(msgtype, spec.view))
         codecs.check_spec(other)
-    except adapters.AdapterError:
+    except AdapterError:
         return spec
     return other
 
@@ -163,15 +174,24 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
             raise BagDatasetError(f"{bag}: no messages on the {name} topic {getattr(tp, name)!r}; "
                                   "record the whole scenario (f2c launch --record, or f2c record --all)")
     rewards: dict[int, tuple[float, float]] = {}
-    reward_stamps = []
-    for _, raw, t in msgs[tp.reward]:
-        m = _deserialize(raw, t)
-        reward_stamps.append(stamp := adapters.stamp_to_ns(m.header.stamp))
-        rewards[stamp] = (float(m.vector.x), float(m.vector.y))
+    reward_stamps: list[int | None] = []
+    for _, raw, _t in msgs[tp.reward]:
+        try:
+            r, stamp, _ = _REWARD.decode(raw)
+        except AdapterError as e:
+            stats[f"reward/{e.reason}"] += 1
+            reward_stamps.append(None)         # no tick
+            continue
+        reward_stamps.append(stamp)
+        rewards[stamp] = (r.reward, r.episode_return)
     actions: dict[int, np.ndarray] = {}
-    as_sent = np.float64 if sc.action.discrete else np.float32   # a multi-discrete action checked before any cast
-    for _, raw, t in msgs[tp.action]:
-        a, stamp = adapters.action_from_msg(_deserialize(raw, t), sc.action.names, as_sent)
+    action_codec = ActionCodec.for_spec(sc.action)   # a multi-discrete action as sent: checked before any cast
+    for _, raw, _t in msgs[tp.action]:
+        try:
+            a, stamp, _ = action_codec.decode(raw)
+        except AdapterError as e:
+            stats[f"action/{e.reason}"] += 1
+            continue
         actions[stamp] = a
     events = [_episode(raw, t) for _, raw, t in msgs[tp.episode]]
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
@@ -195,13 +215,13 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
 
 
 def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]], order: list[tuple[int, str, int]],
-                     ticks: np.ndarray, reward_stamps: list[int], episode_events: list,
+                     ticks: np.ndarray, reward_stamps: list[int | None], episode_events: list,
                      stats: Counter) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The belief node's presence at every tick of ``ticks`` (sorted): the bag's messages in arrival order
     through :class:`f2c_ros.presence.Presence` (module docstring) -> (masks [T, V], view -> values [T, *shape])."""
     tp = sc.topics
     views = list(sc.views)
-    presence = Presence(len(views), sc.belief.window_s, sc.belief.max_future_s)
+    presence = Presence(len(views), sc.belief.window_s, sc.belief.max_future_s, sc.belief.history_s)
     view_of = {sc.sensor(v.name).topic: k for k, v in enumerate(views)}
     specs = [sc.sensor(v.name) for v in views]
     read_as: dict[tuple[int, str], Any] = {}   # (view, recorded type) -> the codec that reads it (_view_spec)
@@ -209,6 +229,7 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
     values = {v.name: np.zeros((len(ticks), *v.shape), np.uint8 if v.kind == "image" else np.float32)
               for v in views}
     buf: list[np.ndarray | None] = [None] * len(views)
+    used = np.full((len(ticks), len(views)), -1, np.int64)   # stamp of the message each tick took per view
     tick_list = ticks.tolist()
     nxt = 0                          # index of the next tick to take
     now: int | None = None           # sim time: the latest /clock
@@ -220,17 +241,37 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
             row = presence.tick(tick_list[nxt], masks[nxt])
             for k in np.flatnonzero(row):
                 values[views[k].name][nxt] = buf[k]
+                used[nxt, k] = presence.stamps[k]
             nxt += 1
+
+    def refilter(k: int, vals: Any, stamp: int) -> None:
+        """belief.history_s: a message for ticks already taken goes into each kept tick whose window holds it and
+        that took no newer message of the view (BeliefCore re-filters them: the belief after it knew it)."""
+        lo = presence.last_tick_ns - presence.history_ns - presence.window_ns
+        j = nxt - 1
+        while j >= 0 and tick_list[j] > lo:
+            t = tick_list[j]
+            if t - presence.window_ns < stamp <= t and used[j, k] < stamp:
+                masks[j, k] = True
+                values[views[k].name][j] = vals
+                used[j, k] = stamp
+                stats[f"{views[k].name}/refiltered"] += 1
+            j -= 1
 
     for _log, topic, j in order:
         if topic == tp.clock:
-            t = adapters.clock_from_msg(_deserialize(*msgs[topic][j][1:]))
+            try:
+                t = _CLOCK.decode(msgs[topic][j][1])[0]
+            except AdapterError as e:
+                stats[f"clock/{e.reason}"] += 1
+                continue
             take_ticks_before(t)
             if now is not None and t < now:
                 presence.time_jump()     # the belief node forgets the old time line (BeliefCore.time_jump)
             now = t
         elif topic == tp.reward:
-            take_ticks_before(reward_stamps[j])
+            if reward_stamps[j] is not None:
+                take_ticks_before(reward_stamps[j])
         elif topic == tp.episode:
             ev = episode_events[j]
             if ev.kind == "start" and (presence.last_tick_ns is None or presence.last_tick_ns < ev.stamp_ns):
@@ -242,8 +283,8 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
             if (codec := read_as.get((k, msgtype))) is None:
                 codec = read_as[k, msgtype] = codecs.codec_for(_view_spec(specs[k], msgtype))
             try:
-                vals, stamp = codec.from_msg(_deserialize(raw, msgtype))
-            except adapters.AdapterError as e:
+                vals, stamp, _ = codec.decode(raw)
+            except AdapterError as e:
                 stats[f"{views[k].name}/{e.reason}"] += 1
                 continue
             if stamp is not None and (now is None or stamp <= now + presence.max_future_ns):
@@ -251,10 +292,12 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
                 # node had fused every tick before that (its /clock preempts them), even when the bag logged
                 # that /clock later (a recorder that matched the clock topic late, or stalled)
                 take_ticks_before(stamp - presence.max_future_ns)
-            reason, _ = presence.offer(k, stamp, now)
+            reason, stamp = presence.offer(k, stamp, now)
             if reason is not None:
                 stats[f"{views[k].name}/{reason}"] += 1
                 continue
+            if presence.history_ns and presence.last_tick_ns is not None and stamp <= presence.last_tick_ns:
+                refilter(k, vals, stamp)
             buf[k] = vals
     take_ticks_before(None)
     return masks, values

@@ -42,7 +42,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
 from f2c_core.errors import UserError, exit_with_error, one_line, run_command
-from f2c_ros.nodes.node_main import RosSession
+from f2c_ros.runtime import RosSession
 from f2c_ros.wire.message_types import BELIEF, EPISODE_EVENT, JOINT_STATE
 from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 

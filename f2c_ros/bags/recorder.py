@@ -50,7 +50,7 @@ from f2c_ros.bags.bag_writer import (
     UnknownMessageTypeError,
     recover_bag,
 )
-from f2c_ros.nodes.node_main import RosSession
+from f2c_ros.runtime import RosSession
 from f2c_ros.wire.ros_env import ensure_ros_env, get_message_class
 
 __all__ = [

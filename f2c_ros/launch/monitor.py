@@ -9,7 +9,8 @@ import time
 from pathlib import Path
 
 from f2c_ros.scenario import load_scenario
-from f2c_ros.wire import adapters
+from f2c_ros.wire.contract import ClockCodec, EpisodeCodec, RewardCodec
+from f2c_ros.wire.message_types import AdapterError
 
 
 class Monitor:
@@ -27,6 +28,7 @@ class Monitor:
         self.episodes: list[dict] = []          # per finished episode: number, return, fraction missing per view
         self._diag_updates = 0                  # /diagnostics messages of the running episode ...
         self._missing = dict.fromkeys(self.views, 0)   # ... and in how many of them each view was not OK
+        self.clock_codec, self.reward_codec, self.episode_codec = ClockCodec(), RewardCodec(), EpisodeCodec()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -39,15 +41,21 @@ class Monitor:
 
     # callbacks ------------------------------------------------------------------------------
     def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        try:
+            self.sim_time = self.clock_codec.decode(msg)[0] * 1e-9
+        except AdapterError:
+            pass                                # refused (counted by the codec): the status keeps the last time
 
     def _on_reward(self, msg) -> None:
-        self.ret = float(msg.vector.y)
+        try:
+            self.ret = self.reward_codec.decode(msg)[0].episode_return
+        except AdapterError:
+            pass                                # refused (counted by the codec)
 
     def _on_episode(self, msg) -> None:
         try:
-            ev = adapters.episode_from_msg(msg)
-        except adapters.AdapterError as err:
+            ev, _, _ = self.episode_codec.decode(msg)
+        except AdapterError as err:
             print(f"[monitor] ignored an episode message ({err.reason}): {err}", flush=True)
             return
         if ev.kind == "start":
@@ -103,17 +111,15 @@ class Monitor:
     def _run(self) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Vector3Stamped
         from rclpy.qos import qos_profile_sensor_data
-        from rosgraph_msgs.msg import Clock
 
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         node = rclpy.create_node("f2c_launch_monitor", context=ctx)
-        node.create_subscription(Clock, self.topics["clock"], self._on_clock, qos_profile_sensor_data)
-        node.create_subscription(Vector3Stamped, self.topics["reward"], self._on_reward, 100)
-        node.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), self.topics["episode"],
-                                 self._on_episode, 100)
+        node.create_subscription(self.clock_codec.message_class, self.topics["clock"], self._on_clock,
+                                 qos_profile_sensor_data)
+        node.create_subscription(self.reward_codec.message_class, self.topics["reward"], self._on_reward, 100)
+        node.create_subscription(self.episode_codec.message_class, self.topics["episode"], self._on_episode, 100)
         node.create_subscription(DiagnosticArray, self.topics["diagnostics"], self._on_diagnostics, 10)
         from rclpy.executors import SingleThreadedExecutor
         ex = SingleThreadedExecutor(context=ctx)

@@ -91,6 +91,10 @@ class LaunchPlan:
     pattern: str | None = None
     record: Path | None = None
     extra_sim: list[str] = field(default_factory=list)
+    extra_belief: list[str] = field(default_factory=list)
+    """Extra ``-p NAME:=VALUE`` arguments of the belief node."""
+    extra_sensor: dict[str, list[str]] = field(default_factory=dict)
+    """Per view, extra ``-p NAME:=VALUE`` arguments of its sensor (e.g. an injected ``fault``)."""
     fused_policy: bool = False
     sim_module: str = "sim_bridges.sim_node"
     """The simulator node's module (the scenario's ``sim.module``)."""
@@ -131,7 +135,7 @@ class LaunchPlan:
             belief += ["-p", f"model:={Path(self.model).resolve()}"]
         if self.fused_policy:
             belief += ["-p", f"policy:={Path(self.policy_path()).resolve()}"]
-        procs.append(ProcessSpec("belief", belief))
+        procs.append(ProcessSpec("belief", belief + self.extra_belief))
         if not self.fused_policy:
             policy = py + ["f2c_ros.nodes.policy_node", "--ros-args"] + sc
             if self.policy:
@@ -172,7 +176,7 @@ class LaunchPlan:
                 "-p", f"view:={view}"]
         if self.pattern:
             argv += ["-p", f"pattern:={self.pattern}", "-p", f"pattern_seed:={self.seed or 0}"]
-        return argv
+        return argv + self.extra_sensor.get(view, [])
 
 
 class Supervisor:
@@ -311,6 +315,12 @@ def build_parser(p: argparse.ArgumentParser | None = None) -> argparse.ArgumentP
     p.add_argument("--record", metavar="BAG_DIR", help="record every topic into this rosbag2 directory")
     p.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra simulator parameter, e.g. max_episode_steps:=200 (see f2c-sim --help)")
+    p.add_argument("--belief-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra belief-node parameter, e.g. virtual_views:=lidar or gating:=false "
+                        "(see f2c-belief --help)")
+    p.add_argument("--sensor-param", action="append", default=[], metavar="VIEW:NAME:=VALUE",
+                   help="extra parameter of one sensor, e.g. lidar:fault:=stuck or lidar:latency_s:=0.04 "
+                        "(see f2c-sensor --help)")
     p.add_argument("--max-seconds", type=float, default=0.0, help="stop after this many wall seconds (0 = no limit)")
     p.add_argument("--no-monitor", action="store_true", help="no live status lines")
     return p
@@ -328,7 +338,13 @@ def main(argv: Sequence[str] | None = None, args: argparse.Namespace | None = No
                                     mode=args.mode, seed=args.seed, model=args.model, policy=args.policy,
                                     pattern=args.pattern, record=Path(args.record) if args.record else None,
                                     extra_sim=[x for kv in args.sim_param for x in ("-p", kv)],
+                                    extra_belief=[x for kv in args.belief_param for x in ("-p", kv)],
                                     fused_policy=args.fused_policy)
+    for item in args.sensor_param:
+        view, sep, kv = item.partition(":")
+        if not sep or ":=" not in kv or view not in plan.views:
+            raise LaunchError(f"--sensor-param {item!r}: expected VIEW:NAME:=VALUE with VIEW one of {plan.views}")
+        plan.extra_sensor.setdefault(view, []).extend(["-p", kv])
     if plan.record is not None and plan.record.exists():
         raise LaunchError(f"--record {plan.record} exists; choose a new bag directory")
     drops = parse_timed_views(args.drop, plan.views, "--drop")

@@ -1,4 +1,5 @@
-"""Plot a recorded run from its bag: episode return, which views were present, belief variance.
+"""Plot a recorded run from its bag: episode return, which views were present, belief variance, and, when the
+belief node published it (``view_information``), what each view added to the belief.
 
 Everything is on the simulator's time axis and follows the belief node's window rule
 (:func:`f2c_ros.bags.bag_dataset.read_ticks`): a view is present at a tick iff one of its messages is stamped
@@ -21,7 +22,10 @@ def plot_run(bag: str | Path, scenario: str | Path | None = None, out: str | Pat
     tt = read_ticks(bag, scenario)
     out = Path(out) if out else Path(bag).with_name(Path(bag).name + "_run.png")
     t = tt.ticks * 1e-9
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [2, 1.2, 1.5]})
+    info = view_information(bag, tt.scenario.topics.information)
+    rows = 4 if info is not None else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 7 + 1.8 * (rows - 3)), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 1.2, 1.5, 1.5][:rows]})
     axes[0].plot(t, tt.returns, lw=1.2)
     for idx, start, end in tt.episodes:
         axes[0].axvline(start * 1e-9, color="g", alpha=0.3, lw=0.8)
@@ -39,9 +43,35 @@ def plot_run(bag: str | Path, scenario: str | Path | None = None, out: str | Pat
     if len(tt.belief_stamps):
         axes[2].semilogy(tt.belief_stamps * 1e-9, tt.belief_var, lw=1.0)
     axes[2].set_ylabel("belief variance (mean)")
-    axes[2].set_xlabel("sim time [s]")
+    if info is not None:
+        stamps, names_i, data = info
+        for j, n in enumerate(names_i):
+            axes[3].plot(stamps * 1e-9, data[:, j], lw=0.9, label=n)
+        axes[3].set_ylabel("view information\n(KL, nats)")
+        axes[3].legend(fontsize=7, ncol=min(5, len(names_i)), loc="upper right")
+    axes[-1].set_xlabel("sim time [s]")
     fig.suptitle(f"F2C run: {Path(bag).name}")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def view_information(bag: str | Path, topic: str) -> tuple[np.ndarray, list[str], np.ndarray] | None:
+    """The belief node's per-view information messages (f2c_msgs/ViewState on ``topic``) in the bag: (stamps ns [T],
+    view names, nats [T, V]); None when the bag has none."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            return None
+        rows = []
+        for c, _t, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, c.msgtype)
+            rows.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, list(m.names),
+                         np.asarray(m.data, np.float64)))
+    if not rows:
+        return None
+    rows.sort(key=lambda r: r[0])
+    return np.array([r[0] for r in rows]), rows[0][1], np.stack([r[2] for r in rows])

@@ -16,7 +16,7 @@ publishes there instead and keeps its own actions without reading them back), an
   START stamped at or before it; 0 before any), ``mean`` float32, ``variance`` float64 (exp of the filter's
   log-variance, exactly), ``views`` = the scenario's views and ``fused`` = which of them were present in the
   window and fused) once per tick, every tick, whatever is missing; serialised by patching a
-  :class:`~f2c_ros.wire.cdr_template.CdrTemplate` (no message object per tick);
+  the belief codec's template (:class:`f2c_ros.wire.contract.BeliefCodec`: no message object per tick);
 * ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per view: OK / WARN (missing at the
   last tick, missing ticks or rejections since the last report) / STALE (silent for ``stale_after_s``),
   with rate, age, missing and rejected counts by reason, and the fusion step latency) at ``diagnostics_hz``;
@@ -48,18 +48,17 @@ import numpy as np
 from rclpy.node import Node
 
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
-from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
+from f2c_ros.nodes.node_main import node_parser, run_node
 from f2c_ros.nodes.rate_limited_log import RateLimitedLog
-from f2c_ros.scenario import (
-    SCENARIO_DOC,
-    Scenario,
-    declare_scenario_parameters,
-    qos_profile,
-)
-from f2c_ros.wire import adapters
-from f2c_ros.wire.cdr_template import CdrTemplate
+from f2c_ros.runtime import StopFlag
+from f2c_ros.scenario import SCENARIO_DOC, Scenario, declare_scenario_parameters
 from f2c_ros.wire.codec import ViewCodec
 from f2c_ros.wire.codecs import codec_for
+from f2c_ros.wire.contract import ActionCodec, BeliefCodec, ClockCodec, EpisodeCodec, SkipCodec
+from f2c_ros.wire.fields import header, ns_to_stamp
+from f2c_ros.wire.message_types import VIEW_STATE, AdapterError
+from f2c_ros.wire.qos import qos_profile
+from f2c_ros.wire.ros_env import get_message_class
 
 __all__ = ["BeliefNode", "main", "parameter_table"]
 
@@ -95,6 +94,18 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                             "usual)"),
         ("log_every_s", 5.0, "at most one log line per view and rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
+        ("history_s", b.history_s, "re-filtering: keep this many sim seconds of ticks; a message arriving after its "
+                                   "tick was fused is fused into it and the ticks since are filtered again (0 = "
+                                   "rejected as late)"),
+        ("gating", bool(b.gate_thresholds or b.frozen_after_s),
+         "consistency gating: mask a present view further from the tick's prior than its belief.gate_thresholds entry "
+         "(or frozen for its belief.frozen_after_s; views without either are never gated; false = off)"),
+        ("gate_space", b.gate_space, "what gating compares: latent (the view's posterior against the prior) or "
+                                     "observation (its reading against the decoded prior mean)"),
+        ("view_information", b.view_information, f"publish each view's information (KL from the belief to the belief "
+                                                 f"fused without it, nats) on {scen.topics.information} every tick"),
+        ("virtual_views", ",".join(b.virtual_views), f"comma-separated views whose decoded reconstruction is published "
+                                                     f"on {scen.topics.virtual}/<view> at ticks they are not fused"),
     ]
 
 
@@ -119,21 +130,33 @@ class BeliefNode(Node):
         for name in ("window_s", "diagnostics_hz", "tick_hz", "log_every_s"):
             if not p[name] > 0:
                 raise ValueError(f"parameter {name} must be > 0, got {p[name]}")
-        for name in ("wait_s", "max_future_s", "action_clip", "stale_after_s"):
+        for name in ("wait_s", "max_future_s", "action_clip", "stale_after_s", "history_s"):
             if not p[name] >= 0:
                 raise ValueError(f"parameter {name} must be >= 0, got {p[name]}")
 
         self.model, self.checkpoint = _load_mvssm(p["model"], scen)
         tick_ns = 1e9 / scen.tick_hz
         # sensors slower than the tick rate are used when inside the window but never waited for
-        waited = [n for n, s in scen.sensors.items() if 1e9 / s.rate_hz <= tick_ns * 1.001]
+        # nor sensors with a latency: their message of a tick comes after it (re-filtered with history_s)
+        waited = [n for n, s in scen.sensors.items() if 1e9 / s.rate_hz <= tick_ns * 1.001 and s.latency_s == 0]
+        virtual = [v.strip() for v in str(p["virtual_views"]).split(",") if v.strip()]
+        unknown = [v for v in virtual if v not in scen.view_names]
+        if unknown:
+            raise ValueError(f"parameter virtual_views names unknown view(s) {unknown}; views: {scen.view_names}")
+        from f2c_ros.virtual_views import VirtualViews
+
+        gates = scen.belief.gate_thresholds if p["gating"] else {}
+        predictor = VirtualViews(self.model, list(gates)).predict if p["gate_space"] == "observation" else None
         self.core = BeliefCore(scen.views, make_belief_filter(self.model), p["window_s"], p["max_future_s"],
                                action_dim=self.model.action_dim,
                                action_encoding=scen.action.encoding(p["action_clip"] or None),
-                               waited_views=waited, stale_after_s=p["stale_after_s"])
+                               waited_views=waited, stale_after_s=p["stale_after_s"],
+                               gate_thresholds=gates, gate_space=p["gate_space"], predictor=predictor,
+                               frozen_after_s=scen.belief.frozen_after_s if p["gating"] else None,
+                               history_s=p["history_s"],
+                               fault_after_s=scen.belief.fault_after_s,
+                               view_information=bool(p["view_information"]))
         self.action_names = scen.action.names
-        # a multi-discrete action is read as sent (float64): 1.0000001 is refused (not_integer), not rounded to 1
-        self._action_dtype = np.float64 if scen.action.discrete else np.float32
         D = self.model.cfg.latent_dim
         self.wait_s = float(p["wait_s"])
         self.limit = RateLimitedLog(p["log_every_s"])
@@ -165,7 +188,10 @@ class BeliefNode(Node):
 
         # the belief as CDR bytes patched per tick (stamp, tick, episode, mean, variance, fused); frame id and view
         # names fixed: the scenario's
-        self._belief_cdr = CdrTemplate.for_belief(D, scen.view_names, scen.name)
+        self.belief_codec = BeliefCodec(D, scen.view_names, scen.name)
+        self.clock_codec, self.episode_codec, self.skip_codec = ClockCodec(), EpisodeCodec(), SkipCodec()
+        # a multi-discrete action is read as sent (float64): 1.0000001 is refused (not_integer), not rounded to 1
+        self.action_codec = ActionCodec.for_spec(scen.action)
         t = scen.topics
         reliable = qos_profile("reliable")
         # everything slow (the hosted policy's load) and the publishers before any subscription: the simulator
@@ -180,10 +206,9 @@ class BeliefNode(Node):
             self.policy.resolve_variance(D)
             self.policy.check_action(scen.action.names, scen.action.nvec, p["policy"])
             self.action_pub = self.create_publisher(JointState, t.action, reliable)
-            self._action_msg = adapters.ActionMessage(scen.action.names)
-            self._action_cdr = CdrTemplate.for_action(scen.action.names)
+            self._action_out = ActionCodec(scen.action.names)
             self.get_logger().info(f"hosting the latent policy {p['policy']} (actions on {t.action})")
-        self.belief_pub = self.create_publisher(adapters.get_message_class(adapters.BELIEF), t.belief, reliable)
+        self.belief_pub = self.create_publisher(self.belief_codec.message_class, t.belief, reliable)
         self.subs = []
         # one codec per view: raw CDR read straight from the bytes when its type has a fast path (its
         # slow_decodes count the raw messages that missed it), message objects otherwise
@@ -195,12 +220,24 @@ class BeliefNode(Node):
         # /clock best effort: matches reliable and best-effort clock publishers alike
         self.subs.append(self.create_subscription(Clock, t.clock, self._on_clock,
                                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)))
-        self.subs.append(self.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
+        self.subs.append(self.create_subscription(self.episode_codec.message_class, t.episode,
                                                   self._on_episode, reliable))
         self.subs.append(self.create_subscription(Header, t.skipped, self._on_skipped, reliable))
         if not p["policy"]:
             # a hosted policy's actions go to the core directly, never on a DDS round trip back to this node
-            self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable))
+            self.subs.append(self.create_subscription(JointState, t.action, self._on_action, reliable,
+                                                      raw=self.action_codec.decodes_raw))
+        self.info_pub = None
+        if self.core.view_information:
+            self._view_state = get_message_class(VIEW_STATE)
+            self.info_pub = self.create_publisher(self._view_state, t.information, reliable)
+        self.virtual = VirtualViews(self.model, virtual)
+        self.virtual_pubs = {}
+        for name in virtual:
+            spec = scen.sensors[name]
+            codec = codec_for(spec, fast=True)
+            self.virtual_pubs[name] = (codec, self.create_publisher(codec.message_class, t.virtual_topic(name),
+                                                                    qos_profile(spec.qos)))
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
         self.reset_srv = self.create_service(Trigger, "~/reset", self._on_reset)
         self.get_logger().info(
@@ -212,7 +249,7 @@ class BeliefNode(Node):
     def _view_callback(self, name: str, codec: ViewCodec) -> Any:
         """The subscription callback of one view: a message object or raw CDR bytes, read by the view's codec
         (``checked``: its raw decoder read a canonical message)."""
-        core, decode, AdapterError = self.core, codec.decode, adapters.AdapterError
+        core, decode = self.core, codec.decode
 
         def callback(msg: Any) -> None:
             receive = time.monotonic_ns()
@@ -242,7 +279,12 @@ class BeliefNode(Node):
         return self.sim_now_ns
 
     def _on_clock(self, msg: Any) -> None:
-        t = adapters.stamp_to_ns(msg.clock)
+        try:
+            t = self.clock_codec.decode(msg)[0]
+        except AdapterError as err:
+            if (more := self.limit(("clock", err.reason))) is not None:
+                self.get_logger().warning(f"ignored a /clock message: {err}{more}")
+            return
         if self.sim_now_ns is not None and t < self.sim_now_ns:
             self.get_logger().warning(f"sim time went back ({self.sim_now_ns} -> {t} ns): forgetting buffered "
                                       "messages")
@@ -267,8 +309,8 @@ class BeliefNode(Node):
 
     def _on_episode(self, msg: Any) -> None:
         try:
-            ev = adapters.episode_from_msg(msg)
-        except adapters.AdapterError as err:
+            ev = self.episode_codec.decode(msg)[0]
+        except AdapterError as err:
             if (more := self.limit(("episode", err.reason))) is not None:
                 self.get_logger().warning(f"ignored an episode message: {err}{more}")
             return
@@ -290,8 +332,8 @@ class BeliefNode(Node):
 
     def _on_skipped(self, msg: Any) -> None:
         try:
-            view, stamp = adapters.skip_from_msg(msg)
-        except adapters.AdapterError as err:
+            view, stamp, _ = self.skip_codec.decode(msg)
+        except AdapterError as err:
             if (more := self.limit(("skipped", err.reason))) is not None:
                 self.get_logger().warning(f"ignored a skip announcement: {err}{more}")
             return
@@ -305,8 +347,8 @@ class BeliefNode(Node):
 
     def _on_action(self, msg: Any) -> None:
         try:
-            action, stamp = adapters.action_from_msg(msg, self.action_names, self._action_dtype)
-        except adapters.AdapterError as err:
+            action, stamp, _ = self.action_codec.decode(msg)
+        except AdapterError as err:
             reason = self.core.on_action(err.reason, None)
             if (more := self.limit(("action", reason))) is not None:
                 self.get_logger().warning(f"rejected an action ({reason}): {err}{more}")
@@ -333,9 +375,7 @@ class BeliefNode(Node):
             start = time.perf_counter_ns()
             action = self.policy.act(mean, var)
             acted = time.perf_counter_ns()
-            cdr = self._action_cdr                # serialised bytes (f2c_ros.wire.cdr_template): no conversion
-            self.action_pub.publish(cdr.encode(action, t_ns) if cdr is not None
-                                    else self._action_msg.fill(action, t_ns))
+            self.action_pub.publish(self._action_out.encode(action, t_ns))   # template bytes: no conversion
             self.act_us.append(((acted - start) / 1e3, (time.perf_counter_ns() - acted) / 1e3))
             self.core.on_action(action, t_ns)    # a_t of the next tick, encoded (also prepares its prior)
             if self._warm_policy:
@@ -346,15 +386,22 @@ class BeliefNode(Node):
             self.episode = starts.popleft()[1]
         tick = self.core.ticks - 1
         # float64 variance: log(variance) gives back the float32 logvar exactly
-        if self._belief_cdr is not None:          # serialised bytes (f2c_ros.wire.cdr_template): no conversion
-            self.belief_pub.publish(self._belief_cdr.encode_fields(t_ns, tick, self.episode, mean, var, fused))
-        else:
-            self.belief_pub.publish(adapters.belief_to_msg(mean, var, t_ns, tick=tick, episode=self.episode,
-                                                           views=self.scenario.view_names, fused=fused,
-                                                           frame_id=self.scenario.name))
+        self.belief_pub.publish(self.belief_codec.encode(mean, var, t_ns, tick=tick, episode=self.episode,
+                                                         fused=fused))   # template bytes: no conversion
         if self.pending_ns == t_ns:
             self.e2e_us.append((time.monotonic() - self.pending_since) * 1e6)
             self.pending_ns = None
+        # off the critical path: the action and the belief are out
+        if self.info_pub is not None:
+            self.info_pub.publish(self._view_state(header=header(t_ns, self.scenario.name),
+                                                   names=self.scenario.view_names,
+                                                   data=self.core.information.astype(np.float32)))
+        if self.virtual:
+            missing = self.virtual.missing(fused)
+            if missing:
+                for name, values in self.virtual.reconstruct(mean, missing).items():
+                    codec, pub = self.virtual_pubs[name]
+                    pub.publish(codec.encode(values, t_ns))
 
     def poll(self) -> float:
         """Deadlines: a pending tick's ``wait_s``, timer ticks, diagnostics. Returns seconds to the next one."""
@@ -388,7 +435,7 @@ class BeliefNode(Node):
 
         arr = DiagnosticArray()
         stamp = self.sim_now_ns if self.sim_now_ns is not None else time.time_ns()
-        arr.header.stamp = adapters.ns_to_stamp(stamp)
+        arr.header.stamp = ns_to_stamp(stamp)
         statuses: list[ViewStatus] = self.core.diagnostics(time.monotonic_ns())
         for st in statuses:
             values = dict(st.values)
@@ -427,6 +474,16 @@ class BeliefNode(Node):
             raw = (f", deserialised (not the raw fast path) {codec.slow_decodes}" if codec.decodes_raw else "")
             lines.append(f"  {name}: received {h.received}, accepted {h.accepted}, missing ticks {h.missing_ticks}, "
                          f"announced skips {h.skips} (ignored {h.skips_ignored}), rejected: {rej}{raw}")
+        if c.gating:
+            lines.append("  gating: " + ", ".join(f"{n} inconsistent {h.inconsistent_ticks}"
+                                                  + (" (faulty)" if h.faulty else "")
+                                                  for n, h in c.health.items() if c.gated_view(n)))
+        if c.history_ns:
+            lines.append(f"  re-filtering: {c.refilters} re-filters, {c.refiltered_steps} steps re-run; late messages "
+                         + ", ".join(f"{n} {h.late}" for n, h in c.health.items()))
+        if self.virtual:
+            lines.append("  virtual views published: "
+                         + ", ".join(f"{n} {k}" for n, k in self.virtual.published.items()))
         if c.action_rejected:
             lines.append(f"  actions: received {c.action_received}, rejected {c.action_rejected}")
         return "\n".join(lines)

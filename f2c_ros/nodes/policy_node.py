@@ -17,7 +17,9 @@ float64, then float32: exact because the belief node publishes the variance as f
 VecNormalize's ``normalize_obs``.
 So a graph run and a gym run of the same policy on the same beliefs act identically.
 
-The logic is :class:`LatentPolicy` (no rclpy); :class:`PolicyNode` only wires it to topics.
+The logic is :class:`LatentPolicy` (no rclpy); :class:`PolicyNode` only wires it to topics, through the
+messages' codecs (:class:`~f2c_ros.wire.contract.BeliefCodec`: any belief layout, read straight from its CDR bytes
+after the first belief of a layout; :class:`~f2c_ros.wire.contract.ActionCodec`: the action as CDR bytes).
 """
 from __future__ import annotations
 
@@ -30,20 +32,15 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
 from f2c_ros.latent_policy import LatentPolicy, PolicyError
-from f2c_ros.nodes.node_main import StopFlag, node_parser, run_node
+from f2c_ros.nodes.node_main import node_parser, run_node
 from f2c_ros.nodes.rate_limited_log import RateLimitedLog
-from f2c_ros.scenario import (
-    SCENARIO_DOC,
-    Scenario,
-    declare_scenario_parameters,
-    qos_profile,
-)
-from f2c_ros.wire import adapters
-from f2c_ros.wire.cdr_template import CdrTemplate
-from f2c_ros.wire.raw_views import RawViewDecoder, SizedDecoder
+from f2c_ros.runtime import StopFlag
+from f2c_ros.scenario import SCENARIO_DOC, Scenario, declare_scenario_parameters
+from f2c_ros.wire.contract import ActionCodec, BeliefCodec
+from f2c_ros.wire.message_types import AdapterError
+from f2c_ros.wire.qos import qos_profile
 
 __all__ = ["LatentPolicy", "PolicyError", "PolicyNode", "main", "parameter_table"]   # (LatentPolicy and
 # PolicyError live in f2c_ros.latent_policy; re-exported here)
@@ -60,8 +57,8 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                                  "size (auto)"),
         ("deterministic", True, "deterministic actions (false: sample from the policy)"),
         ("raw_belief", True, "read canonical belief messages straight from their CDR bytes and publish the action "
-                             "as CDR bytes (f2c_ros.wire.raw_views, f2c_ros.wire.cdr_template); any other belief "
-                             "message is deserialised as usual"),
+                             "as CDR bytes (the belief's and the action's codecs, f2c_ros.wire.contract); any other "
+                             "belief message is deserialised as usual"),
         ("log_every_s", 5.0, "at most one log line per rejection reason per this many wall seconds"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
@@ -88,9 +85,6 @@ class PolicyNode(Node):
 
     def __init__(self, node_name: str = "f2c_policy", context: Any = None) -> None:
         super().__init__(node_name, context=context)
-        from sensor_msgs.msg import JointState
-
-        belief_cls = adapters.get_message_class(adapters.BELIEF)
         scen, p = declare_scenario_parameters(self, parameter_table)
         self.scenario, self.params = scen, p
         if not p["policy"]:
@@ -103,16 +97,16 @@ class PolicyNode(Node):
         self.policy.check_action(scen.action.names, scen.action.nvec, p["policy"])
         self.limit = RateLimitedLog(p["log_every_s"])
         reliable = qos_profile("reliable")
-        self.action_pub = self.create_publisher(JointState, scen.topics.action, reliable)
-        self._action_msg = adapters.ActionMessage(scen.action.names)
         self._raw = bool(p["raw_belief"])
-        self._belief_cls = belief_cls
-        # the fast decoder of the belief's layout (size, view names, frame id) learnt from the first belief
-        self._belief_dec = SizedDecoder(RawViewDecoder.for_belief)
-        self._action_cdr = CdrTemplate.for_action(scen.action.names) if self._raw else None
-        self.slow_reads = 0                       # raw belief messages that missed the fast path
-        self.belief_sub = self.create_subscription(belief_cls, scen.topics.belief, self._on_belief, reliable,
-                                                   raw=self._raw)
+        # the action: CDR bytes from its template (raw_belief), else message objects
+        self.action_codec = ActionCodec(scen.action.names, fast=self._raw)
+        self.action_pub = self.create_publisher(self.action_codec.message_class, scen.topics.action, reliable)
+        # any belief layout (size, view names, frame id); the raw read is built for the layout of the first belief
+        # of a size the policy can act on, read the slow way
+        obs = self.policy.obs_dim
+        self.belief_codec = BeliefCodec(fast=self._raw, learn_dims=(obs, obs // 2))
+        self.belief_sub = self.create_subscription(self.belief_codec.message_class, scen.topics.belief,
+                                                   self._on_belief, reliable, raw=self.belief_codec.decodes_raw)
         self.answered = 0
         self.rejected: dict[str, int] = {}
         self.latency_us: deque[float] = deque(maxlen=1000)
@@ -121,35 +115,25 @@ class PolicyNode(Node):
                                f"{'deterministic' if self.policy.deterministic else 'stochastic'}): "
                                f"{scen.topics.belief} -> {scen.topics.action}")
 
+    @property
+    def slow_reads(self) -> int:
+        """Raw belief messages that missed the fast path (deserialised)."""
+        return self.belief_codec.slow_decodes
+
     def _read_belief(self, msg: Any) -> tuple[np.ndarray, np.ndarray, int]:
-        """(mean, variance, stamp ns) as sent (float64): from raw bytes with the fast decoder of the belief layout
-        last seen, else deserialised (and the decoder built for that layout); from a message object as is.
+        """(mean, variance, stamp ns) as sent (float64), by the belief codec (raw bytes or a message object).
 
         Raises:
-            PolicyError: ``wrong_length`` (not as many variances as means, and not none), ``non_finite`` (from the
-                fast decoder), ``malformed`` (raw bytes rclpy cannot deserialise).
+            PolicyError: the codec's reason (``wrong_length``, ``non_finite``, ``bad_stamp``, ...), ``malformed``
+                (raw bytes rclpy cannot deserialise).
         """
-        if self._raw:
-            try:
-                fast = self._belief_dec.decode(msg)
-            except adapters.AdapterError as err:
-                raise PolicyError(err.reason, str(err)) from None
-            if fast is not None:
-                (x, stamp), D = fast, self._belief_dec.size
-                return x[:D], x[D:], stamp
-            self.slow_reads += 1
-            try:
-                msg = deserialize_message(msg, self._belief_cls)
-            except Exception as err:
-                raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
-        if len(msg.variance) not in (0, len(msg.mean)):
-            raise PolicyError("wrong_length", f"belief: {len(msg.mean)} means, {len(msg.variance)} variances")
-        D = len(msg.mean)
-        if (self._raw and len(msg.variance) == D and D in (self.policy.obs_dim, self.policy.obs_dim // 2)
-                and len(msg.fused) == len(msg.views)):
-            self._belief_dec.learn(D, tuple(msg.views), msg.header.frame_id)   # only sizes the policy can act on
-        return (np.asarray(msg.mean, np.float64), np.asarray(msg.variance, np.float64),
-                adapters.stamp_to_ns(msg.header.stamp))
+        try:
+            belief, stamp, _ = self.belief_codec.decode(msg)
+        except AdapterError as err:
+            raise PolicyError(err.reason, str(err)) from None
+        except Exception as err:  # noqa: BLE001 - bytes rclpy cannot deserialise: counted, never a crash
+            raise PolicyError("malformed", f"belief: {type(err).__name__}: {err}") from None
+        return np.asarray(belief.mean, np.float64), belief.variance, stamp
 
     def _on_belief(self, msg: Any) -> None:
         start = time.perf_counter()
@@ -157,14 +141,14 @@ class PolicyNode(Node):
         try:
             mean, var, stamp = self._read_belief(msg)
             action = self.policy.act(mean, var)
-        except PolicyError as err:
+            sent = self.action_codec.encode(action, stamp)   # stamp: the tick answered
+        except (PolicyError, AdapterError) as err:
             self.rejected[err.reason] = self.rejected.get(err.reason, 0) + 1
             if (more := self.limit(err.reason)) is not None:
                 when = "?" if stamp is None else f"{stamp // 1_000_000_000}.{stamp % 1_000_000_000:09d}"
                 self.get_logger().warning(f"no action for the belief stamped {when} ({err.reason}): {err}{more}")
             return
-        cdr = self._action_cdr                    # stamp: the tick answered
-        self.action_pub.publish(cdr.encode(action, stamp) if cdr is not None else self._action_msg.fill(action, stamp))
+        self.action_pub.publish(sent)
         self.answered += 1
         self.latency_us.append((time.perf_counter() - start) * 1e6)
 

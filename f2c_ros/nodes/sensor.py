@@ -30,7 +30,7 @@ Skips are announced: for every observation it receives, the sensor sends exactly
 reading or, when it decided to send nothing for that tick (decimated, masked by the pattern, dropped, or
 dropped because its episode never became known), a SKIP on the scenario's ``skipped`` topic: a
 ``std_msgs/Header`` equal to the header the reading would have carried (stamp = the tick, ``frame_id`` = the
-view name; :func:`f2c_ros.wire.adapters.skip_to_msg`), sent when the reading would have been (after its
+view name; :class:`f2c_ros.wire.contract.SkipCodec`), sent when the reading would have been (after its
 latency). The belief node then knows at once that the view will not come for that tick instead of waiting
 ``wait_s`` for it (issue 11); whether a view is present stays the belief's window rule, and whether the sensor
 sends stays this module's rule. ``announce_skips:=false`` turns the announcements off (silent loss).
@@ -54,8 +54,8 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
+from f2c_core.faults import parse_fault
 from f2c_core.missing import NoMissing, episode_mask, parse_pattern
 from f2c_ros.nodes.node_main import node_parser, param_from_argv, run_node
 from f2c_ros.scenario import (
@@ -65,13 +65,12 @@ from f2c_ros.scenario import (
     ScenarioError,
     SensorSpec,
     declare,
-    episode_qos,
     load_scenario,
-    qos_profile,
 )
-from f2c_ros.wire import adapters
 from f2c_ros.wire.codecs import codec_for
-from f2c_ros.wire.raw_views import RawViewDecoder, SizedDecoder
+from f2c_ros.wire.contract import ClockCodec, EpisodeCodec, EpisodeEvent, ObservationCodec, SkipCodec
+from f2c_ros.wire.message_types import AdapterError
+from f2c_ros.wire.qos import episode_qos, qos_profile
 
 __all__ = ["Reading", "SensorCore", "SensorNode", "main", "parameter_table"]
 
@@ -107,11 +106,13 @@ class SensorCore:
         horizon: T of the per-episode mask (the simulator's ``max_episode_steps``).
         noise_seed: Seeds noise and dropout (with the view index and the stamp).
         max_pending: Observations held at most while their episode is unknown (oldest dropped first).
+        fault: An injected fault (:mod:`f2c_core.faults`: ``stuck``, ``bias:B``, ``noise:STD``, ``swap:I,J``)
+            applied to every reading stamped at or after ``fault_start_s`` (sim seconds), before the noise.
     """
 
     def __init__(self, spec: SensorSpec, tick_hz: float, view_index: int, view_names: Sequence[str],
                  pattern: str = "none", pattern_seed: int = 0, horizon: int = 1600, noise_seed: int = 0,
-                 max_pending: int = 256) -> None:
+                 max_pending: int = 256, fault: str = "none", fault_start_s: float = 0.0) -> None:
         self.image = spec.view.kind == "image"
         """An image view: fed the simulator's ground-truth frames (:meth:`on_image`), not the observation."""
         if not self.image and not spec.view.indices:
@@ -131,8 +132,15 @@ class SensorCore:
         self.every_tick = spec.rate_hz >= self.tick_hz * (1 - 1e-9)
         self.period_ns = int(round(1e9 / spec.rate_hz))
         self.latency_ns = int(round(spec.latency_s * 1e9))
+        try:
+            self.fault = parse_fault(fault)
+        except ValueError as err:
+            raise ScenarioError(f"sensor {spec.name!r}: {err}") from None
+        if not fault_start_s >= 0:
+            raise ScenarioError(f"sensor {spec.name!r}: fault_start_s must be >= 0, got {fault_start_s}")
+        self.fault_start_ns = int(round(fault_start_s * 1e9))
         self.counters = {k: 0 for k in ("received", "decimated", "masked", "dropped", "sent", "skips", "held",
-                                        "unknown_episode", "duplicates", "time_jumps")}
+                                        "unknown_episode", "duplicates", "time_jumps", "faulty")}
         self._starts: list[tuple[int, int]] = []  # (stamp_ns, episode index), by stamp
         self._ends: dict[int, int] = {}  # episode index -> stamp of its last tick
         self._pending: deque[tuple[np.ndarray | None, int]] = deque()  # waiting for their episode (None: decimated)
@@ -150,7 +158,7 @@ class SensorCore:
             raise TypeError(f"sensor {self.spec.name!r} reads its image view's frames (on_image), not the observation")
         obs = np.asarray(obs, dtype=np.float32).reshape(-1)
         if obs.shape[0] <= int(self.indices.max()):
-            raise adapters.AdapterError("wrong_length", f"observation has {obs.shape[0]} values; view "
+            raise AdapterError("wrong_length", f"observation has {obs.shape[0]} values; view "
                                         f"{self.spec.name!r} needs index {int(self.indices.max())}")
         return self._on_tick(stamp_ns, lambda: obs[self.indices].copy())
 
@@ -164,10 +172,10 @@ class SensorCore:
             raise TypeError(f"sensor {self.spec.name!r} reads the observation (on_observation), not image frames")
         image = np.asarray(image)
         if tuple(image.shape) != tuple(self.spec.view.shape):
-            raise adapters.AdapterError("wrong_size", f"frame of shape {list(image.shape)}; view {self.spec.name!r} "
+            raise AdapterError("wrong_size", f"frame of shape {list(image.shape)}; view {self.spec.name!r} "
                                                       f"is {list(self.spec.view.shape)}")
         if image.dtype != np.uint8:
-            raise adapters.AdapterError("wrong_type", f"frame of dtype {image.dtype}; view {self.spec.name!r} is "
+            raise AdapterError("wrong_type", f"frame of dtype {image.dtype}; view {self.spec.name!r} is "
                                                       "uint8")
         return self._on_tick(stamp_ns, image.copy)
 
@@ -201,7 +209,7 @@ class SensorCore:
             self._emit(values, stamp_ns)
         return self._release()
 
-    def on_episode(self, event: adapters.EpisodeEvent) -> list[Reading]:
+    def on_episode(self, event: EpisodeEvent) -> list[Reading]:
         """An episode start/end event (from the episode topic)."""
         if event.kind == "start":
             if (event.stamp_ns, event.index) in self._starts:
@@ -291,6 +299,10 @@ class SensorCore:
 
     def _emit(self, values: np.ndarray, stamp_ns: int) -> None:
         spec = self.spec
+        if self.fault.active and stamp_ns >= self.fault_start_ns:
+            values = self.fault.apply(values, np.random.default_rng([self.noise_seed, self.view_index,
+                                                                     int(stamp_ns), 1]))
+            self.counters["faulty"] += 1
         if spec.dropout > 0 or spec.noise_std > 0:
             rng = np.random.default_rng([self.noise_seed, self.view_index, int(stamp_ns)])
             if spec.dropout > 0 and rng.random() < spec.dropout:
@@ -342,6 +354,8 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("latency_s", 0.0 if s is None else s.latency_s, "sim-time delay before sending (the stamp is kept)"),
         ("qos", "sensor_data" if s is None else s.qos, "publisher QoS: sensor_data (best effort) or reliable"),
         ("pattern", "none", "seeded missing-view pattern (f2c_core.missing), e.g. random_k:2 or fixed:lidar"),
+        ("fault", "none", "inject a fault (f2c_core.faults): stuck, stuck:VALUE, bias:B, noise:STD or swap:I,J"),
+        ("fault_start_s", 0.0, "sim time (s) from which the fault applies to every reading"),
         ("pattern_seed", scen.sim.seed, "episode k's mask = MissingViews' mask for reset(seed=pattern_seed + k)"),
         ("max_episode_steps", scen.sim.max_episode_steps, "T of the per-episode mask (the simulator's step limit)"),
         ("noise_seed", scen.sim.seed, "seeds noise and dropout (with the view index and each tick's stamp)"),
@@ -351,9 +365,9 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
         ("publish_cdr", True, "publish vector views as CDR bytes patched into a template (the view's codec, "
                               "f2c_ros.wire.codecs: 2-2.5 us, and rclpy converts nothing inside publish) instead of "
                               "message objects"),
-        ("raw_observation", True, "read the simulator observation straight from its CDR bytes (f2c_ros.wire.raw_views: "
-                                  "~10 us cold against ~300 us to deserialise a JointState and convert it here); "
-                                  "any other layout is deserialised as usual"),
+        ("raw_observation", True, "read the simulator observation straight from its CDR bytes (its codec, "
+                                  "f2c_ros.wire.contract.ObservationCodec: ~10 us cold against ~300 us to deserialise "
+                                  "a JointState and convert it here); any other layout is deserialised as usual"),
         ("publish_log", "", "benchmarks: at exit write every sent message's (stamp ns, wall ns just before "
                             "publish) to this .npy file, int64 [N, 2] ('' = off)"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
@@ -361,10 +375,6 @@ def parameter_table(scen: Scenario, spec: SensorSpec | None) -> list[tuple[str, 
 
 
 # ---------------------------------------------------------------------------------------------- rclpy node
-class _Unreadable(Exception):
-    """Raw observation bytes that rclpy cannot deserialise (rejected as malformed)."""
-
-
 class SensorNode(Node):
     """Thin rclpy node around :class:`SensorCore`.
 
@@ -392,21 +402,20 @@ class SensorNode(Node):
         spec.check("parameters")
         self.scenario, self.spec, self.params = scen, spec, values
         self.core = SensorCore(spec, scen.tick_hz, scen.view_index(name), scen.view_names, values["pattern"],
-                               values["pattern_seed"], values["max_episode_steps"], values["noise_seed"])
+                               values["pattern_seed"], values["max_episode_steps"], values["noise_seed"],
+                               fault=values["fault"], fault_start_s=values["fault_start_s"])
         self.rejected = 0
         self.publish_log: list[tuple[int, int]] | None = [] if values["publish_log"] else None
         self.codec = codec_for(spec, fast=values["publish_cdr"])
         self.pub = self.create_publisher(self.codec.message_class, spec.topic, qos_profile(spec.qos))
         t = scen.topics
         self.skip_pub = None
+        self.skip_codec = SkipCodec(spec.view.name)
         if values["announce_skips"] and self.core.can_skip:
-            self.skip_pub = self.create_publisher(adapters.get_message_class("std_msgs/msg/Header"), t.skipped,
-                                                  qos_profile("reliable"))
-        self._skip_msg = adapters.skip_to_msg(spec.view.name, 0)
-        joint_state = adapters.get_message_class(adapters.JOINT_STATE)
-        self._joint_state = joint_state
-        self._raw_observation = bool(values["raw_observation"])
-        self._obs_decoder = SizedDecoder(RawViewDecoder.for_observation)
+            self.skip_pub = self.create_publisher(self.skip_codec.message_class, t.skipped, qos_profile("reliable"))
+        # the simulator's observation, any size: read straight from its CDR bytes after the first one of a size
+        self.observation_codec = ObservationCodec(fast=bool(values["raw_observation"]))
+        self.episode_codec, self.clock_codec = EpisodeCodec(), ClockCodec()
         self.source = t.camera_topic(name) if self.core.image else t.observation
         """The ground truth this sensor reads: the observation, or its image view's frames."""
         if self.core.image:
@@ -415,21 +424,19 @@ class SensorNode(Node):
             self.create_subscription(self._frame_codec.message_class, self.source, self._on_frame,
                                      qos_profile("reliable"))
         else:
-            self.create_subscription(joint_state, t.observation, self._on_observation, qos_profile("reliable"),
-                                     raw=self._raw_observation)
+            self.create_subscription(self.observation_codec.message_class, t.observation, self._on_observation,
+                                     qos_profile("reliable"), raw=self.observation_codec.decodes_raw)
         if self.core.masked_pattern:
-            self.create_subscription(adapters.get_message_class(adapters.EPISODE_EVENT), t.episode,
-                                     self._on_episode, episode_qos())
+            self.create_subscription(self.episode_codec.message_class, t.episode, self._on_episode, episode_qos())
         if self.core.latency_ns > 0:
-            from rosgraph_msgs.msg import Clock
-
-            self.create_subscription(Clock, t.clock, self._on_clock,
+            self.create_subscription(self.clock_codec.message_class, t.clock, self._on_clock,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.get_logger().info(
             f"view {name!r} from {self.source} -> {spec.topic} [{spec.type} {spec.field}] {spec.qos}, rate "
             f"{spec.rate_hz:g} Hz, noise "
             f"{spec.noise_std:g}, dropout {spec.dropout:g}, latency {spec.latency_s:g} s, pattern "
             f"{values['pattern']} (seed {values['pattern_seed']})"
+            + (f", FAULT {values['fault']} from {values['fault_start_s']:g} s" if self.core.fault.active else "")
             + (", as CDR bytes" if self.codec.encodes_raw else "")
             + (f", skips announced on {t.skipped}" if self.skip_pub is not None else ""))
 
@@ -439,42 +446,34 @@ class SensorNode(Node):
         for r in readings:
             if r.values is None:                  # nothing for this tick: say so (announce_skips)
                 if self.skip_pub is not None:
-                    msg = self._skip_msg         # one Header (frame_id = the view) restamped per skip
-                    msg.stamp.sec, msg.stamp.nanosec = divmod(int(r.stamp_ns), 1_000_000_000)
-                    self.skip_pub.publish(msg)
+                    self.skip_pub.publish(self.skip_codec.encode(r.stamp_ns))   # Header: frame_id = the view
                 continue
             msg = encode(r.values, r.stamp_ns)      # CDR bytes (template) or the message (counted: slow_encodes)
             if log is not None:
                 log.append((r.stamp_ns, time.time_ns()))
             self.pub.publish(msg)
 
-    def _read_observation(self, data: bytes) -> tuple[np.ndarray, int]:
-        """(observation, stamp) from raw CDR bytes: the fast decoder for the size last seen, else deserialise (and
-        build the decoder for that size).
+    def _read_observation(self, msg: Any) -> tuple[np.ndarray, int]:
+        """(observation, stamp) of a received observation (raw CDR bytes or a message object), by its codec.
 
         Raises:
-            AdapterError: as ``observation_from_msg``.
-            _Unreadable: bytes rclpy cannot deserialise.
+            AdapterError: the codec's reason.
+            Exception: bytes rclpy cannot deserialise.
         """
-        fast = self._obs_decoder.decode(data)
-        if fast is not None and fast[1] is not None:
-            return fast[0], fast[1]
-        try:
-            msg = deserialize_message(data, self._joint_state)
-        except Exception as err:
-            raise _Unreadable(f"{type(err).__name__}: {err}") from None
-        obs, stamp = adapters.observation_from_msg(msg)
-        self._obs_decoder.learn(obs.shape[0])
+        obs, stamp, _ = self.observation_codec.decode(msg)
         return obs, stamp
 
     def _on_observation(self, msg: Any) -> None:
         try:
-            obs, stamp = (self._read_observation(msg) if self._raw_observation
-                          else adapters.observation_from_msg(msg))
+            obs, stamp = self._read_observation(msg)
             readings = self.core.on_observation(obs, stamp)
-        except (adapters.AdapterError, _Unreadable) as err:   # rejected, never a crash
+        except AdapterError as err:                           # rejected, never a crash
             self.rejected += 1
-            self.get_logger().warning(f"rejected observation ({getattr(err, 'reason', 'malformed')}): {err}")
+            self.get_logger().warning(f"rejected observation ({err.reason}): {err}")
+            return
+        except Exception as err:  # noqa: BLE001 - bytes rclpy cannot deserialise: malformed, never a crash
+            self.rejected += 1
+            self.get_logger().warning(f"rejected observation (malformed): {type(err).__name__}: {err}")
             return
         self._send(readings)
 
@@ -482,7 +481,7 @@ class SensorNode(Node):
         try:
             frame, stamp, _ = self._frame_codec.decode(msg)
             readings = self.core.on_image(frame, stamp)
-        except adapters.AdapterError as err:                  # rejected (counted by reason), never a crash
+        except AdapterError as err:                           # rejected (counted by reason), never a crash
             self.rejected += 1
             self.get_logger().warning(f"rejected a frame of {self.source} ({err.reason}): {err}")
             return
@@ -490,14 +489,19 @@ class SensorNode(Node):
 
     def _on_episode(self, msg: Any) -> None:
         try:
-            event = adapters.episode_from_msg(msg)
-        except adapters.AdapterError as err:
+            event, _, _ = self.episode_codec.decode(msg)
+        except AdapterError as err:
             self.get_logger().warning(f"ignored episode message ({err.reason}): {err}")
             return
         self._send(self.core.on_episode(event))
 
     def _on_clock(self, msg: Any) -> None:
-        self._send(self.core.on_clock(adapters.clock_from_msg(msg)))
+        try:
+            t, _, _ = self.clock_codec.decode(msg)
+        except AdapterError as err:
+            self.get_logger().warning(f"ignored clock message ({err.reason}): {err}")
+            return
+        self._send(self.core.on_clock(t))
 
     def summary(self) -> str:
         return self.core.summary() + f", rejected {self.rejected}"

@@ -7,7 +7,7 @@ to bytes that differ there. :class:`f2c_ros.wire.raw_views.RawViewDecoder` compa
 message with a template; it must skip them, or a sensor process's messages never match the belief node's
 template. A stock publisher (``Publisher.publish(msg)``) sends neither: its bytes end with the last field
 (strict readers such as ``rosbags`` reject more than 3 bytes past it). :func:`canonical_bytes` turns a
-serialisation into those bytes (cut at the last field, padding zeroed); :class:`f2c_ros.wire.cdr_template.CdrTemplate`
+serialisation into those bytes (cut at the last field, padding zeroed); :class:`f2c_ros.wire.cdr_patch.CdrTemplate`
 publishes from such a template.
 
 The layout is walked from the message type's own introspection (``SLOT_TYPES``; plain CDR, little endian,

@@ -20,19 +20,17 @@ type (module)                          field                             values
 
 The registry is :data:`f2c_ros.wire.codec.REGISTRY`, filled by the codec classes as they are defined; this package
 imports every module in its folder (no list to keep up to date), so adding a message type is one module here (and
-its test: ``tests/test_codecs.py`` runs over the registry).
+its test: ``tests/test_codecs.py`` runs over the registry). The codecs of the contract's other topics (action,
+belief, observation, episode, reward, skipped, clock) are :mod:`f2c_ros.wire.contract`'s.
 """
 from __future__ import annotations
 
 import importlib
 import pkgutil
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from f2c_ros.wire.codec import REGISTRY, ViewCodec
+from f2c_ros.wire.codec import REGISTRY, SensorSpecLike, ViewCodec
 from f2c_ros.wire.message_types import AdapterError
-
-if TYPE_CHECKING:
-    from f2c_ros.scenario import SensorSpec
 
 __all__ = ["SUPPORTED_TYPES", "ViewCodec", "check_spec", "codec_class", "codec_for", "default_field"]
 
@@ -48,7 +46,7 @@ def codec_class(msgtype: str) -> type[ViewCodec] | None:
     return REGISTRY.get(msgtype)
 
 
-def codec_for(spec: SensorSpec, *, fast: bool = True) -> ViewCodec:
+def codec_for(spec: SensorSpecLike, *, fast: bool = True) -> ViewCodec:
     """A codec for ``spec``'s messages (its own counters; fast paths built on first use).
 
     Raises:

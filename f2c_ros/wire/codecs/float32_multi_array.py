@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from f2c_ros.wire.adapters import check_vector, f32_array
 from f2c_ros.wire.codec import DataFieldCodec
+from f2c_ros.wire.fields import check_vector, f32_array
 from f2c_ros.wire.message_types import FLOAT32_MULTI_ARRAY, AdapterError
 
 __all__ = ["Float32MultiArrayCodec"]

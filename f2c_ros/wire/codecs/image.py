@@ -22,7 +22,7 @@ reason                when
 Rows padded by the sender (``step`` > W C, ``data`` = ``step * height`` bytes) are accepted: the padding is
 dropped. ``is_bigendian`` does not matter for 8-bit encodings and is not checked.
 
-No raw-CDR fast path: the templates of :mod:`f2c_ros.wire.cdr_template` locate float and uint fields by marker
+No raw-CDR fast path: the templates of :mod:`f2c_ros.wire.cdr_patch` locate float and uint fields by marker
 values, which a uint8 pixel array cannot hold uniquely, and the message path is cheap next to the rest of a camera
 tick (84 x 84 rgb8 here: ``to_msg`` ~60 us, ``decode`` of the raw bytes ~90 us; a render is ~10 ms, the belief's
 image encoders a few ms), so every encode builds the message (counted in ``slow_encodes``) and raw bytes are
@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from f2c_ros.wire.adapters import header, stamp_to_ns
 from f2c_ros.wire.codec import ViewCodec
+from f2c_ros.wire.fields import header, stamp_to_ns
 from f2c_ros.wire.message_types import IMAGE, AdapterError
 
 __all__ = ["ENCODINGS", "ImageCodec"]

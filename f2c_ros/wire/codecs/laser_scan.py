@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from f2c_ros.wire.adapters import check_vector, f32_array, header, stamp_to_ns
 from f2c_ros.wire.codec import ViewCodec
+from f2c_ros.wire.fields import check_vector, f32_array, header, stamp_to_ns
 from f2c_ros.wire.message_types import LASER_SCAN, AdapterError
 
 __all__ = ["LaserScanCodec"]

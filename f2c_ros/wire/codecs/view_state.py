@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from f2c_ros.wire.adapters import check_vector, f32_array, header, ordered, stamp_to_ns
 from f2c_ros.wire.codec import DataFieldCodec
+from f2c_ros.wire.fields import check_vector, f32_array, header, ordered, stamp_to_ns
 from f2c_ros.wire.message_types import VIEW_STATE, AdapterError
 
 __all__ = ["ViewStateCodec"]
