@@ -16,6 +16,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
+    package_data={"f2c_ros.dashboard": ["page.html"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="F2C-ROS team",
@@ -33,6 +34,7 @@ setup(
             "f2c-sensor = f2c_ros.nodes.sensor:main",
             "f2c-belief = f2c_ros.nodes.belief_node:main",
             "f2c-policy = f2c_ros.nodes.policy_node:main",
+            "f2c-dashboard = f2c_ros.dashboard.node:main",
         ],
     },
 )

@@ -4,6 +4,7 @@
   f2c launch    start a scenario's ROS 2 graph (sim, sensors, belief, policy, recorder), --drop a sensor
   f2c record    record topics into a rosbag2 (MCAP) bag        (same as f2c-record)
   f2c play      replay a bag; --sensors-only --exclude VIEW: through fresh nodes, a view dead (f2c-play)
+  f2c dashboard a live web page of the running graph on loopback (f2c-dashboard)
 """
 from __future__ import annotations
 
@@ -18,6 +19,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["record"]:
         from f2c_ros.bags.recorder import main as record_main
         return int(record_main(argv[1:]) or 0)
+    if argv[:1] == ["dashboard"]:
+        from f2c_ros.dashboard.node import main as dashboard_main
+        return int(dashboard_main(argv[1:]) or 0)
     if argv[:1] == ["play"]:
         from f2c_ros.bags.player import main as play_main
         return int(play_main(argv[1:]) or 0)
@@ -32,6 +36,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     lp.set_defaults(fn=lambda a: plan.main(args=a))
     sub.add_parser("record", help="record topics into a bag (f2c record --help)", add_help=False)
     sub.add_parser("play", help="replay a bag (f2c play --help)", add_help=False)
+    sub.add_parser("dashboard", help="a live web page of the running graph (f2c dashboard --help)", add_help=False)
     from f2c_core import train as train_mod
     from f2c_ros.bags.bag_dataset import load_data
 

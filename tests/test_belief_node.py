@@ -516,8 +516,8 @@ def test_policy_node_graph(ctx, tiny_policy, tmp_path):
 
     from f2c_msgs.msg import Belief
     from f2c_ros.scenario import load_scenario
-    from f2c_ros.wire.qos import qos_profile
     from f2c_ros.wire import adapters
+    from f2c_ros.wire.qos import qos_profile
 
     scen = load_scenario(SCENARIO_YAML)
     proc = start_node("f2c_ros.nodes.policy_node", "--ros-args", "-p", f"policy:={tiny_policy}",
