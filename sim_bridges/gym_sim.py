@@ -302,10 +302,12 @@ class SimDriver:
         mode: ``lockstep`` or ``free``.
         real_time_factor: Free mode: sim seconds per wall second.
         action_timeout_s: Lockstep: wall seconds to wait for the current tick's action.
+        start_resends: Lockstep: how many times the run's first tick is re-sent (:meth:`resend`) when it
+            goes unanswered for ``action_timeout_s``, before the driver steps on with the held action.
     """
 
     def __init__(self, sim: GymSim, mode: str = "lockstep", real_time_factor: float = 1.0,
-                 action_timeout_s: float = 0.5) -> None:
+                 action_timeout_s: float = 0.5, start_resends: int = 3) -> None:
         if mode not in ("lockstep", "free"):
             raise ValueError(f"mode must be 'lockstep' or 'free', got {mode!r}")
         self.sim = sim
@@ -318,6 +320,9 @@ class SimDriver:
         self._answer: np.ndarray | None = None  # lockstep: the action stamped with the current tick
         self._deadline = 0.0
         self.timeouts = 0
+        self.start_resends = int(start_resends)
+        self.resent = 0
+        """How many times the run's first tick was re-sent (:meth:`resend`)."""
         self.late_actions = 0
         self.early_actions = 0
         self.answered = 0
@@ -367,6 +372,20 @@ class SimDriver:
     def due(self, now: float) -> bool:
         """True when the next step should be taken now."""
         return self.current is not None and not self.finished and self.wait_s(now) <= 0.0
+
+    def resend(self, now: float) -> bool:
+        """Lockstep, :meth:`due` after a wait with no answer: True (and a new deadline) when the current tick
+        is the run's first one and fewer than ``start_resends`` re-sends were made, i.e. the caller re-publishes
+        the tick instead of calling :meth:`advance`. Why: discovery is asymmetric. The simulator sees a node's
+        subscription before that node has matched the simulator's publisher, and a volatile subscriber then
+        loses the first messages. A belief node that missed tick 0 would fuse from tick 1 and the episode would
+        not be the in-process one. A node that did get the tick ignores the copy (same stamp)."""
+        if (self.mode != "lockstep" or not self.due(now) or self._answer is not None or self.current.tick != 0
+                or self.resent >= self.start_resends):
+            return False
+        self.resent += 1
+        self._deadline = now + self.timeout_s
+        return True
 
     def advance(self, now: float) -> tuple[SimTick | None, bool]:
         """Step with the answer (lockstep), the held action (lockstep timeout) or the latest action (free).

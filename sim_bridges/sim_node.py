@@ -31,7 +31,9 @@ answers nothing. Modes:
 
 * ``lockstep``: after publishing tick t it waits for an action stamped exactly t; after
   ``action_timeout_s`` wall seconds it holds the last applied action, logs a warning and counts a
-  timeout. Late (older stamp) and early (newer stamp) actions are ignored and counted. The final tick of
+  timeout. Late (older stamp) and early (newer stamp) actions are ignored and counted. Tick 0 of the run
+  is the exception: unanswered, it is first re-sent (``start_resends`` times, see
+  :meth:`~sim_bridges.gym_sim.SimDriver.resend`), for a node that had not matched the simulator yet. The final tick of
   an episode is answered like any other; its action is discarded and the next episode is reset.
 * ``free``: steps every 1 / (tick_hz * real_time_factor) wall seconds with the latest action received.
 
@@ -97,6 +99,9 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                                      "subscriptions (the belief node; the recorder when recording)"),
         ("start_wait_s", 30.0, "longest wall wait for the graph before tick 0 (then start anyway, with a warning)"),
         ("start_delay_s", 0.5, "extra wall seconds once the graph is ready (discovery settles both ways)"),
+        ("start_resends", 3, "lockstep: re-send tick 0 (all its messages, same stamps) up to this many times while "
+                             "it goes unanswered for action_timeout_s (a node that had not yet matched the "
+                             "simulator lost it), then hold the last action"),
         ("executor", "events", "rclpy executor: events (EventsExecutor) or single (SingleThreadedExecutor)"),
     ]
 
@@ -131,7 +136,8 @@ class SimNode(Node):
         self.sim = GymSim(scen.sim.env_id, scen.tick_hz, values["seed"], values["episodes"],
                           values["max_episode_steps"], scen.action.dim, scen.action.nvec,
                           {name: values[name] for name, _, _ in env_parameters}, image_views)
-        self.driver = SimDriver(self.sim, values["mode"], values["real_time_factor"], values["action_timeout_s"])
+        self.driver = SimDriver(self.sim, values["mode"], values["real_time_factor"], values["action_timeout_s"],
+                                 values["start_resends"])
         t = scen.topics
         reliable = qos_profile("reliable")
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -241,6 +247,12 @@ class SimNode(Node):
             executor.spin_once(timeout_sec=min(d.wait_s(time.monotonic()), 0.1))
             now = time.monotonic()
             while not stop and d.due(now):
+                if d.resend(now):
+                    self.get_logger().warning(f"no action for tick 0 within {d.timeout_s} s: re-sent it "
+                                              f"({d.resent}/{d.start_resends}; a node had not matched the simulator "
+                                              "yet)")
+                    self.publish_tick(d.current)
+                    break
                 waited = d.current.tick if d.current is not None else -1
                 tick, timed_out = d.advance(now)
                 if timed_out:
@@ -261,7 +273,8 @@ class SimNode(Node):
         invalid = f" (invalid {d.rejected})" if d.rejected else ""
         return (f"f2c-sim: {len(s.returns)} episodes, returns {[round(r, 3) for r in s.returns]}, mean {mean}; "
                 f"ticks {s.tick + 1}, answered {d.answered}, timeouts {d.timeouts}, late {d.late_actions}, "
-                f"early {d.early_actions}, rejected {self.rejected_actions + sum(d.rejected.values())}{invalid}")
+                f"early {d.early_actions}, rejected {self.rejected_actions + sum(d.rejected.values())}{invalid}, "
+                f"tick 0 re-sent {d.resent}")
 
 
 # ---------------------------------------------------------------------------------------------- command line

@@ -189,6 +189,28 @@ def test_lockstep_graph_reproduces_the_gym_evaluation(models, tmp_path, policy_p
     print(f"read strictly: {counts}")
 
 
+def test_a_simulator_that_starts_before_the_graph_re_sends_tick_0(models, tmp_path):
+    # the simulator does not wait for the belief node, the recorder or the sensors and starts at once: whoever had
+    # not matched it yet lost tick 0, which it re-sends (same stamps, SimDriver.resend) until answered (the belief
+    # node waits first_wait_s for the views of the run's first tick); the episode is still the in-process one, and
+    # the bag holds it once (a re-sent copy is not a second start). F2C_TEST_RESENDS=0 shows the failure it fixes.
+    seed, pattern = 7, "random_k:2"
+    out = launch(models, tmp_path, "--seed", str(seed), "--pattern", pattern, "--fused-policy",
+                 "--sim-param", "min_clock_subscribers:=0", "--sim-param", "min_subscribers:=0",
+                 "--sim-param", "start_delay_s:=0.0",
+                 "--sim-param", "start_resends:=" + os.environ.get("F2C_TEST_RESENDS", "60"))
+    resent = re.search(r"f2c-sim: .*tick 0 re-sent (\d+)", out)
+    assert resent, out[-3000:]
+    print(f"tick 0 re-sent {resent.group(1)} times")
+    tt = read_ticks(tmp_path / "bag")
+    expected, gym_masks = gym_episode(models, pattern, seed)
+    assert float(tt.returns[-1]) == pytest.approx(expected, abs=1e-3), out[-3000:]
+    assert len(tt.episodes) == 1 and len(tt.ticks) == len(gym_masks)
+    np.testing.assert_array_equal(tt.masks, gym_masks)
+    b = re.search(r"f2c-belief: (\d+) ticks, (\d+) resets", out)
+    assert b and int(b.group(1)) == len(gym_masks) and int(b.group(2)) == 1, out[-3000:]
+
+
 def test_killing_and_restarting_a_sensor(models, tmp_path):
     # free-running at real time, so the restarted process (about 1-2 s to come up) rejoins mid-run
     out = launch(models, tmp_path, "--mode", "free", "--drop", "lidar@0.5", "--restore", "lidar@1.0",

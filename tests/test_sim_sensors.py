@@ -451,3 +451,29 @@ def test_a_masking_sensor_needs_neither_torch_nor_gymnasium() -> None:
              "print(sorted(m for m in ('torch', 'gymnasium', 'stable_baselines3') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_lockstep_driver_re_sends_an_unanswered_tick_0_before_holding():
+    # discovery is asymmetric: a node the simulator saw may not see it yet and lose tick 0 (SimDriver.resend)
+    sim = BipedalSim(seed=0, episodes=1, max_episode_steps=50)
+    d = SimDriver(sim, "lockstep", action_timeout_s=0.5, start_resends=2)
+    t0 = d.start(now=0.0)
+    assert not d.resend(0.2)                                        # not due: the caller does not ask yet
+    assert d.due(0.51) and d.resend(0.51) and d.current is t0 and not d.due(0.9)   # re-sent, waits again
+    assert d.due(1.02) and d.resend(1.02) and d.resent == 2
+    assert d.due(1.53) and not d.resend(1.53)                      # no re-sends left: hold the last action
+    t1, timed_out = d.advance(1.53)
+    assert t1.tick == 1 and timed_out and d.timeouts == 1
+    assert d.due(2.04) and not d.resend(2.04)                      # only the run's first tick is ever re-sent
+    d2 = SimDriver(BipedalSim(seed=0, episodes=1, max_episode_steps=50), "lockstep", action_timeout_s=0.5)
+    t0 = d2.start(now=0.0)
+    assert d2.due(0.6) and d2.resend(0.6)
+    assert d2.on_action(ZERO, t0.stamp_ns) == "accepted"            # the copy was answered: step on at once
+    assert d2.due(0.61) and not d2.resend(0.61)
+    t1, timed_out = d2.advance(0.61)
+    assert t1.tick == 1 and not timed_out and (d2.resent, d2.answered) == (1, 1)
+    free = SimDriver(BipedalSim(seed=0, episodes=1, max_episode_steps=50), "free")
+    free.start(now=0.0)
+    assert free.due(1.0) and not free.resend(1.0)
+    for s in (sim, d2.sim, free.sim):
+        s.close()

@@ -195,7 +195,10 @@ def read_ticks(bag: str | Path, scenario: str | Path | Scenario | None = None,
         actions[stamp] = a
     events = [_episode(raw, t) for _, raw, t in msgs[tp.episode]]
     ends = {e.index: e.stamp_ns for e in events if e.kind == "end"}
-    episodes = [(e.index, e.stamp_ns, ends.get(e.index)) for e in events if e.kind == "start"]
+    episodes = []
+    for e in events:
+        if e.kind == "start" and (not episodes or episodes[-1][:2] != (e.index, e.stamp_ns)):  # (a re-sent tick 0)
+            episodes.append((e.index, e.stamp_ns, ends.get(e.index)))
     ticks = np.asarray(sorted(rewards), np.int64)
     masks, values = _replay_presence(sc, msgs, order, ticks, reward_stamps, events, stats)
     acts = np.zeros((len(ticks), sc.action.size), np.float32)
@@ -233,6 +236,7 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
     tick_list = ticks.tolist()
     nxt = 0                          # index of the next tick to take
     now: int | None = None           # sim time: the latest /clock
+    last_start: tuple[int, int] | None = None
 
     def take_ticks_before(sim_ns: int | None) -> None:
         """Take every tick not taken yet that the simulator is past (all of them for None: the bag's end)."""
@@ -274,7 +278,12 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
                 take_ticks_before(reward_stamps[j])
         elif topic == tp.episode:
             ev = episode_events[j]
-            if ev.kind == "start" and (presence.last_tick_ns is None or presence.last_tick_ns < ev.stamp_ns):
+            if ev.kind != "start":
+                continue
+            if (ev.stamp_ns, ev.index) == last_start and (now is None or now <= ev.stamp_ns):
+                continue                 # a copy of the start (the simulator re-sent tick 0), as the belief node
+            last_start = (ev.stamp_ns, ev.index)
+            if presence.last_tick_ns is None or presence.last_tick_ns < ev.stamp_ns:
                 presence.start_episode(ev.stamp_ns)   # BeliefCore.reset(start_ns); a start after its tick
                                                      # was fused keeps the buffers (start_after_fused)
         elif topic in view_of:

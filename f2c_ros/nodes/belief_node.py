@@ -25,7 +25,8 @@ publishes there instead and keeps its own actions without reading them back), an
 Ticks (``tick_source``): ``clock`` fuses tick t when a new sim time t appears on ``/clock``; lockstep
 friendly, it fuses as soon as every view whose sensor is alive delivered its message for t or announced
 on the skipped topic (std_msgs/Header, stamp t, frame_id the view) that it sends none (and the policy's
-answer to the previous tick arrived), or after ``wait_s`` wall seconds, so a dead sensor costs ``wait_s``
+answer to the previous tick arrived), or after ``wait_s`` wall seconds (``first_wait_s`` for the run's first
+tick, which a lockstep simulator re-sends to nodes that lost it), so a dead sensor costs ``wait_s``
 once and is masked from then on, and a sensor skipping ticks by design costs nothing (see
 :mod:`f2c_ros.belief_core`). ``timer`` fuses at ``tick_hz`` wall rate at the latest sim time (the system
 time when there is no ``/clock``), for free-running graphs.
@@ -76,6 +77,9 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                                  "(sim seconds)"),
         ("wait_s", b.wait_s, "clock ticks: wall seconds to wait for the alive views' messages of a tick before "
                              "fusing without them"),
+        ("first_wait_s", 1.0, "clock ticks: wait_s of the run's first tick (none fused yet, or after the sim time "
+                              "went back): a sensor that had not matched the simulator yet lost that tick, and a "
+                              "lockstep simulator re-sends it after its action_timeout_s (start_resends)"),
         ("max_future_s", b.max_future_s, "stamps more than this ahead of the sim clock are rejected (future)"),
         ("diagnostics_hz", b.diagnostics_hz, "/diagnostics publications per wall second"),
         ("tick_source", "clock", "clock: fuse at each new sim time on /clock (lockstep friendly); timer: fuse at "
@@ -130,7 +134,7 @@ class BeliefNode(Node):
         for name in ("window_s", "diagnostics_hz", "tick_hz", "log_every_s"):
             if not p[name] > 0:
                 raise ValueError(f"parameter {name} must be > 0, got {p[name]}")
-        for name in ("wait_s", "max_future_s", "action_clip", "stale_after_s", "history_s"):
+        for name in ("wait_s", "first_wait_s", "max_future_s", "action_clip", "stale_after_s", "history_s"):
             if not p[name] >= 0:
                 raise ValueError(f"parameter {name} must be >= 0, got {p[name]}")
 
@@ -159,6 +163,7 @@ class BeliefNode(Node):
         self.action_names = scen.action.names
         D = self.model.cfg.latent_dim
         self.wait_s = float(p["wait_s"])
+        self.first_wait_s = max(float(p["first_wait_s"]), self.wait_s)
         self.limit = RateLimitedLog(p["log_every_s"])
 
         # time state
@@ -171,6 +176,7 @@ class BeliefNode(Node):
         self.late_starts = 0                    # episode starts that arrived after their tick was fused
         self.episode = 0                        # index of the episode the ticks belong to (the Belief's episode)
         self._starts: deque[tuple[int, int]] = deque()   # (stamp, index) of episode starts not reached yet
+        self._last_start: tuple[int, int] | None = None  # the latest start taken (a re-sent copy is ignored)
         self.e2e_us: deque[float] = deque(maxlen=1000)   # clock receipt -> belief published, wall us
         self.act_us: deque[tuple[float, float]] = deque(maxlen=1000)  # hosted policy: (act, action publish) us
         period = 1.0 / p["tick_hz"]
@@ -301,7 +307,8 @@ class BeliefNode(Node):
             self.preempted += 1
             self.fuse(self.pending_ns)
         now = time.monotonic()
-        self.pending_ns, self.pending_since, self.deadline = t, now, now + self.wait_s
+        wait = self.first_wait_s if last is None else self.wait_s
+        self.pending_ns, self.pending_since, self.deadline = t, now, now + wait
         if self.core.ready(t):
             self.fuse(t)
         elif self._warm is not None:
@@ -316,6 +323,9 @@ class BeliefNode(Node):
             return
         if ev.kind != "start":
             return
+        if (ev.stamp_ns, ev.index) == self._last_start and (self.sim_now_ns is None or self.sim_now_ns <= ev.stamp_ns):
+            return        # a copy: the simulator re-sends tick 0 with its start (SimDriver.resend); not a restart
+        self._last_start = (ev.stamp_ns, ev.index)
         if self._starts and ev.stamp_ns < self._starts[-1][0]:
             self._starts.clear()                 # another time line (a restarted simulator)
         self._starts.append((ev.stamp_ns, ev.index))
@@ -411,7 +421,8 @@ class BeliefNode(Node):
             self.timeouts += 1
             missing = self.core.waiting_for(t)
             if (more := self.limit(("timeout", tuple(missing)))) is not None:
-                self.get_logger().info(f"tick {t / 1e9:.3f} s: fused after wait_s = {self.wait_s} s without "
+                wait = self.first_wait_s if self.core.last_tick_ns is None else self.wait_s
+                self.get_logger().info(f"tick {t / 1e9:.3f} s: fused after waiting {wait} s without "
                                        f"{missing}{more}")
             self.fuse(t)
         if self.params["tick_source"] == "timer" and now >= self.next_timer:
