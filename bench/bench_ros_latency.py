@@ -130,10 +130,27 @@ def build_parser() -> argparse.ArgumentParser:
                         "its CPU on the measured path)")
     p.add_argument("--no-raw-views", action="store_true",
                    help="belief node with -p raw_views:=false (deserialise every view message; for comparison)")
-    p.add_argument("--sensor-param", action="append", default=[], metavar="NAME:=VALUE",
-                   help="extra ROS parameter for every sensor process, e.g. raw_observation:=false (repeatable; "
-                        "for A/B comparisons)")
+    p.add_argument("--sensor-param", action="append", default=[], metavar="[VIEW:]NAME:=VALUE",
+                   help="extra ROS parameter for every sensor process, e.g. raw_observation:=false, or for one "
+                        "view's sensor, e.g. lidar:latency_s:=0.04 (repeatable; for A/B comparisons)")
+    p.add_argument("--belief-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra ROS parameter of the belief node, e.g. history_s:=0.2, view_information:=true, "
+                        "virtual_views:=lidar (repeatable; see f2c-belief --help)")
     return p
+
+
+def sensor_params(specs: list[str], view: str) -> list[str]:
+    """``-p`` arguments of one view's sensor from ``--sensor-param`` (``NAME:=VALUE`` for all, ``VIEW:NAME:=VALUE``
+    for one)."""
+    out = []
+    for kv in specs:
+        name, sep, value = kv.partition(":=")
+        if not sep:
+            raise SystemExit(f"--sensor-param {kv!r}: expected [VIEW:]NAME:=VALUE")
+        who, colon, name = name.rpartition(":")
+        if not colon or who == view:
+            out += ["-p", f"{name}:={value}"]
+    return out
 
 
 def make_models(folder: Path, scen: Any, seed: int) -> tuple[Path, Path]:
@@ -555,10 +572,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 plog = ["-p", f"publish_log:={pub_logs[name]}"]
             sensors[f"sensor_{name}"] = children.start(
                 f"sensor_{name}", ["-m", "f2c_ros.nodes.sensor", "--ros-args", *sc, "-p", f"view:={name}", *plog, *ex,
-                                   *[a for kv in args.sensor_param for a in ("-p", kv)]])
+                                   *sensor_params(args.sensor_param, name)])
         fused = ["-p", f"policy:={policy}"] if args.fused_policy else []
         belief = children.start("belief", ["-m", "f2c_ros.nodes.belief_node", "--ros-args", *sc, "-p", f"model:={ckpt}",
-                                           *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex])
+                                           *fused, "-p", f"raw_views:={str(not args.no_raw_views).lower()}", *ex,
+                                           *[a for kv in args.belief_param for a in ("-p", kv)]])
         pol = None if args.fused_policy else children.start(
             "policy", ["-m", "f2c_ros.nodes.policy_node", "--ros-args", *sc, "-p", f"policy:={policy}",
                        "-p", "vecnormalize:=none", *ex])
@@ -753,7 +771,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "benchmark": "ros_latency", "executor": args.executor, "rate_hz": rate, "warmup": args.warmup,
         "ticks_requested": args.ticks, "block": args.block, "obs": args.obs, "seed": args.seed,
         "publish_time_method": method, "observe": args.observe, "fused_policy": bool(args.fused_policy),
-        "raw_views": not args.no_raw_views,
+        "raw_views": not args.no_raw_views, "sensor_params": args.sensor_param, "belief_params": args.belief_param,
         "pipeline": {**s_pipe, "check_other_method": s_pipe_alt, "sensor_hop": s_hop, "parts": s_parts,
                      "ticks": pipe["ticks"], "incomplete_ticks": pipe["incomplete_ticks"],
                      "ticks_without_action": pipe["ticks_without_action"]},
