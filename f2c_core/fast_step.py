@@ -510,6 +510,17 @@ class NumpyBeliefFilter:
                 relu(act, zero, out=act)
         self._transform(i)
 
+    def view_encoding(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """View ``i``'s latest encoding (its raw and expert rows, copies), for :meth:`set_view_encoding`:
+        re-filtering keeps each kept tick's encodings instead of encoding again."""
+        return self._raw[i].copy(), self._experts[i].copy()
+
+    def set_view_encoding(self, i: int, encoding: tuple[np.ndarray, np.ndarray]) -> None:
+        """Make ``encoding`` (from :meth:`view_encoding`) view ``i``'s encoding again: the state
+        :meth:`encode_view` on the values it was made from left, bit for bit."""
+        self._raw[i] = encoding[0]
+        self._experts[i] = encoding[1]
+
     def prepare_prior(self, prev_action: np.ndarray) -> None:
         """Compute the NEXT step's prior r^0(. | s_{t-1}, a_{t-1}) now, from the current belief and
         ``prev_action`` (a node calls this once the action answering the last tick is known). Only for the MLP

@@ -140,6 +140,22 @@ class NumpyFilterAdapter:
         self.filter.encode_view(i, values)
         self._encoded[i] = values
 
+    def encoding(self, i: int) -> Any:
+        """View ``i``'s current encoding (a copy), for :meth:`set_encoding`."""
+        return self.filter.view_encoding(i)
+
+    def set_encoding(self, i: int, encoding: Any, values: np.ndarray) -> None:
+        """View ``i``'s encoding is ``encoding`` again, made from ``values`` (which the next :meth:`step_views`
+        then does not encode again)."""
+        self.filter.set_view_encoding(i, encoding)
+        self._encoded[i] = values
+
+    def encodings(self) -> list[tuple[Any, Any]]:
+        """Every view's current (encoding, the buffer it was made from), for restoring with :meth:`set_encoding`
+        (a view never encoded: ``(None, None)``)."""
+        return [(None, None) if src is None else (self.filter.view_encoding(i), src)
+                for i, src in enumerate(self._encoded)]
+
     def action_known(self, action: np.ndarray) -> None:
         """a_{t-1} of the next tick is ``action``: compute that tick's prior now."""
         self.filter.prepare_prior(action)
@@ -372,6 +388,9 @@ class TickRecord:
     """Their stamps."""
     state: Any
     """The filter's belief before this tick (:meth:`NumpyFilterAdapter.snapshot`)."""
+    encodings: list[Any] | None = None
+    """Per view, its encoding at this tick (:meth:`NumpyFilterAdapter.encoding`; None where not fused, replaced by
+    a late message, or for a filter without encodings): a re-filter step then encodes only what changed."""
 
 
 # ---------------------------------------------------------------------------------------------- the core
@@ -438,6 +457,7 @@ class BeliefCore:
         self.history_ns = self.presence.history_ns
         self.history: deque[TickRecord] = deque()
         """The kept ticks, oldest first (``history_s``)."""
+        self._cache_encodings = hasattr(self.filter, "set_encoding")   # TickRecord.encodings (the numpy filter)
         self._dirty: int | None = None           # index into history of the first tick a late message changed
         self.refilters = 0
         """Re-filterings done (one per tick that found late messages)."""
@@ -563,6 +583,8 @@ class BeliefCore:
                     copy = np.array(arr, copy=True)
                 r.values[i], r.stamps[i] = copy, stamp
                 r.mask[i] = True
+                if r.encodings is not None:
+                    r.encodings[i] = None
                 if self._dirty is None or k < self._dirty:
                     self._dirty = k
 
@@ -571,24 +593,39 @@ class BeliefCore:
         k = self._dirty
         self._dirty = None
         hist = self.history
-        self.filter.restore(hist[k].state)
+        filt = self.filter
+        cached = self._cache_encodings
+        current = filt.encodings() if cached else None     # the views' encodings of the coming tick
+        filt.restore(hist[k].state)
         values = self._values
         for j in range(k, len(hist)):
             r = hist[j]
             if j > k:
-                r.state = self.filter.snapshot()
+                r.state = filt.snapshot()
             for i, name in enumerate(self.names):
-                values[name] = r.values[i] if r.mask[i] else None
-            self.filter.step_views(r.action, values, r.mask)
+                values[name] = x = r.values[i] if r.mask[i] else None
+                if cached and x is not None and r.encodings[i] is not None:
+                    filt.set_encoding(i, r.encodings[i], x)   # kept: only a late message's view is encoded
+            filt.step_views(r.action, values, r.mask)
+            if cached:
+                for i in range(len(self.names)):
+                    if r.mask[i] and r.encodings[i] is None:
+                        r.encodings[i] = filt.encoding(i)
             self.refiltered_steps += 1
+        if cached:
+            for i, (enc, src) in enumerate(current):
+                if src is not None:
+                    filt.set_encoding(i, enc, src)
         self.refilters += 1
 
     def _remember(self, t_ns: int, a: np.ndarray, mask: np.ndarray, state: Any) -> None:
         """Keep tick ``t_ns`` for re-filtering; forget the ticks no message can reach any more."""
         hist = self.history
-        hist.append(TickRecord(t_ns, a.copy(), mask.copy(),
-                               [self._buf[i].copy() if mask[i] else None for i in range(len(self.names))],
-                               [self._stamp[i] if mask[i] else None for i in range(len(self.names))], state))
+        V = len(self.names)
+        hist.append(TickRecord(t_ns, a.copy(), mask.copy(), [self._buf[i].copy() if mask[i] else None for i in range(V)],
+                               [self._stamp[i] if mask[i] else None for i in range(V)], state,
+                               [self.filter.encoding(i) if mask[i] else None for i in range(V)]
+                               if self._cache_encodings else None))
         oldest = t_ns - self.history_ns - self.window_ns
         while hist and hist[0].t_ns <= oldest:
             hist.popleft()

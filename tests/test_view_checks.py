@@ -350,6 +350,36 @@ def test_a_late_view_is_refiltered_into_its_tick(transition, lag):
     assert masking.health["lidar"].rejected == ({} if lag == 1 else {"late": 14 - lag})
 
 
+@pytest.mark.parametrize("transition", ["mlp", "lstm"])
+def test_refiltering_reuses_the_kept_ticks_encodings_bit_for_bit(transition):
+    """A re-filter step encodes only the late view (TickRecord.encodings): the beliefs equal, bit for bit, those of
+    a core that encodes every view again, with 2 instead of 10 encoder runs per tick for a lidar 2 ticks late."""
+    model = _model(transition)
+    obs, actions = _episode(14)
+    runs, encodes = [], []
+    for cache in (True, False):
+        core = BeliefCore(VIEWS, NumpyBeliefFilter.from_model(model), 0.015, 0.005, history_s=0.1)
+        core._cache_encodings = cache
+        inner = core.filter.filter
+        calls = [0]
+        encode = inner.encode_view
+
+        def counted(i, x, encode=encode, calls=calls):
+            calls[0] += 1
+            encode(i, x)
+
+        inner.encode_view = counted
+        runs.append(_late_run(core, obs, actions, "lidar", 2))
+        encodes.append(calls[0])
+    for (m1, f1), (m2, f2) in zip(*runs):
+        np.testing.assert_array_equal(m1, m2)
+        np.testing.assert_array_equal(f1, f2)
+    # per tick: 4 on-time views + the late lidar on arrival, then the re-filter: the lidar's 2 ticks (with the
+    # cache) against every present view of both re-run ticks and the current tick's 4 views again (without)
+    assert encodes[0] < encodes[1], encodes
+    assert encodes[0] <= 14 * 5 + 12 * 2, encodes
+
+
 def test_history_limits_what_can_be_refiltered():
     model = _model("gru")
     obs, actions = _episode(12)
