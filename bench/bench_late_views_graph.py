@@ -127,6 +127,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "late_views_graph")
     p.add_argument("--work-dir", type=Path, default=ROOT / "bench" / "out" / "late_views_graph")
     p.add_argument("--keep-bags", action="store_true", help="keep each condition's bag under --work-dir")
+    p.add_argument("--fresh", action="store_true",
+                   help="run every condition again (default: a condition whose result WORK_DIR/NAME.json exists "
+                        "with the same episodes, seed and steps is reused, so an interrupted run resumes)")
     args = p.parse_args(argv)
     for r in args.rates:
         if not (0 < r <= 50 and abs(50 / r - round(50 / r)) < 1e-9):
@@ -147,19 +150,31 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     for rate, lat, how in tqdm(grid, desc="conditions", unit="launch"):
         name = f"r{rate:g}_l{lat}_{how.replace('+', '_')}"
+        done = args.work_dir / f"{name}.json"
+        key = {"episodes": args.episodes, "seed": args.seed, "max_steps": args.max_steps}
+        if done.exists() and not args.fresh:
+            row = json.loads(done.read_text())
+            if row.get("key") == key:
+                rows.append(row)
+                continue
         bag = args.work_dir / name
         shutil.rmtree(bag, ignore_errors=True)
+        t_launch = time.perf_counter()
         out = launch(bag, args.work_dir / f"{name}.log", args.episodes, args.seed, rate, lat, how, args.max_steps)
-        rets = [float(m) for m in re.findall(r"episode \d+ finished: return (-?[\d.]+)", out)]
+        wall = time.perf_counter() - t_launch
+        rets = [float(m) for m in re.findall(r"f2c-sim: episode \d+ return (-?[\d.]+) steps", out)]
         if len(rets) != args.episodes:
             raise SystemExit(f"{name}: {len(rets)} episode returns in the launch output, expected {args.episodes}")
         rms, n = belief_error(bag, model)
         late = re.search(r"lidar: received \d+, accepted \d+, missing ticks (\d+)", out)
         refil = re.search(r"re-filtering: \d+ re-filters, (\d+) steps re-run", out)
-        rows.append({"rate_hz": rate, "latency_ticks": lat, "policy": how, "returns": [round(x, 2) for x in rets],
+        waits = re.search(r"f2c-belief: \d+ ticks, \d+ resets, (\d+) wait timeouts", out)
+        rows.append({"key": key, "wall_s": round(wall, 1), "wait_timeouts": int(waits.group(1)) if waits else None,
+                     "rate_hz": rate, "latency_ticks": lat, "policy": how, "returns": [round(x, 2) for x in rets],
                      "mean": float(np.mean(rets)), "std": float(np.std(rets)), "rms_error": rms, "ticks": n,
                      "lidar_missing_ticks": int(late.group(1)) if late else None,
                      "refiltered_steps": int(refil.group(1)) if refil else None})
+        done.write_text(json.dumps(rows[-1]))
         if not args.keep_bags:
             shutil.rmtree(bag, ignore_errors=True)
     elapsed = time.perf_counter() - start
@@ -168,14 +183,15 @@ def main(argv=None) -> int:
         argv if argv is not None else sys.argv[1:])
     lines = ["# Late and multi-rate lidar in the lockstep Bipedal graph: mask, re-filter, hold (shipped pair)", "",
              f"`{cmd.strip()}`", "",
-             f"One `f2c launch` of {args.episodes} episodes per condition (seeds {args.seed}..), {elapsed:.0f} s in "
-             "all. Belief error: RMS of the recorded belief mean against the model's filter run offline over the "
+             f"One `f2c launch` of {args.episodes} episodes per condition (seeds {args.seed}..), "
+             f"{sum(r['wall_s'] for r in rows):.0f} s of launches ({elapsed:.0f} s in this invocation). Belief error: RMS of the recorded belief mean against the model's filter run offline over the "
              "bag's ground-truth observation (every view on time) and the recorded actions.", "",
              "| lidar rate | latency (ticks) | policy | mean return | std | belief RMS error | lidar missing ticks "
-             "| steps re-run |", "|---:|---:|---|---:|---:|---:|---:|---:|"]
+             "| steps re-run | wait timeouts | launch s |", "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['rate_hz']:g} Hz | {r['latency_ticks']} | {r['policy']} | {r['mean']:.1f} | {r['std']:.1f} "
-                     f"| {r['rms_error']:.4f} | {r['lidar_missing_ticks']} | {r['refiltered_steps'] or 0} |")
+                     f"| {r['rms_error']:.4f} | {r['lidar_missing_ticks']} | {r['refiltered_steps'] or 0} "
+                     f"| {r['wait_timeouts']} | {r['wall_s']:.0f} |")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     args.out.with_suffix(".json").write_text(json.dumps({"episodes": args.episodes, "seed": args.seed,

@@ -85,6 +85,10 @@ REASONS = ("malformed", "wrong_length", "wrong_shape", "non_finite", "no_clock",
            "duplicate", "late", "out_of_order")
 """The core's own rejection reasons, in the order they are checked (callers may add their own)."""
 
+LATE_AFTER = 2
+"""A view whose last LATE_AFTER messages each came after their tick was fused is a late sensor (``latency_s``, or
+slower than the tick): lockstep stops waiting for it until a message comes in time. One message after its tick
+(the reading of a tick that stalled past ``wait_s``) does not stop the wait, so a one-off stall costs one tick."""
 _F32 = np.float32
 _NS = 1_000_000_000
 
@@ -494,6 +498,7 @@ class BeliefCore:
         self._size = [int(v.size) for v in self.views]
         self._buf: list[np.ndarray | None] = [None] * V     # newest accepted values per view (stamps: presence)
         self._fresh = [False] * V                           # accepted since the last tick
+        self._after_tick = [0] * V                          # messages in a row that came after their tick
         self._skip: list[int | None] = [None] * V           # stamp of the newest announced skip not yet settled
         self._waitable = [n in waited for n in names]
         self._expected = list(self._waitable)               # lockstep: wait for these at the next tick
@@ -668,7 +673,9 @@ class BeliefCore:
             h.rejected[reason] = h.rejected.get(reason, 0) + 1
             h.last_rejection = reason
             return reason
-        late = self.history_ns and self.last_tick_ns is not None and stamp <= self.last_tick_ns
+        after_tick = self.last_tick_ns is not None and stamp <= self.last_tick_ns
+        run = self._after_tick[i] = self._after_tick[i] + 1 if after_tick else 0
+        late = self.history_ns and after_tick
         if late:                                  # its tick was fused already: re-filter it (history_s)
             self._late_message(i, arr, stamp)
             h.late += 1
@@ -683,8 +690,8 @@ class BeliefCore:
         self._view_arrived(i, self._buf[i])
         self.presence.accept(i, stamp)
         self._fresh[i] = True
-        if not late:                              # a late sensor is never waited for: its message comes after
-            self._expected[i] = self._waitable[i]
+        if run < LATE_AFTER:                      # a late sensor is never waited for: its messages come after
+            self._expected[i] = self._waitable[i]   # their ticks (a single one after a stall: waited for again)
         h.accepted += 1
         h.last_receive_ns = receive_ns
         times = h.receive_times

@@ -665,6 +665,42 @@ def test_stale_message_only_stops_the_wait(model):
     assert "lidar" not in core.waiting_for(T0 + 2 * TICK)   # ... but not waited for any more
 
 
+@pytest.mark.parametrize("history_s", [0.0, 0.1])
+def test_a_sensor_one_tick_late_stops_being_waited_for(model, history_s):
+    """A lidar whose reading of tick k comes once tick k + 1 starts (``latency_s`` = one tick, the window
+    shorter than a tick, so the message is accepted but never inside a window): after LATE_AFTER such
+    messages lockstep no longer waits for it; one message in time makes it expected again."""
+    from f2c_ros.belief_core import LATE_AFTER
+    core = _core(model, window_s=0.015, history_s=history_s)
+    rng = np.random.default_rng(21)
+    waited = []
+    for k in range(6):
+        t = T0 + k * TICK
+        _send_all(core, t, rng, names=NAMES[:-1])
+        if k:
+            assert core.on_view("lidar", _values(rng, "lidar"), t - TICK, receive_ns=t, now_sim_ns=t) is None
+        waited.append("lidar" in core.waiting_for(t))
+        core.tick(t)                                    # (the node's wait_s ran out where lidar was waited for)
+        core.on_action(np.zeros(A), t)
+    assert waited == [True] * LATE_AFTER + [False] * (6 - LATE_AFTER)   # tick 0 and the first LATE_AFTER - 1 after
+    t = T0 + 6 * TICK
+    _send_all(core, t, rng)                             # lidar in time again
+    core.tick(t)
+    core.on_action(np.zeros(A), t)
+    assert "lidar" in core.waiting_for(t + TICK)
+
+
+def test_one_message_after_a_stall_keeps_the_sensor_waited_for(model):
+    core = _core(model, window_s=0.015)
+    rng = np.random.default_rng(22)
+    _send_all(core, T0, rng, names=NAMES[:-1])
+    core.tick(T0)                                       # lidar stalled past wait_s
+    core.on_action(np.zeros(A), T0)
+    t = T0 + TICK
+    assert core.on_view("lidar", _values(rng, "lidar"), T0, receive_ns=t, now_sim_ns=t) is None
+    assert "lidar" in core.waiting_for(t)               # waited for again at the next tick
+
+
 # ---------------------------------------------------------------------------------------------- diagnostics
 def test_diagnostics_counters_rate_age_latency_and_levels(model):
     clock = iter(range(0, 10**12, 7_000))               # fake perf counter: 7 us per call
