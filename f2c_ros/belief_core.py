@@ -705,7 +705,7 @@ class BeliefCore:
         for a headerless message). Returns None when taken, else why it was ignored: ``unknown_view``, or the
         stamp checks of :meth:`on_view` (``no_clock``, ``bad_stamp``, ``future``, ``late``). A taken skip
         answers the wait of the tick whose window holds ``stamp_ns`` (:meth:`waiting_for`) and makes the view
-        expected again; presence is unchanged. Never raises."""
+        expected again, unless its sensor is late (:data:`LATE_AFTER`); presence is unchanged. Never raises."""
         i = self._view_index(view)
         if i is None:
             return "unknown_view"
@@ -716,7 +716,8 @@ class BeliefCore:
             return reason
         if self._skip[i] is None or stamp > self._skip[i]:
             self._skip[i] = stamp
-        self._expected[i] = self._waitable[i]
+        if self._after_tick[i] < LATE_AFTER:      # a late sensor's skips do not make it waited for either
+            self._expected[i] = self._waitable[i]
         h.skips += 1
         return None
 

@@ -690,6 +690,25 @@ def test_a_sensor_one_tick_late_stops_being_waited_for(model, history_s):
     assert "lidar" in core.waiting_for(t + TICK)
 
 
+def test_a_late_sensor_at_half_the_tick_rate_stays_unwaited_through_its_skips(model):
+    """A 25 Hz lidar one tick late: its reading of tick 2j comes during tick 2j + 1, and it announces a skip for
+    every odd tick. Once it is late, the skips do not make lockstep wait for it again."""
+    from f2c_ros.belief_core import LATE_AFTER
+    core = _core(model, window_s=0.015)
+    rng = np.random.default_rng(23)
+    waited = []
+    for k in range(10):
+        t = T0 + k * TICK
+        _send_all(core, t, rng, names=NAMES[:-1])
+        if k % 2:
+            assert core.on_view("lidar", _values(rng, "lidar"), t - TICK, receive_ns=t, now_sim_ns=t) is None
+            assert core.on_skip("lidar", t, now_sim_ns=t) is None
+        waited.append("lidar" in core.waiting_for(t))
+        core.tick(t)
+        core.on_action(np.zeros(A), t)
+    assert sum(waited) <= 2 * LATE_AFTER and not any(waited[-4:]), waited
+
+
 def test_one_message_after_a_stall_keeps_the_sensor_waited_for(model):
     core = _core(model, window_s=0.015)
     rng = np.random.default_rng(22)
