@@ -173,10 +173,12 @@ def test_a_late_view_is_refiltered_in_the_graph(models, tmp_path):
     belief node after its tick was fused and is re-filtered into it. The belief published at tick k is the filter
     over the bag's views with the lidar present at the ticks whose message had arrived by then (k - 2, or k - 3
     when the late message lost the race against tick k's other views); the bag's training rows (the same rule,
-    f2c_ros.bags.bag_dataset) have the lidar at every tick."""
+    f2c_ros.bags.bag_dataset) have the lidar at every tick. wait_s 0.5 (not 0.05): on a loaded machine a tick
+    fused after 50 ms without an on-time view made that view late too (1 late message each of three views, seen
+    under load 6), which is right but not what this test checks; the late lidar costs two waits (LATE_AFTER)."""
     from f2c_ros.bags.bag_dataset import read_ticks
 
-    scen = _scenario(tmp_path, history_s=0.2)
+    scen = _scenario(tmp_path, history_s=0.2, wait_s=0.5)
     out = launch(models, tmp_path, scen, "--sensor-param", "lidar:latency_s:=0.04")
     m = re.search(r"re-filtering: (\d+) re-filters, (\d+) steps re-run; late messages (.*)", out)
     assert m, out[-3000:]
