@@ -184,7 +184,8 @@ def main(argv=None) -> int:
     lines = ["# Late and multi-rate lidar in the lockstep Bipedal graph: mask, re-filter, hold (shipped pair)", "",
              f"`{cmd.strip()}`", "",
              f"One `f2c launch` of {args.episodes} episodes per condition (seeds {args.seed}..), "
-             f"{sum(r['wall_s'] for r in rows):.0f} s of launches ({elapsed:.0f} s in this invocation). Belief error: RMS of the recorded belief mean against the model's filter run offline over the "
+             f"{sum(r['wall_s'] for r in rows):.0f} s of launches ({elapsed:.0f} s in this invocation). "
+             "Belief error: RMS of the recorded belief mean against the model's filter run offline over the "
              "bag's ground-truth observation (every view on time) and the recorded actions.", "",
              "| lidar rate | latency (ticks) | policy | mean return | std | belief RMS error | lidar missing ticks "
              "| steps re-run | wait timeouts | launch s |", "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|"]

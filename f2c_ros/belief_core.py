@@ -627,7 +627,8 @@ class BeliefCore:
         """Keep tick ``t_ns`` for re-filtering; forget the ticks no message can reach any more."""
         hist = self.history
         V = len(self.names)
-        hist.append(TickRecord(t_ns, a.copy(), mask.copy(), [self._buf[i].copy() if mask[i] else None for i in range(V)],
+        hist.append(TickRecord(t_ns, a.copy(), mask.copy(),
+                               [self._buf[i].copy() if mask[i] else None for i in range(V)],
                                [self._stamp[i] if mask[i] else None for i in range(V)], state,
                                [self.filter.encoding(i) if mask[i] else None for i in range(V)]
                                if self._cache_encodings else None))
