@@ -88,6 +88,32 @@ def run_episode(model, policy, seed: int, every: int, latency: int, how: str, ma
             "tick_us_p50": float(np.median(tick_us)), "refiltered_steps": core.refiltered_steps}
 
 
+def plot_late_views(rows: list[dict], rates: list[float], policies, png: Path, where: str = "") -> None:
+    """Return (top) and belief RMS error (bottom) against the lidar latency, one column per rate, one line per
+    treatment; ``rows`` as this benchmark (and ``bench_late_views_graph.py``) writes them."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(rates), figsize=(4 * len(rates), 6.5), squeeze=False)
+    colors = {"mask": "tab:gray", "refilter": "tab:blue", "hold": "tab:orange", "hold+refilter": "tab:green"}
+    for c, rate in enumerate(rates):
+        for how in policies:
+            sel = [r for r in rows if r["rate_hz"] == rate and r["policy"] == how]
+            lat = [r["latency_ticks"] for r in sel]
+            axes[0, c].errorbar(lat, [r["mean"] for r in sel], [r["std"] for r in sel], marker="o", capsize=3,
+                                color=colors[how], label=how)
+            axes[1, c].plot(lat, [r["rms_error"] for r in sel], marker="o", color=colors[how], label=how)
+        axes[0, c].set_title(f"lidar at {rate:g} Hz{where}")
+        axes[1, c].set_xlabel("lidar latency (ticks of 20 ms)")
+    axes[0, 0].set_ylabel("return")
+    axes[1, 0].set_ylabel("belief RMS error vs on time")
+    axes[0, 0].legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--rates", type=float, nargs="+", default=[50.0, 25.0, 10.0], help="lidar rates (Hz)")
@@ -147,27 +173,7 @@ def main(argv=None) -> int:
     args.out.with_suffix(".json").write_text(json.dumps({"episodes": args.episodes, "rows": rows}, indent=1) + "\n")
     print("\n".join(lines))
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(args.rates), figsize=(4 * len(args.rates), 6.5), squeeze=False)
-    colors = {"mask": "tab:gray", "refilter": "tab:blue", "hold": "tab:orange", "hold+refilter": "tab:green"}
-    for c, rate in enumerate(args.rates):
-        for how in POLICIES:
-            sel = [r for r in rows if r["rate_hz"] == rate and r["policy"] == how]
-            lat = [r["latency_ticks"] for r in sel]
-            axes[0, c].errorbar(lat, [r["mean"] for r in sel], [r["std"] for r in sel], marker="o", capsize=3,
-                                color=colors[how], label=how)
-            axes[1, c].plot(lat, [r["rms_error"] for r in sel], marker="o", color=colors[how], label=how)
-        axes[0, c].set_title(f"lidar at {rate:g} Hz")
-        axes[1, c].set_xlabel("lidar latency (ticks of 20 ms)")
-    axes[0, 0].set_ylabel("return")
-    axes[1, 0].set_ylabel("belief RMS error vs on time")
-    axes[0, 0].legend()
-    fig.tight_layout()
-    fig.savefig(args.out.with_suffix(".png"), dpi=120)
+    plot_late_views(rows, args.rates, POLICIES, args.out.with_suffix(".png"))
     print(f"wrote {args.out.with_suffix('.md')}, .json, .png")
     return 0
 

@@ -43,8 +43,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from bench_late_views import POLICIES, plot_late_views  # noqa: E402  (bench/ on sys.path above)
+
 TICK_S = 0.02
-POLICIES = ("mask", "refilter", "hold", "hold+refilter")
 
 
 def belief_params(how: str, every: int, latency: int) -> list[str]:
@@ -199,27 +200,7 @@ def main(argv=None) -> int:
                                                           "rows": rows}, indent=1) + "\n")
     print("\n".join(lines))
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(args.rates), figsize=(4 * len(args.rates), 6.5), squeeze=False)
-    colors = {"mask": "tab:gray", "refilter": "tab:blue", "hold": "tab:orange", "hold+refilter": "tab:green"}
-    for c, rate in enumerate(args.rates):
-        for how in args.policies:
-            sel = [r for r in rows if r["rate_hz"] == rate and r["policy"] == how]
-            lat = [r["latency_ticks"] for r in sel]
-            axes[0, c].errorbar(lat, [r["mean"] for r in sel], [r["std"] for r in sel], marker="o", capsize=3,
-                                color=colors[how], label=how)
-            axes[1, c].plot(lat, [r["rms_error"] for r in sel], marker="o", color=colors[how], label=how)
-        axes[0, c].set_title(f"lidar at {rate:g} Hz (graph, lockstep)")
-        axes[1, c].set_xlabel("lidar latency (ticks of 20 ms)")
-    axes[0, 0].set_ylabel("return")
-    axes[1, 0].set_ylabel("belief RMS error vs on time")
-    axes[0, 0].legend()
-    fig.tight_layout()
-    fig.savefig(args.out.with_suffix(".png"), dpi=120)
+    plot_late_views(rows, args.rates, args.policies, args.out.with_suffix(".png"), " (graph, lockstep)")
     print(f"wrote {args.out.with_suffix('.md')}, .json, .png")
     return 0
 

@@ -39,13 +39,21 @@ import math
 
 import numpy as np
 
-__all__ = ["STAMP_REASONS", "Presence"]
+__all__ = ["STAMP_REASONS", "Presence", "is_resent_start"]
 
 STAMP_REASONS = ("no_clock", "bad_stamp", "future", "duplicate", "late", "out_of_order")
 """The rejection reasons of the stamp checks, in the order they are checked."""
 
 _NS = 1_000_000_000
 
+
+
+def is_resent_start(start: tuple[int, int], last: tuple[int, int] | None, now_ns: int | None) -> bool:
+    """Whether the episode start ``start`` = (stamp, index) is a copy of ``last``, the latest start taken, that a
+    lockstep simulator re-sent with its unanswered tick 0 (``SimDriver.resend``), and not a restart: the same
+    start while the sim clock (``now_ns``, None when unknown) has not moved past it. The belief node and a bag's
+    replay (:mod:`f2c_ros.bags.bag_dataset`) both skip such copies."""
+    return start == last and (now_ns is None or now_ns <= start[0])
 
 class Presence:
     """The presence rule over ``n_views`` views (indices 0..n-1) of one stream: see the module docstring.

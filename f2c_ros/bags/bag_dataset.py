@@ -60,7 +60,7 @@ from rosbags.typesys import Stores, get_typestore
 from f2c_core.actions import InvalidAction
 from f2c_core.dataset import Trajectories
 from f2c_core.errors import UserError
-from f2c_ros.presence import Presence
+from f2c_ros.presence import Presence, is_resent_start
 from f2c_ros.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from f2c_ros.wire import codecs
 from f2c_ros.wire.contract import ActionCodec, BeliefCodec, ClockCodec, EpisodeCodec, EpisodeEvent, RewardCodec
@@ -280,7 +280,7 @@ def _replay_presence(sc: Scenario, msgs: dict[str, list[tuple[int, bytes, str]]]
             ev = episode_events[j]
             if ev.kind != "start":
                 continue
-            if (ev.stamp_ns, ev.index) == last_start and (now is None or now <= ev.stamp_ns):
+            if is_resent_start((ev.stamp_ns, ev.index), last_start, now):
                 continue                 # a copy of the start (the simulator re-sent tick 0), as the belief node
             last_start = (ev.stamp_ns, ev.index)
             if presence.last_tick_ns is None or presence.last_tick_ns < ev.stamp_ns:

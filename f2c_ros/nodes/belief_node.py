@@ -51,6 +51,7 @@ from rclpy.node import Node
 from f2c_ros.belief_core import BeliefCore, ViewStatus, make_belief_filter
 from f2c_ros.nodes.node_main import node_parser, run_node
 from f2c_ros.nodes.rate_limited_log import RateLimitedLog
+from f2c_ros.presence import is_resent_start
 from f2c_ros.runtime import StopFlag
 from f2c_ros.scenario import SCENARIO_DOC, Scenario, declare_scenario_parameters
 from f2c_ros.wire.codec import ViewCodec
@@ -170,6 +171,7 @@ class BeliefNode(Node):
         self.sim_now_ns: int | None = None      # latest /clock value
         self.pending_ns: int | None = None      # clock tick waiting for its views
         self.pending_since = 0.0                # monotonic time the pending tick appeared
+        self.pending_wait = 0.0                 # its wait: first_wait_s for the run's first tick, else wait_s
         self.deadline = 0.0
         self.timeouts = 0                       # ticks fused after wait_s with something still missing
         self.preempted = 0                      # ticks fused because the next /clock tick arrived first
@@ -307,8 +309,8 @@ class BeliefNode(Node):
             self.preempted += 1
             self.fuse(self.pending_ns)
         now = time.monotonic()
-        wait = self.first_wait_s if last is None else self.wait_s
-        self.pending_ns, self.pending_since, self.deadline = t, now, now + wait
+        self.pending_wait = self.first_wait_s if last is None else self.wait_s
+        self.pending_ns, self.pending_since, self.deadline = t, now, now + self.pending_wait
         if self.core.ready(t):
             self.fuse(t)
         elif self._warm is not None:
@@ -323,7 +325,7 @@ class BeliefNode(Node):
             return
         if ev.kind != "start":
             return
-        if (ev.stamp_ns, ev.index) == self._last_start and (self.sim_now_ns is None or self.sim_now_ns <= ev.stamp_ns):
+        if is_resent_start((ev.stamp_ns, ev.index), self._last_start, self.sim_now_ns):
             return        # a copy: the simulator re-sends tick 0 with its start (SimDriver.resend); not a restart
         self._last_start = (ev.stamp_ns, ev.index)
         if self._starts and ev.stamp_ns < self._starts[-1][0]:
@@ -421,8 +423,7 @@ class BeliefNode(Node):
             self.timeouts += 1
             missing = self.core.waiting_for(t)
             if (more := self.limit(("timeout", tuple(missing)))) is not None:
-                wait = self.first_wait_s if self.core.last_tick_ns is None else self.wait_s
-                self.get_logger().info(f"tick {t / 1e9:.3f} s: fused after waiting {wait} s without "
+                self.get_logger().info(f"tick {t / 1e9:.3f} s: fused after waiting {self.pending_wait} s without "
                                        f"{missing}{more}")
             self.fuse(t)
         if self.params["tick_source"] == "timer" and now >= self.next_timer:
