@@ -37,14 +37,15 @@ answers nothing. Modes:
   an episode is answered like any other; its action is discarded and the next episode is reset.
 * ``free``: steps every 1 / (tick_hz * real_time_factor) wall seconds with the latest action received.
 
-Episode k is reset with ``seed + k`` and truncated at ``max_episode_steps``; after ``episodes`` episodes
-(0 = until stopped) the node prints the returns and exits. Before tick 0 it waits (at most
-``start_wait_s``) until the observation topic has ``min_subscribers`` subscriptions, each image view's
-ground-truth topic ``min_camera_subscribers``, ``/clock`` and the
-episode topic ``min_clock_subscribers`` (the belief node, the recorder) and, in lockstep, the action topic
-a publisher, then ``start_delay_s`` more, so that the sensors, the belief node and the policy see tick 0
-(a belief node that misses tick 0 misses the episode's START and the first tick: its beliefs, the policy's
-actions and the return then differ from the in-process evaluation).
+Episode k is reset with ``seed + k`` and truncated at ``max_episode_steps``; after ``episodes`` episodes (0 = until
+stopped) the node prints the returns and exits. Before tick 0 it waits (at most ``start_wait_s``) until the
+observation topic has ``min_subscribers`` subscriptions, each image view's ground-truth topic
+``min_camera_subscribers``, ``/clock`` and the episode topic ``min_clock_subscribers`` (the belief node, the
+recorder), in lockstep the action topic a publisher, and the recorder a subscription on each of ``recorder_topics``
+(a recorder discovers topics in rounds, so without this it can start on the belief topic ticks after tick 0), then
+``start_delay_s`` more, so that the sensors, the belief node and the policy see tick 0 (a belief node that misses
+tick 0 misses the episode's START and the first tick: its beliefs, the policy's actions and the return then differ
+from the in-process evaluation).
 
 Structure: :mod:`sim_bridges.gym_sim` holds the logic (:class:`~sim_bridges.gym_sim.GymSim`: the simulator,
 :class:`~sim_bridges.gym_sim.SimDriver`: when to step, which action, timeouts; no ROS); :class:`SimNode` is the
@@ -97,6 +98,10 @@ def parameter_table(scen: Scenario) -> list[tuple[str, Any, str]]:
                                       "recorder when recording)"),
         ("min_clock_subscribers", 1, "before tick 0, wait until /clock and the episode topic have this many "
                                      "subscriptions (the belief node; the recorder when recording)"),
+        ("recorder_topics", "", "before tick 0, wait until the recorder node (recorder_node) subscribes to each "
+                                "of these topics (comma-separated; f2c launch --record passes the belief, action, "
+                                "sensor and skipped topics, so the bag has them from tick 0; empty = no wait)"),
+        ("recorder_node", "f2c_recorder", "the node name recorder_topics' subscriptions are looked up under"),
         ("start_wait_s", 30.0, "longest wall wait for the graph before tick 0 (then start anyway, with a warning)"),
         ("start_delay_s", 0.5, "extra wall seconds once the graph is ready (discovery settles both ways)"),
         ("start_resends", 3, "lockstep: re-send tick 0 (all its messages, same stamps) up to this many times while "
@@ -202,6 +207,13 @@ class SimNode(Node):
         need_camera = int(self.params["min_camera_subscribers"])
         cameras = [self.pubs[f"camera:{name}"] for name in self.image_codecs]
         need_action = self.driver.mode == "lockstep"
+        recorded = [t.strip() for t in str(self.params["recorder_topics"]).split(",") if t.strip()]
+        recorder = str(self.params["recorder_node"])
+
+        def unrecorded() -> list[str]:
+            return [t for t in recorded
+                    if not any(i.node_name == recorder for i in self.get_subscriptions_info_by_topic(t))]
+
         deadline = time.monotonic() + float(self.params["start_wait_s"])
         next_log = time.monotonic() + 5.0
 
@@ -211,14 +223,16 @@ class SimNode(Node):
                     f"{self.pubs['episode'].get_subscription_count()}/{need_clock} episode subscribers"
                     + "".join(f", {p.get_subscription_count()}/{need_camera} {p.topic_name} subscribers"
                               for p in cameras)
-                    + (f", {self.action_sub.get_publisher_count()}/1 action publishers" if need_action else ""))
+                    + (f", {self.action_sub.get_publisher_count()}/1 action publishers" if need_action else "")
+                    + (f", {recorder} not yet on {', '.join(unrecorded())}" if unrecorded() else ""))
 
         def ready() -> bool:
             return (self.pubs["observation"].get_subscription_count() >= need_subs
                     and all(p.get_subscription_count() >= need_camera for p in cameras)
                     and self.pubs["clock"].get_subscription_count() >= need_clock
                     and self.pubs["episode"].get_subscription_count() >= need_clock
-                    and (not need_action or self.action_sub.get_publisher_count() >= 1))
+                    and (not need_action or self.action_sub.get_publisher_count() >= 1)
+                    and not unrecorded())
 
         while not stop and not ready():
             now = time.monotonic()

@@ -248,3 +248,25 @@ def random_belief(rng: Any, dim: int) -> tuple[Any, Any, int]:
     var = np.exp(rng.uniform(-8, 4, dim).astype(np.float32).astype(np.float64))
     stamp = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
     return mean, var, stamp
+
+
+def killed_view_disagreement(recorded: Any, fused: Any) -> int | None:
+    """Where the bag and the belief node may disagree on a view whose sensor process was killed.
+
+    ``recorded`` (the bag's presence of the view) and ``fused`` (the beliefs' fused flag of it) are bool per tick,
+    over the same ticks. Every message but a killed publisher's final one reaches both subscribers (reliable QoS,
+    the writer is alive to resend), but the final one can reach one of the recorder and the belief node and not the
+    other: the process can die between its sends to them. So the two agree at every tick except, at most, the last
+    tick either has the view. Asserts that, and returns that tick's index when they disagree there (else None).
+    """
+    import numpy as np
+
+    recorded, fused = np.asarray(recorded, bool), np.asarray(fused, bool)
+    assert recorded.shape == fused.shape, (recorded.shape, fused.shape)
+    differ = np.flatnonzero(recorded != fused)
+    if len(differ) == 0:
+        return None
+    last = int(np.flatnonzero(recorded | fused)[-1])
+    assert differ.tolist() == [last], (f"bag and beliefs disagree on the killed view at ticks {differ.tolist()}, "
+                                       f"not only at its final message (tick {last})")
+    return last

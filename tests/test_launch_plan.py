@@ -205,3 +205,11 @@ def test_the_simulator_waits_for_every_sensor_and_the_recorder(tmp_path):
         sim = next(p for p in plan.processes() if p.name == "sim").argv
         assert f"min_subscribers:={want}" in sim, sim
         assert f"min_clock_subscribers:={2 if record else 1}" in sim, sim   # the belief node (+ the recorder)
+        # and, recording, until the recorder is on the topics the other nodes publish (it finds topics in rounds:
+        # it once started on the belief topic 15 lockstep ticks late, and the bag lacked tick 0's beliefs)
+        topics = [a.split(":=", 1)[1] for a in sim if a.startswith("recorder_topics:=")]
+        if record is None:
+            assert topics == [], sim
+        else:
+            want_topics = ["/f2c/belief", "/f2c/action"] + [f"/f2c/sensors/{v}" for v in (views or plan.views)]
+            assert topics == [",".join(want_topics)], topics

@@ -32,7 +32,7 @@ from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
 from f2c_ros.wire.codecs import codec_for
 
-from .ros_helpers import require_private_netns
+from .ros_helpers import killed_view_disagreement, require_private_netns
 from .wire_helpers import assert_messages_canonical, read_bag_strictly
 
 SCENARIO = config_path("metaworld_ros.yaml")
@@ -167,13 +167,23 @@ def test_every_belief_is_the_filter_over_the_recorded_frames(models, run, strict
     assert [b.stamp_ns for b in beliefs] == tt.ticks.tolist() and {b.frame_id for b in beliefs} == {"metaworld"}
     starts = {start for _, start, _ in tt.episodes}
     assert len(starts) == 2
+    # the killed camera's final message may have reached the belief node and not the recorder (or the other way):
+    # at that one tick the belief's own flag says whether it was fused, and its frame is the simulator's (the
+    # sensor sends the ground-truth frame byte for byte: test_the_recorder_keeps_every_frame...)
+    k = SCEN.view_index(DROP)
+    odd = killed_view_disagreement(tt.masks[:, k], [b.fused[k] for b in beliefs])
+    codec = codec_for(SCEN.sensor(DROP))
+    truth = {stamp: x for x, stamp in (codec.from_msg(m.rclpy) for m in strict[SCEN.topics.camera_topic(DROP)])}
     prev = np.zeros(4, np.float32)
     for i, b in enumerate(beliefs):
         if int(tt.ticks[i]) in starts:
             filt.reset()
             prev = np.zeros(4, np.float32)
-        mask = tt.masks[i]
-        views = {v.name: (tt.values[v.name][i] if mask[k] else None) for k, v in enumerate(SCEN.views)}
+        mask = tt.masks[i].copy()
+        views = {v.name: (tt.values[v.name][i] if mask[j] else None) for j, v in enumerate(SCEN.views)}
+        if i == odd:
+            mask[k] = b.fused[k]
+            views[DROP] = truth[int(tt.ticks[i])] if mask[k] else None
         mean, logvar = filt.step_views(prev, views, mask)
         np.testing.assert_array_equal(b.mean, mean, err_msg=f"belief at tick {i}")
         np.testing.assert_array_equal(b.variance, np.exp(np.asarray(logvar, np.float64)))
@@ -242,6 +252,10 @@ def test_a_killed_camera_is_masked_and_the_belief_goes_on(run, strict):
     assert not tt.masks[last + 1:, k].any() and tt.ticks[last] < DROP_S * 1e9 + 0.2e9, tt.masks[:, k]
     beliefs = [adapters.belief_from_msg(m.rclpy, LATENT, SCEN.view_names) for m in strict[SCEN.topics.belief]]
     assert [b.stamp_ns for b in beliefs] == tt.ticks.tolist()                    # one belief per tick
+    # the belief node and the recorder agree on the camera's messages, but for its final one, which the kill can cut
+    # off from one of them: after it, nothing is fused
+    odd = killed_view_disagreement(tt.masks[:, k], [b.fused[k] for b in beliefs])
+    last = last if odd is None else max(last, odd)
     assert not any(b.fused[k] for b in beliefs[last + 1:])
     others = np.delete(tt.masks[last + 1:], k, axis=1)
     assert (others.sum(1) >= 1).all()                                           # the others carry on

@@ -27,7 +27,7 @@ from f2c_ros.scenario import load_scenario
 from f2c_ros.wire import adapters
 from sim_bridges.sumo.env import ENV_ID  # noqa: F401  (first: libsumo becomes the traci SUMO-RL imports)
 
-from .ros_helpers import require_private_netns
+from .ros_helpers import killed_view_disagreement, require_private_netns
 from .wire_helpers import assert_messages_canonical, read_bag_strictly
 
 SCENARIO = config_path("sumo_ros.yaml")
@@ -245,7 +245,14 @@ def test_killing_a_junction_sensor_masks_it_and_the_belief_goes_on(models, tmp_p
                for m in read_bag_strictly(tmp_path / "bag")[SCEN.topics.belief]]
     first = tt.ticks.tolist().index(beliefs[0].stamp_ns)
     assert first < gone[0] and [b.stamp_ns for b in beliefs] == tt.ticks[first:].tolist()
-    assert not any(b.fused[1] for b in beliefs[gone[0] - first:])
+    # junction_2 not fused from the first tick it is gone on, but for the sensor's final message, which the kill
+    # can cut off from the recorder or the belief node (the one tick they may disagree at)
+    # (looked at from one tick before the drop on: earlier, free-running, a message can miss its tick's window)
+    fused_j2 = np.array([b.fused[1] for b in beliefs])
+    near = max(first, int(np.flatnonzero(t >= drop_s - 5.0)[0]))
+    odd = killed_view_disagreement(j2[near:], fused_j2[near - first:])
+    after = gone[0] - first if odd is None else max(gone[0] - first, near - first + odd + 1)
+    assert not fused_j2[after:].any()
     assert all(b.fused[[0, 2, 3]].all() for b in beliefs[gone[0] - first:])
     # and the hosted policy answered every tick after it with phases 0-3
     assert tt.has_action[gone[0]:].all()

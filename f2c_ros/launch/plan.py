@@ -154,12 +154,23 @@ class LaunchPlan:
         # and for the belief node (+ recorder, + the monitor) on /clock and the episode topic: else it can miss tick 0
         # and START (without counting the monitor, a free-running simulator started before a slow belief node)
         sim += ["-p", f"min_clock_subscribers:={1 + rec + int(self.monitor)}"]
+        if self.record is not None:   # and for the recorder on the topics others publish (it finds them in rounds)
+            sim += ["-p", f"recorder_topics:={','.join(self.recorded_topics())}"]
         if self.mode:
             sim += ["-p", f"mode:={self.mode}"]
         if self.seed is not None:
             sim += ["-p", f"seed:={self.seed}"]
         procs.append(ProcessSpec("sim", sim + self.extra_sim))
         return procs
+
+    def recorded_topics(self) -> list[str]:
+        """The topics the simulator waits for the recorder on before tick 0, beyond its own: the belief, the action,
+        each launched sensor's topic and, with a pattern, the skipped topic."""
+        from f2c_ros.scenario import load_scenario
+
+        scen = load_scenario(self.scenario)
+        t = scen.topics
+        return [t.belief, t.action] + [scen.sensor(v).topic for v in self.views] + ([t.skipped] if self.pattern else [])
 
     def policy_path(self) -> str:
         if self.policy:
