@@ -510,16 +510,34 @@ class NumpyBeliefFilter:
                 relu(act, zero, out=act)
         self._transform(i)
 
-    def view_encoding(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """View ``i``'s latest encoding (its raw and expert rows, copies), for :meth:`set_view_encoding`:
-        re-filtering keeps each kept tick's encodings instead of encoding again."""
-        return self._raw[i].copy(), self._experts[i].copy()
+    def experts_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every expert row as a step left them (copies of the raw rows [V + 1, 2D] and the expert rows): the views'
+        encodings and, after a step, the prior it fused. A kept tick's experts, for :meth:`set_experts_state`:
+        re-filtering fuses them again without encoding its views (two copies instead of two per view)."""
+        return self._raw.copy(), self._experts.copy()
 
-    def set_view_encoding(self, i: int, encoding: tuple[np.ndarray, np.ndarray]) -> None:
-        """Make ``encoding`` (from :meth:`view_encoding`) view ``i``'s encoding again: the state
-        :meth:`encode_view` on the values it was made from left, bit for bit."""
-        self._raw[i] = encoding[0]
-        self._experts[i] = encoding[1]
+    def set_experts_state(self, state: tuple[np.ndarray, np.ndarray], prior_for: np.ndarray | None = None) -> None:
+        """Make ``state`` (from :meth:`experts_state`) the expert rows again. ``prior_for``: its prior row is the
+        prior of the coming step from the current belief (the filter restored to the belief that step was
+        fused from) and this a_{t-1}, so :meth:`step_encoded` fuses it without running the transition; ignored for the
+        GRU and LSTM priors, whose step must advance the recurrent state. Bit for bit the state the encodings
+        and the prior were computed in."""
+        self._raw[...] = state[0]
+        self._experts[...] = state[1]
+        if prior_for is not None and self._cell is None and self._prior_prog:
+            self._action[:] = prior_for
+            self._prior_ready = True
+
+    def prior_state_into(self, state: tuple[np.ndarray, np.ndarray]) -> None:
+        """Copy the last step's prior row into ``state`` (an :meth:`experts_state`), leaving its view rows."""
+        V = self.n_views
+        state[0][V] = self._raw[V]
+        state[1][V] = self._experts[V]
+
+    def view_state_into(self, state: tuple[np.ndarray, np.ndarray], i: int) -> None:
+        """Copy view ``i``'s current encoding into row ``i`` of ``state`` (an :meth:`experts_state`)."""
+        state[0][i] = self._raw[i]
+        state[1][i] = self._experts[i]
 
     def prepare_prior(self, prev_action: np.ndarray) -> None:
         """Compute the NEXT step's prior r^0(. | s_{t-1}, a_{t-1}) now, from the current belief and

@@ -144,21 +144,36 @@ class NumpyFilterAdapter:
         self.filter.encode_view(i, values)
         self._encoded[i] = values
 
-    def encoding(self, i: int) -> Any:
-        """View ``i``'s current encoding (a copy), for :meth:`set_encoding`."""
-        return self.filter.view_encoding(i)
+    def kept_experts(self) -> Any:
+        """The expert rows the last step fused (every view's encoding and the prior), a kept tick's
+        (``NumpyBeliefFilter.experts_state``)."""
+        return self.filter.experts_state()
 
-    def set_encoding(self, i: int, encoding: Any, values: np.ndarray) -> None:
-        """View ``i``'s encoding is ``encoding`` again, made from ``values`` (which the next :meth:`step_views`
-        then does not encode again)."""
-        self.filter.set_view_encoding(i, encoding)
-        self._encoded[i] = values
+    def late_view_into(self, kept: Any, i: int) -> None:
+        """Write view ``i``'s current encoding (a late message's, encoded on arrival) into kept experts."""
+        self.filter.view_state_into(kept, i)
 
-    def encodings(self) -> list[tuple[Any, Any]]:
-        """Every view's current (encoding, the buffer it was made from), for restoring with :meth:`set_encoding`
-        (a view never encoded: ``(None, None)``)."""
-        return [(None, None) if src is None else (self.filter.view_encoding(i), src)
-                for i, src in enumerate(self._encoded)]
+    def save_experts(self) -> Any:
+        """The current expert rows and which buffer each view's encoding was made from, for :meth:`load_experts`
+        (a re-filter fuses kept ticks through the same buffers, then puts the coming tick's back)."""
+        return self.filter.experts_state(), list(self._encoded)
+
+    def load_experts(self, saved: Any) -> None:
+        self.filter.set_experts_state(saved[0])
+        self._encoded[:] = saved[1]
+
+    def step_kept(self, prev_action: np.ndarray, kept: Any, mask: np.ndarray, prior_kept: bool
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Fuse a kept tick again from its expert rows ``kept`` (:meth:`kept_experts`, a late view written in):
+        nothing is encoded; ``prior_kept``: the belief it is fused from is the one its prior was made from (the
+        first re-filtered tick), so the prior is not run again (the MLP prior). The prior this step fused is
+        written back into ``kept``."""
+        filt = self.filter
+        filt.set_experts_state(kept, prev_action if prior_kept else None)
+        out = filt.step_encoded(prev_action, mask)
+        if not prior_kept:
+            filt.prior_state_into(kept)
+        return out
 
     def action_known(self, action: np.ndarray) -> None:
         """a_{t-1} of the next tick is ``action``: compute that tick's prior now."""
@@ -392,9 +407,10 @@ class TickRecord:
     """Their stamps."""
     state: Any
     """The filter's belief before this tick (:meth:`NumpyFilterAdapter.snapshot`)."""
-    encodings: list[Any] | None = None
-    """Per view, its encoding at this tick (:meth:`NumpyFilterAdapter.encoding`; None where not fused, replaced by
-    a late message, or for a filter without encodings): a re-filter step then encodes only what changed."""
+    encodings: Any = None
+    """The expert rows the tick fused (:meth:`NumpyFilterAdapter.kept_experts`: each view's encoding, a late
+    message's written in on arrival, and the prior; None for a filter without them): a re-filter step fuses them
+    again and encodes nothing."""
 
 
 # ---------------------------------------------------------------------------------------------- the core
@@ -461,7 +477,7 @@ class BeliefCore:
         self.history_ns = self.presence.history_ns
         self.history: deque[TickRecord] = deque()
         """The kept ticks, oldest first (``history_s``)."""
-        self._cache_encodings = hasattr(self.filter, "set_encoding")   # TickRecord.encodings (the numpy filter)
+        self._cache_encodings = hasattr(self.filter, "step_kept")   # TickRecord.encodings (the numpy filter)
         self._dirty: int | None = None           # index into history of the first tick a late message changed
         self.refilters = 0
         """Re-filterings done (one per tick that found late messages)."""
@@ -588,39 +604,39 @@ class BeliefCore:
                     copy = np.array(arr, copy=True)
                 r.values[i], r.stamps[i] = copy, stamp
                 r.mask[i] = True
-                if r.encodings is not None:
-                    r.encodings[i] = None
+                if r.encodings is not None:       # encoded on arrival (on_view): kept, not encoded again
+                    self.filter.late_view_into(r.encodings, i)
                 if self._dirty is None or k < self._dirty:
                     self._dirty = k
 
     def _refilter(self) -> None:
-        """Filter the kept ticks again from the first one a late message changed, with what they hold now."""
+        """Filter the kept ticks again from the first one a late message changed, with what they hold now. With
+        the numpy filter each kept tick's expert rows are fused again (nothing is encoded: the late message was on
+        arrival), and the first one's prior too (its belief did not change; the MLP prior)."""
         k = self._dirty
         self._dirty = None
         hist = self.history
         filt = self.filter
-        cached = self._cache_encodings
-        current = filt.encodings() if cached else None     # the views' encodings of the coming tick
-        filt.restore(hist[k].state)
-        values = self._values
-        for j in range(k, len(hist)):
-            r = hist[j]
-            if j > k:
-                r.state = filt.snapshot()
-            for i, name in enumerate(self.names):
-                values[name] = x = r.values[i] if r.mask[i] else None
-                if cached and x is not None and r.encodings[i] is not None:
-                    filt.set_encoding(i, r.encodings[i], x)   # kept: only a late message's view is encoded
-            filt.step_views(r.action, values, r.mask)
-            if cached:
-                for i in range(len(self.names)):
-                    if r.mask[i] and r.encodings[i] is None:
-                        r.encodings[i] = filt.encoding(i)
-            self.refiltered_steps += 1
-        if cached:
-            for i, (enc, src) in enumerate(current):
-                if src is not None:
-                    filt.set_encoding(i, enc, src)
+        if self._cache_encodings:
+            saved = filt.save_experts()          # the views' encodings of the coming tick
+            filt.restore(hist[k].state)
+            for j in range(k, len(hist)):
+                r = hist[j]
+                if j > k:
+                    r.state = filt.snapshot()
+                filt.step_kept(r.action, r.encodings, r.mask, j == k)
+            filt.load_experts(saved)
+        else:
+            filt.restore(hist[k].state)
+            values = self._values
+            for j in range(k, len(hist)):
+                r = hist[j]
+                if j > k:
+                    r.state = filt.snapshot()
+                for i, name in enumerate(self.names):
+                    values[name] = r.values[i] if r.mask[i] else None
+                filt.step_views(r.action, values, r.mask)
+        self.refiltered_steps += len(hist) - k
         self.refilters += 1
 
     def _remember(self, t_ns: int, a: np.ndarray, mask: np.ndarray, state: Any) -> None:
@@ -630,8 +646,7 @@ class BeliefCore:
         hist.append(TickRecord(t_ns, a.copy(), mask.copy(),
                                [self._buf[i].copy() if mask[i] else None for i in range(V)],
                                [self._stamp[i] if mask[i] else None for i in range(V)], state,
-                               [self.filter.encoding(i) if mask[i] else None for i in range(V)]
-                               if self._cache_encodings else None))
+                               self.filter.kept_experts() if self._cache_encodings else None))
         oldest = t_ns - self.history_ns - self.window_ns
         while hist and hist[0].t_ns <= oldest:
             hist.popleft()
@@ -676,10 +691,6 @@ class BeliefCore:
             return reason
         after_tick = self.last_tick_ns is not None and stamp <= self.last_tick_ns
         run = self._after_tick[i] = self._after_tick[i] + 1 if after_tick else 0
-        late = self.history_ns and after_tick
-        if late:                                  # its tick was fused already: re-filter it (history_s)
-            self._late_message(i, arr, stamp)
-            h.late += 1
         buf = self._buf[i]
         if self._frozen_ns[i] is not None:       # frozen-reading check: when did this exact reading first come?
             if buf is None or self._unchanged_since[i] is None or not np.array_equal(buf, arr):
@@ -689,6 +700,9 @@ class BeliefCore:
         else:
             buf[...] = arr
         self._view_arrived(i, self._buf[i])
+        if self.history_ns and after_tick:        # its tick was fused already: re-filter it (history_s)
+            self._late_message(i, arr, stamp)
+            h.late += 1
         self.presence.accept(i, stamp)
         self._fresh[i] = True
         if run < LATE_AFTER:                      # a late sensor is never waited for: its messages come after

@@ -352,32 +352,39 @@ def test_a_late_view_is_refiltered_into_its_tick(transition, lag):
 
 @pytest.mark.parametrize("transition", ["mlp", "lstm"])
 def test_refiltering_reuses_the_kept_ticks_encodings_bit_for_bit(transition):
-    """A re-filter step encodes only the late view (TickRecord.encodings): the beliefs equal, bit for bit, those of
-    a core that encodes every view again, with 2 instead of 10 encoder runs per tick for a lidar 2 ticks late."""
+    """A re-filter step fuses the kept tick's expert rows again (TickRecord.encodings): nothing is encoded again
+    (the late message was, once, on arrival), and the first re-filtered tick keeps its MLP prior (its belief did
+    not change); the beliefs equal, bit for bit, those of a core that encodes every view and runs every prior
+    again. For a lidar 2 ticks late: 4 encoder runs per tick (one per message) instead of 4 + 2 * 4, and one
+    prior run per re-filter fewer for the MLP prior (the LSTM's must advance its state)."""
     model = _model(transition)
     obs, actions = _episode(14)
-    runs, encodes = [], []
+    runs, encodes, priors = [], [], []
     for cache in (True, False):
         core = BeliefCore(VIEWS, NumpyBeliefFilter.from_model(model), 0.015, 0.005, history_s=0.1)
         core._cache_encodings = cache
         inner = core.filter.filter
-        calls = [0]
-        encode = inner.encode_view
+        calls = {"encode": 0, "prior": 0}
+        encode, prior = inner.encode_view, inner._run_prior
 
-        def counted(i, x, encode=encode, calls=calls):
-            calls[0] += 1
+        def counted_encode(i, x, encode=encode, calls=calls):
+            calls["encode"] += 1
             encode(i, x)
 
-        inner.encode_view = counted
+        def counted_prior(a, prior=prior, calls=calls):
+            calls["prior"] += 1
+            prior(a)
+
+        inner.encode_view, inner._run_prior = counted_encode, counted_prior
         runs.append(_late_run(core, obs, actions, "lidar", 2))
-        encodes.append(calls[0])
+        encodes.append(calls["encode"])
+        priors.append(calls["prior"])
     for (m1, f1), (m2, f2) in zip(*runs):
         np.testing.assert_array_equal(m1, m2)
         np.testing.assert_array_equal(f1, f2)
-    # per tick: 4 on-time views + the late lidar on arrival, then the re-filter: the lidar's 2 ticks (with the
-    # cache) against every present view of both re-run ticks and the current tick's 4 views again (without)
-    assert encodes[0] < encodes[1], encodes
-    assert encodes[0] <= 14 * 5 + 12 * 2, encodes
+    assert encodes[0] == 14 * 3 + 12, encodes         # each message encoded once: 3 on time, 12 late lidar scans
+    assert encodes[1] > encodes[0] + 12 * 3, encodes    # without: every present view of both re-run ticks again
+    assert priors[1] - priors[0] == (12 if transition == "mlp" else 0), priors
 
 
 def test_history_limits_what_can_be_refiltered():
