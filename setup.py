@@ -35,6 +35,7 @@ setup(
             "f2c-belief = f2c_ros.nodes.belief_node:main",
             "f2c-policy = f2c_ros.nodes.policy_node:main",
             "f2c-dashboard = f2c_ros.dashboard.node:main",
+            "f2c-foxglove = f2c_ros.dashboard.foxglove_server:main",
         ],
     },
 )

@@ -5,6 +5,7 @@
   f2c record    record topics into a rosbag2 (MCAP) bag        (same as f2c-record)
   f2c play      replay a bag; --sensors-only --exclude VIEW: through fresh nodes, a view dead (f2c-play)
   f2c dashboard a live web page of the running graph on loopback (f2c-dashboard)
+  f2c foxglove  serve the graph's topics live to Foxglove (WebSocket, loopback; f2c-foxglove)
 """
 from __future__ import annotations
 
@@ -22,6 +23,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["dashboard"]:
         from f2c_ros.dashboard.node import main as dashboard_main
         return int(dashboard_main(argv[1:]) or 0)
+    if argv[:1] == ["foxglove"]:
+        from f2c_ros.dashboard.foxglove_server import main as foxglove_main
+        return int(foxglove_main(argv[1:]) or 0)
     if argv[:1] == ["play"]:
         from f2c_ros.bags.player import main as play_main
         return int(play_main(argv[1:]) or 0)
@@ -37,6 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub.add_parser("record", help="record topics into a bag (f2c record --help)", add_help=False)
     sub.add_parser("play", help="replay a bag (f2c play --help)", add_help=False)
     sub.add_parser("dashboard", help="a live web page of the running graph (f2c dashboard --help)", add_help=False)
+    sub.add_parser("foxglove", help="serve the graph's topics live to Foxglove (f2c foxglove --help)", add_help=False)
     from f2c_core import train as train_mod
     from f2c_ros.bags.bag_dataset import load_data
 

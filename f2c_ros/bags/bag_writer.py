@@ -76,8 +76,10 @@ __all__ = [
     "BagWriter",
     "TopicHandle",
     "UnknownMessageTypeError",
+    "definition_encoding",
     "dump_offered_qos",
     "load_ament_msg_types",
+    "message_definition",
     "qos_profile_dicts",
     "recover_bag",
 ]
@@ -230,6 +232,28 @@ def load_ament_msg_types(typestore: Typestore, msgtype: str, prefixes: Iterable[
         return True
 
     return load(msgtype, frozenset())
+
+
+def definition_encoding(msgdef: str) -> str:
+    """``ros2idl`` for an IDL definition (rosbags' IDL header), else ``ros2msg``: the schema encoding of MCAP's
+    ros2 profile and of Foxglove's WebSocket channels."""
+    return "ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg"
+
+
+def message_definition(typestore: Typestore, msgtype: str, where: str = "") -> tuple[str, str]:
+    """``(schema encoding, full definition text)`` of ``msgtype`` with its dependencies (what a rosbag2 MCAP
+    schema holds), from ``typestore`` or the ``.msg`` files under ``AMENT_PREFIX_PATH``.
+
+    Raises:
+        UnknownMessageTypeError: Neither knows the type (``where`` is added to the message).
+    """
+    if not load_ament_msg_types(typestore, msgtype):
+        raise UnknownMessageTypeError(
+            f"message type {msgtype!r}{where} is not in the ROS 2 Jazzy typestore and no "
+            f"share/<pkg>/msg/*.msg for it was found under AMENT_PREFIX_PATH"
+        )
+    msgdef, _ = typestore.generate_msgdef(msgtype, ros_version=2)
+    return definition_encoding(msgdef), msgdef
 
 
 def _unknown_dependencies(typestore: Typestore, types: Mapping[str, Any]) -> set[str]:
@@ -520,12 +544,7 @@ class BagWriter:
             return existing
         qos = qos_profile_dicts(offered_qos_profiles)
         if msgdef is None:
-            if not load_ament_msg_types(self.typestore, msgtype):
-                raise UnknownMessageTypeError(
-                    f"message type {msgtype!r} (topic {name}) is not in the ROS 2 Jazzy typestore and no "
-                    f"share/<pkg>/msg/*.msg for it was found under AMENT_PREFIX_PATH"
-                )
-            msgdef, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
+            _, msgdef = message_definition(self.typestore, msgtype, f" (topic {name})")
             own_hash = self.typestore.hash_rihs01(msgtype)
             if type_hash and type_hash != own_hash:
                 self.warnings.append(
@@ -535,7 +554,7 @@ class BagWriter:
         if not type_hash or not re.fullmatch(r"RIHS\d\d_[0-9a-f]{64}", type_hash):
             type_hash = self.typestore.hash_rihs01(msgtype) if msgtype in self.typestore.fielddefs else ""
         if msgtype not in self._schemas:
-            encoding = "ros2idl" if msgdef.startswith("=" * 80 + "\nIDL: ") else "ros2msg"
+            encoding = definition_encoding(msgdef)
             schema_id = len(self._schemas) + 1
             record = _schema_record(schema_id, msgtype, encoding, msgdef.encode("utf8"))
             self._schemas[msgtype] = (schema_id, record)

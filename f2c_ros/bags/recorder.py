@@ -283,6 +283,7 @@ class Recorder(Node):
         discovery_period_s: How often the graph is searched for new topics.
         node_name: ROS node name.
         context: rclpy context (the default one when ``None``).
+        verb: How the log line of a new topic begins ("recording /topic [type] ...").
     """
 
     def __init__(
@@ -292,9 +293,11 @@ class Recorder(Node):
         discovery_period_s: float = 0.5,
         node_name: str = "f2c_recorder",
         context: Any = None,
+        verb: str = "recording",
     ) -> None:
         super().__init__(node_name, context=context, start_parameter_services=False)
         self.core = core
+        self.verb = verb
         self.recording: dict[str, Any] = {}
         self.discovery_period_s = discovery_period_s
         self._next_discovery = 0.0
@@ -331,7 +334,7 @@ class Recorder(Node):
                 _raw_writer(self.core.bag, self.core.handles[plan.topic], self.core.now_ns), qos, raw=True
             )
             self.get_logger().info(
-                f"recording {plan.topic} [{plan.msgtype}] "
+                f"{self.verb} {plan.topic} [{plan.msgtype}] "
                 f"{'reliable' if plan.qos.reliable else 'best_effort'}"
                 f"{', transient_local' if plan.qos.transient_local else ''}, keep_last {plan.qos.depth}"
             )
