@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.bipedal.policy import latest_policy, resolve_in_run
+from experiments.bipedal.shipped import float_platform
 from experiments.rl_training import read_json, write_json
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -66,7 +67,8 @@ def ship(run_dir: str | Path, unit: str, name: str, commands: Sequence[str] = ()
                    "settings": run},
         "evaluation": {"by_missing_views": evaluation["by_k"], "request": evaluation["request"],
                        "what": "deterministic returns, random_k:K = K views dropped uniformly at random at every "
-                               "step (experiments.bipedal.evaluate)"},
+                               "step (experiments.bipedal.evaluate)",
+                       "float_platform": float_platform()},
         "commands": list(commands),
     }
     write_json(out["json"], info)

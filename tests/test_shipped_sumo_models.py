@@ -35,7 +35,8 @@ def test_the_shipped_sumo_files_load_for_the_scenario():
     action = policy.act(np.zeros(84, np.float32), np.ones(84))
     assert action.shape == (4,) and np.isin(action, np.arange(4)).all()
     ev = _info()["evaluation"]
-    assert set(ev["by_k"]) == {"0", "1", "2"} and all(len(r["returns"]) == ev["episodes"] for r in ev["by_k"].values())
+    assert set(ev["by_missing_views"]) == {"0", "1", "2"}
+    assert all(len(r["returns"]) == ev["request"]["episodes"] for r in ev["by_missing_views"].values())
 
 
 @pytest.mark.parametrize("k", [0, 1])
@@ -49,11 +50,12 @@ def test_the_shipped_sumo_pair_reproduces_its_recorded_episode(k):
     ev = _info()["evaluation"]
     torch.set_num_threads(1)
     model = PPO.load(str(MODELS / "sumo_latent_ppo.zip"), device="cpu")
-    env = make_bipedal_env(VIEWS, f"random_k:{k}", seed=ev["seed"], representation=MODELS / "sumo_f2c.pt")
+    seed = ev["request"]["seed"]
+    env = make_bipedal_env(VIEWS, f"random_k:{k}", seed=seed, representation=MODELS / "sumo_f2c.pt")
     vn = VecNormalize.load(str(MODELS / "sumo_latent_ppo_vecnormalize.pkl"), DummyVecEnv([lambda: env]))
     vn.training, vn.norm_reward = False, False
     try:
-        obs, _ = env.reset(seed=eval_seed(ev["seed"], k, 0))
+        obs, _ = env.reset(seed=eval_seed(seed, k, 0))
         total, steps, done = 0.0, 0, False
         while not done:
             action, _ = model.predict(vn.normalize_obs(np.asarray(obs)[None]), deterministic=True)
@@ -63,7 +65,7 @@ def test_the_shipped_sumo_pair_reproduces_its_recorded_episode(k):
             done = bool(terminated or truncated)
     finally:
         env.close()
-    want = ev["by_k"][str(k)]["returns"][0]
+    want = ev["by_missing_views"][str(k)]["returns"][0]
     assert steps == 720
     if float_platform() == ev["float_platform"]:
         assert total == pytest.approx(want, abs=1e-6)
