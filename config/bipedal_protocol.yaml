@@ -77,6 +77,8 @@ defaults:
 
   evaluate:                        # stage 4
     ks: [0, 1, 2, 3, 4]            # evaluation patterns random_k:k (k views dropped at random every step)
+    patterns: []                   # named missing-view patterns evaluated beside, e.g. ["fixed:lidar"] (one view
+                                   # missing for whole episodes): a returns column each
     episodes: 10                   # seeded episodes per (policy, k); the same seeds for every policy
     seed: 100000                   # base of the evaluation episode seeds (disjoint from training seeds)
     deterministic: true            # mean action of the policy

@@ -62,6 +62,7 @@ defaults:
 
   evaluate:
     ks: [0, 1, 2]
+    patterns: ["fixed:junction_6"]  # the last view missing for whole episodes (E.2.2), a returns column of its own
     episodes: 5
     seed: 100000
     deterministic: true

@@ -74,6 +74,7 @@ def test_results_tables_and_rerun_skips(run_dir):
     res = run_dir / "results"
     returns = (res / "returns.md").read_text()
     assert "SumoGrid2x2-v0" in returns and "| F2C | 1 |" in returns and "| Vanilla-RL | 1 |" in returns
+    assert "## Named missing-view patterns" in returns and "`fixed:junction_6`" in returns   # E.2.2, evaluated
     recon = (res / "reconstruction.md").read_text()
     assert "1 missing view" in recon and "3 missing views" in recon and "4 missing" not in recon
     rows = json.loads((res / "reconstruction.json").read_text())
@@ -114,3 +115,27 @@ def test_returns_of_policies_trained_on_a_pattern_mix(tmp_path):
     diffs = json.loads(files["returns_json"].read_text())["f2c_vs_best_baseline"]
     assert [d["eval_k"] for d in diffs] == [0, 1, 2] and diffs[1]["difference"] == pytest.approx(5.0)
     assert files["returns_png"].stat().st_size > 0
+
+
+def test_named_patterns_get_their_own_returns_table(tmp_path):
+    """evaluate.patterns (the last junction missing for whole episodes, E.2.2): a column per pattern, mean ± std over
+    seeds; a method never evaluated under it has no row there; the CSV carries the pattern in its eval_k column."""
+    from experiments.bipedal.evaluate import pattern_seed, write_returns
+
+    last = "fixed:junction_6"
+    results = [{"unit": f"f2c_k0_s{s}", "method": "f2c", "train_k": 0, "seed": s,
+                "by_k": {"0": {"mean": 100.0, "returns": [100.0], "clamp_steps": None}},
+                "by_pattern": {last: {"mean": 80.0 + 10 * s, "returns": [80.0 + 10 * s], "clamp_steps": None}}}
+               for s in (0, 1)]
+    results.append({"unit": "vanilla_k0_s0", "method": "vanilla", "train_k": 0, "seed": 0,
+                    "by_k": {"0": {"mean": 70.0, "returns": [70.0], "clamp_steps": None}}})
+    files = write_returns(results, [0], tmp_path, "SumoGrid2x2-v0")
+    md = files["returns_md"].read_text()
+    assert "## Named missing-view patterns" in md and f"`{last}`" in md
+    section = md.split("## Named missing-view patterns")[1]
+    assert "| F2C | 0 | 2 | 85.0 ± 5.0 |" in section and "Vanilla-RL" not in section   # not evaluated under it
+    rows = json.loads(files["returns_json"].read_text())["pattern_rows"]
+    assert [(r["method"], r["pattern"], r["per_seed"]) for r in rows] == [("f2c", last, [80.0, 90.0])]
+    assert f"f2c,0,{last},85.0000" in files["returns_csv"].read_text()
+    # its episodes are seeded apart from every random_k:k and the same for every policy
+    assert pattern_seed(100000, last, 0) == pattern_seed(100000, last, 0) != pattern_seed(100000, last, 1)

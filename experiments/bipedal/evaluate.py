@@ -37,6 +37,7 @@ import argparse
 import csv
 import sys
 import time
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,6 +67,9 @@ class EvalConfig:
     """Stage-4 settings: the ``evaluate:`` section of config/bipedal_protocol.yaml (fields documented there)."""
 
     ks: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])
+    patterns: list[str] = field(default_factory=list)
+    """Missing-view patterns evaluated beside ``ks`` (f2c_core.missing syntax), e.g. ``fixed:junction_6``: that view
+    missing for whole episodes (the paper's "last view missing", E.2.2); one returns column each."""
     episodes: int = 10
     seed: int = 100_000
     deterministic: bool = True
@@ -92,7 +96,7 @@ class EvalConfig:
         e = dict(proto.get("evaluate", {}))
         r = dict(e.pop("reconstruction", {}) or {})
         q = dict(e.pop("representation", {}) or {})
-        known = {"ks", "episodes", "seed", "deterministic", "max_episode_steps"}
+        known = {"ks", "patterns", "episodes", "seed", "deterministic", "max_episode_steps"}
         unknown = set(e) - known
         r_known = {"methods", "data", "held_out_episodes_per_checkpoint", "held_out_seed", "max_steps_per_episode"}
         unknown |= {f"reconstruction.{k}" for k in set(r) - r_known}
@@ -101,6 +105,7 @@ class EvalConfig:
             raise ValueError(f"unknown evaluate config field(s) {sorted(unknown)}")
         cfg = cls(**{k: v for k, v in e.items()})
         cfg.ks = [int(k) for k in cfg.ks]
+        cfg.patterns = [str(x) for x in (cfg.patterns or [])]
         cfg.recon_methods = list(r.get("methods", cfg.recon_methods))
         cfg.recon_data = str(r.get("data", cfg.recon_data))
         cfg.held_out_episodes_per_checkpoint = int(r.get("held_out_episodes_per_checkpoint",
@@ -137,6 +142,12 @@ def eval_seed(seed: int, k: int, episode: int) -> int:
     return int(np.random.SeedSequence([seed, k, episode, 0xE7A1]).generate_state(1)[0] % (2**31))
 
 
+def pattern_seed(seed: int, pattern: str, episode: int) -> int:
+    """Reset seed of evaluation episode ``episode`` under a named missing-view pattern (``EvalConfig.patterns``):
+    :func:`eval_seed` with the pattern's CRC-32 in place of k, the same for every policy."""
+    return eval_seed(seed, zlib.crc32(pattern.encode()), episode)
+
+
 def _fmt(mean: float, std: float, digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
@@ -171,8 +182,10 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
     if cache is None or cache.get("request") != request:
         cache = {"unit": unit, "method": meta["method"], "train_k": meta["k"], "seed": meta["seed"],
                  "request": request, "by_k": {}}
+    cache.setdefault("by_pattern", {})
     todo = [k for k in cfg.ks if str(k) not in cache["by_k"]]
-    if not todo:
+    todo_patterns = [x for x in cfg.patterns if x not in cache["by_pattern"]]
+    if not todo and not todo_patterns:
         log(f"[evaluate] {unit}: cached ({cache_path.name}), skipping")
         return cache
     representation = resolve_in_run(meta["representation"], run_dir)
@@ -180,8 +193,10 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
     model = PPO.load(str(ckpt.zip_path), device="cpu")
     t0 = time.perf_counter()
     n_steps = 0
-    for k in todo:
-        env = make_bipedal_env(cfg.views, f"random_k:{k}", seed=cfg.seed, representation=representation, fill=fill,
+    conditions = ([(cache["by_k"], str(k), f"random_k:{k}", lambda ep, k=k: eval_seed(cfg.seed, k, ep)) for k in todo]
+                  + [(cache["by_pattern"], x, x, lambda ep, x=x: pattern_seed(cfg.seed, x, ep)) for x in todo_patterns])
+    for store, key, pattern, episode_seed in conditions:
+        env = make_bipedal_env(cfg.views, pattern, seed=cfg.seed, representation=representation, fill=fill,
                                use_variance=bool(meta.get("use_variance", False)),
                                max_episode_steps=cfg.max_episode_steps)
         vn = VecNormalize.load(str(ckpt.vecnormalize_path), DummyVecEnv([lambda env=env: env]))
@@ -189,7 +204,7 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
         belief = _belief_wrapper(env)
         returns, lengths, clamp_steps = [], [], []
         for ep in range(cfg.episodes):
-            obs, _ = env.reset(seed=eval_seed(cfg.seed, k, ep))
+            obs, _ = env.reset(seed=episode_seed(ep))
             ret, n, done = 0.0, 0, False
             while not done:
                 action, _ = model.predict(vn.normalize_obs(np.asarray(obs)[None]), deterministic=cfg.deterministic)
@@ -203,13 +218,14 @@ def evaluate_unit(run_dir: Path, unit: str, cfg: EvalConfig, log: Callable[[str]
                 clamp_steps.append(int(belief.episode_clamp_hits))
             n_steps += n
         env.close()
-        cache["by_k"][str(k)] = {"returns": returns, "lengths": lengths, "mean": float(np.mean(returns)),
-                                 "std": float(np.std(returns)),
-                                 "clamp_steps": clamp_steps if belief is not None else None}
+        store[key] = {"returns": returns, "lengths": lengths, "mean": float(np.mean(returns)),
+                      "std": float(np.std(returns)), "clamp_steps": clamp_steps if belief is not None else None}
         _write_json(cache_path, cache)
     wall = time.perf_counter() - t0
-    log(f"[evaluate] {unit}: k={todo}, {cfg.episodes} episodes each, {n_steps} steps in {wall:.1f} s; mean returns "
-        + ", ".join(f"k={k}: {cache['by_k'][str(k)]['mean']:.1f}" for k in cfg.ks))
+    log(f"[evaluate] {unit}: k={todo}{f', patterns {todo_patterns}' if todo_patterns else ''}, {cfg.episodes} "
+        f"episodes each, {n_steps} steps in {wall:.1f} s; mean returns "
+        + ", ".join([f"k={k}: {cache['by_k'][str(k)]['mean']:.1f}" for k in cfg.ks]
+                    + [f"{x}: {cache['by_pattern'][x]['mean']:.1f}" for x in cfg.patterns]))
     return cache
 
 
@@ -259,6 +275,43 @@ def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -
                          "per_seed": per_seed,
                          "clamped_fraction": clamp_fraction([r["by_k"][str(k)] for r in rs if str(k) in r["by_k"]])})
     return rows
+
+
+def aggregate_pattern_returns(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
+    """The named patterns evaluated (``by_pattern``, in first-seen order) and, per (method, training k, pattern),
+    mean +- std over seeds of the per-policy mean returns."""
+    patterns: list[str] = []
+    for r in results:
+        patterns += [x for x in r.get("by_pattern", {}) if x not in patterns]
+    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["method"], str(r["train_k"])), []).append(r)
+    order = {m: i for i, m in enumerate(METHOD_ORDER)}
+    rows = []
+    for (method, train_k), rs in sorted(groups.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1])):
+        rs = sorted(rs, key=lambda r: r["seed"])
+        for x in patterns:
+            got = [r for r in rs if x in r.get("by_pattern", {})]
+            if got:
+                per_seed = [r["by_pattern"][x]["mean"] for r in got]
+                rows.append({"method": method, "name": DISPLAY.get(method, method), "train_k": train_k, "pattern": x,
+                             "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)),
+                             "n_seeds": len(per_seed), "seeds": [r["seed"] for r in got], "per_seed": per_seed})
+    return patterns, rows
+
+
+def pattern_markdown(rows: Sequence[Mapping[str, Any]], patterns: Sequence[str]) -> str:
+    """One row per (method, training k), one column per named pattern: mean ± std over seeds."""
+    lines = ["| method | trained with k | seeds | " + " | ".join(f"`{x}`" for x in patterns) + " |",
+             "|" + "---|" * (3 + len(patterns))]
+    keyed: dict[tuple[str, str], dict[str, Mapping[str, Any]]] = {}
+    for r in rows:
+        keyed.setdefault((r["method"], r["train_k"]), {})[r["pattern"]] = r
+    for (method, train_k), by in keyed.items():
+        n = max(r["n_seeds"] for r in by.values())
+        cells = [_fmt(by[x]["mean_return"], by[x]["std_return"]) if x in by else "-" for x in patterns]
+        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def returns_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> str:
@@ -383,7 +436,9 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
     files = {"returns_json": out_dir / "returns.json", "returns_csv": out_dir / "returns.csv",
              "returns_md": out_dir / "returns.md", "returns_png": out_dir / "returns.png"}
     diffs = f2c_vs_best_baseline(rows, ks)
-    _write_json(files["returns_json"], {"rows": rows, "f2c_vs_best_baseline": diffs, "policies": list(results)})
+    patterns, pattern_rows = aggregate_pattern_returns(results)
+    _write_json(files["returns_json"], {"rows": rows, "f2c_vs_best_baseline": diffs, "pattern_rows": pattern_rows,
+                                        "policies": list(results)})
     with open(files["returns_csv"], "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["method", "train_k", "eval_k", "mean_return", "std_return", "n_seeds", "seeds", "per_seed",
@@ -393,6 +448,10 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
             w.writerow([r["method"], r["train_k"], r["eval_k"], f"{r['mean_return']:.4f}", f"{r['std_return']:.4f}",
                         r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"]),
                         "" if cf is None else f"{cf:.4f}"])
+        for r in pattern_rows:             # a named pattern in the eval_k column
+            w.writerow([r["method"], r["train_k"], r["pattern"], f"{r['mean_return']:.4f}", f"{r['std_return']:.4f}",
+                        r["n_seeds"], " ".join(map(str, r["seeds"])), " ".join(f"{x:.4f}" for x in r["per_seed"]),
+                        ""])
     md = (f"# {title}: episode return under missing views (paper 5.1 Fig. 3, 5.2 Fig. 5)\n\n"
           "Mean ± std over policy seeds of each policy's mean return over its evaluation episodes; column k = "
           "k views dropped uniformly at random at every step.\n\n" + returns_markdown(rows, ks) + "\n")
@@ -400,6 +459,10 @@ def write_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int], out_d
         md += ("\n## F2C against the best baseline\n\nAt each k, F2C's mean return minus that of the baseline with "
                "the highest mean, with a bootstrap 95 % interval over the policy seeds (10,000 resamples).\n\n"
                + difference_markdown(diffs) + "\n")
+    if pattern_rows:
+        md += ("\n## Named missing-view patterns\n\nThe same policies under the patterns of `evaluate.patterns` "
+               "(`fixed:V`: view V missing for whole episodes, the paper's \"last view missing\" of E.2.2), the same "
+               "seeded episodes for every policy.\n\n" + pattern_markdown(pattern_rows, patterns) + "\n")
     clamp = clamp_markdown(rows, ks)
     if clamp:
         md += ("\n## Diverging beliefs\n\nFraction of evaluation episodes in which the belief mean reached the "
