@@ -256,24 +256,31 @@ def _per_k(train_k: Any) -> bool:
     return str(train_k).isdigit()
 
 
-def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> list[dict[str, Any]]:
-    """Per (method, training k, evaluation k): mean +- std over seeds of the per-policy mean returns."""
+def _policy_groups(results: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, list[Mapping[str, Any]]]]:
+    """The evaluated policies grouped by (method, training k), in METHOD_ORDER, each group sorted by seed."""
     groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
     for r in results:
         groups.setdefault((r["method"], str(r["train_k"])), []).append(r)
     order = {m: i for i, m in enumerate(METHOD_ORDER)}
+    return [(method, train_k, sorted(rs, key=lambda r: r["seed"]))
+            for (method, train_k), rs in sorted(groups.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1]))]
+
+
+def _seed_row(method: str, train_k: str, got: Sequence[Mapping[str, Any]], per_seed: list[float]) -> dict[str, Any]:
+    return {"method": method, "name": DISPLAY.get(method, method), "train_k": train_k,
+            "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)), "n_seeds": len(per_seed),
+            "seeds": [r["seed"] for r in got], "per_seed": per_seed}
+
+
+def aggregate_returns(results: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> list[dict[str, Any]]:
+    """Per (method, training k, evaluation k): mean +- std over seeds of the per-policy mean returns."""
     rows = []
-    for (method, train_k), rs in sorted(groups.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1])):
-        rs = sorted(rs, key=lambda r: r["seed"])
+    for method, train_k, rs in _policy_groups(results):
         for k in ks:
-            per_seed = [r["by_k"][str(k)]["mean"] for r in rs if str(k) in r["by_k"]]
-            if not per_seed:
-                continue
-            rows.append({"method": method, "name": DISPLAY.get(method, method), "train_k": train_k, "eval_k": int(k),
-                         "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)),
-                         "n_seeds": len(per_seed), "seeds": [r["seed"] for r in rs if str(k) in r["by_k"]],
-                         "per_seed": per_seed,
-                         "clamped_fraction": clamp_fraction([r["by_k"][str(k)] for r in rs if str(k) in r["by_k"]])})
+            got = [r for r in rs if str(k) in r["by_k"]]
+            if got:
+                rows.append({**_seed_row(method, train_k, got, [r["by_k"][str(k)]["mean"] for r in got]),
+                             "eval_k": int(k), "clamped_fraction": clamp_fraction([r["by_k"][str(k)] for r in got])})
     return rows
 
 
@@ -283,49 +290,39 @@ def aggregate_pattern_returns(results: Sequence[Mapping[str, Any]]) -> tuple[lis
     patterns: list[str] = []
     for r in results:
         patterns += [x for x in r.get("by_pattern", {}) if x not in patterns]
-    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
-    for r in results:
-        groups.setdefault((r["method"], str(r["train_k"])), []).append(r)
-    order = {m: i for i, m in enumerate(METHOD_ORDER)}
     rows = []
-    for (method, train_k), rs in sorted(groups.items(), key=lambda x: (order.get(x[0][0], 99), x[0][1])):
-        rs = sorted(rs, key=lambda r: r["seed"])
+    for method, train_k, rs in _policy_groups(results):
         for x in patterns:
             got = [r for r in rs if x in r.get("by_pattern", {})]
             if got:
-                per_seed = [r["by_pattern"][x]["mean"] for r in got]
-                rows.append({"method": method, "name": DISPLAY.get(method, method), "train_k": train_k, "pattern": x,
-                             "mean_return": float(np.mean(per_seed)), "std_return": float(np.std(per_seed)),
-                             "n_seeds": len(per_seed), "seeds": [r["seed"] for r in got], "per_seed": per_seed})
+                rows.append({**_seed_row(method, train_k, got, [r["by_pattern"][x]["mean"] for r in got]),
+                             "pattern": x})
     return patterns, rows
+
+
+def _table_markdown(rows: Sequence[Mapping[str, Any]], column: str, columns: Sequence[Any],
+                    headers: Sequence[str]) -> str:
+    """One row per (method, training k), one column per value of ``row[column]`` in ``columns``: mean ± std over
+    seeds ('-' where a policy was not evaluated)."""
+    lines = ["| method | trained with k | seeds | " + " | ".join(headers) + " |", "|" + "---|" * (3 + len(columns))]
+    keyed: dict[tuple[str, str], dict[Any, Mapping[str, Any]]] = {}
+    for r in rows:
+        keyed.setdefault((r["method"], r["train_k"]), {})[r[column]] = r
+    for (method, train_k), by in keyed.items():
+        n = max(r["n_seeds"] for r in by.values())
+        cells = [_fmt(by[c]["mean_return"], by[c]["std_return"]) if c in by else "-" for c in columns]
+        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def pattern_markdown(rows: Sequence[Mapping[str, Any]], patterns: Sequence[str]) -> str:
     """One row per (method, training k), one column per named pattern: mean ± std over seeds."""
-    lines = ["| method | trained with k | seeds | " + " | ".join(f"`{x}`" for x in patterns) + " |",
-             "|" + "---|" * (3 + len(patterns))]
-    keyed: dict[tuple[str, str], dict[str, Mapping[str, Any]]] = {}
-    for r in rows:
-        keyed.setdefault((r["method"], r["train_k"]), {})[r["pattern"]] = r
-    for (method, train_k), by in keyed.items():
-        n = max(r["n_seeds"] for r in by.values())
-        cells = [_fmt(by[x]["mean_return"], by[x]["std_return"]) if x in by else "-" for x in patterns]
-        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return _table_markdown(rows, "pattern", patterns, [f"`{x}`" for x in patterns])
 
 
 def returns_markdown(rows: Sequence[Mapping[str, Any]], ks: Sequence[int]) -> str:
     """One row per (method, training k), one column per evaluation k: mean ± std over seeds."""
-    head = "| method | trained with k | seeds | " + " | ".join(f"k={k}" for k in ks) + " |"
-    lines = [head, "|" + "---|" * (3 + len(ks))]
-    keyed: dict[tuple[str, str], dict[int, Mapping[str, Any]]] = {}
-    for r in rows:
-        keyed.setdefault((r["method"], r["train_k"]), {})[r["eval_k"]] = r
-    for (method, train_k), by_k in keyed.items():
-        n = max(r["n_seeds"] for r in by_k.values())
-        cells = [_fmt(by_k[k]["mean_return"], by_k[k]["std_return"]) if k in by_k else "-" for k in ks]
-        lines.append(f"| {DISPLAY.get(method, method)} | {train_k} | {n} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return _table_markdown(rows, "eval_k", list(ks), [f"k={k}" for k in ks])
 
 
 def f2c_vs_best_baseline(rows: Sequence[Mapping[str, Any]], ks: Sequence[int], n_boot: int = 10_000,
