@@ -617,25 +617,22 @@ class BeliefCore:
         self._dirty = None
         hist = self.history
         filt = self.filter
-        if self._cache_encodings:
-            saved = filt.save_experts()          # the views' encodings of the coming tick
-            filt.restore(hist[k].state)
-            for j in range(k, len(hist)):
-                r = hist[j]
-                if j > k:
-                    r.state = filt.snapshot()
+        cached = self._cache_encodings
+        saved = filt.save_experts() if cached else None     # the views' encodings of the coming tick
+        filt.restore(hist[k].state)
+        values = self._values
+        for j in range(k, len(hist)):
+            r = hist[j]
+            if j > k:
+                r.state = filt.snapshot()
+            if cached:
                 filt.step_kept(r.action, r.encodings, r.mask, j == k)
-            filt.load_experts(saved)
-        else:
-            filt.restore(hist[k].state)
-            values = self._values
-            for j in range(k, len(hist)):
-                r = hist[j]
-                if j > k:
-                    r.state = filt.snapshot()
+            else:
                 for i, name in enumerate(self.names):
                     values[name] = r.values[i] if r.mask[i] else None
                 filt.step_views(r.action, values, r.mask)
+        if cached:
+            filt.load_experts(saved)
         self.refiltered_steps += len(hist) - k
         self.refilters += 1
 

@@ -224,7 +224,7 @@ class SimNode(Node):
                     + "".join(f", {p.get_subscription_count()}/{need_camera} {p.topic_name} subscribers"
                               for p in cameras)
                     + (f", {self.action_sub.get_publisher_count()}/1 action publishers" if need_action else "")
-                    + (f", {recorder} not yet on {', '.join(unrecorded())}" if unrecorded() else ""))
+                    + (f", {recorder} not yet on {', '.join(missing)}" if (missing := unrecorded()) else ""))
 
         def ready() -> bool:
             return (self.pubs["observation"].get_subscription_count() >= need_subs
